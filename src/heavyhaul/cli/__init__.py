@@ -1,0 +1,37 @@
+"""The ``heavyhaul`` command line: one module a command, no model logic here."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from ..errors import HeavyhaulError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Nonlinear longitudinal dynamics of heavy-haul train couplers (SI units).")
+
+from . import params as _params  # noqa: E402,F401
+from . import plot as _plot  # noqa: E402,F401
+from . import simulate as _simulate  # noqa: E402,F401
+
+
+def main() -> None:
+    """Entry point: a HeavyhaulError becomes one line on stderr and exit code 2."""
+    try:
+        app(standalone_mode=False)
+    except HeavyhaulError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        sys.exit(2)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        typer.echo("aborted", err=True)
+        sys.exit(130)
+    except Exception as exc:  # click usage errors
+        import click
+
+        if isinstance(exc, click.ClickException):
+            exc.show()
+            sys.exit(exc.exit_code)
+        raise

@@ -1,0 +1,24 @@
+"""``heavyhaul plot``: time history and phase planes of a saved run."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from .. import plot as P
+from ..results import load
+from . import app
+
+
+@app.command("plot")
+def plot_cmd(run: Path = typer.Argument(..., help="a run written by `heavyhaul simulate --out X.nc`"),
+             out_dir: Path = typer.Option(None, "--out-dir", help="folder for the PNGs "
+                                          "[default: beside the run]")):
+    """Draw the time history and the phase planes (Y-Ydot, X1-V1), paper Figs. 8 and 14."""
+    ds = load(run)
+    folder = out_dir or run.parent
+    folder.mkdir(parents=True, exist_ok=True)
+    for f in (P.time_history(ds, folder / f"{run.stem}_time.png"),
+              P.phase_planes(ds, folder / f"{run.stem}_phase.png")):
+        typer.echo(f"wrote {f}")

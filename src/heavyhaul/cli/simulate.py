@@ -1,0 +1,64 @@
+"""``heavyhaul simulate``: one run of a preset, written to NetCDF or CSV."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import typer
+from rich.progress import Progress
+
+from .. import plot as P
+from ..errors import ParameterError
+from ..results import save
+from ..simulate import simulate
+from . import app
+from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+
+RUN_KEYS = {"t_end", "dt", "x0", "integrator", "save_every", "t_save_from", "u_bound", "out"}
+
+
+@app.command("simulate")
+def simulate_cmd(
+    preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
+    t_end: float = typer.Option(None, "--t-end", help="end time, s [default: 50 forcing periods]"),
+    dt: float = typer.Option(None, "--dt", help="RK4 step, s [default: from the stiffest scale]"),
+    x0: str = typer.Option(None, "--x0", help="initial state, comma-separated (preset order)"),
+    integrator: str = typer.Option(None, "--integrator",
+                                   help="rk4_event (default) or rk4 (the paper's plain RK4)"),
+    save_every: int = typer.Option(None, "--save-every", help="keep every n-th step"),
+    t_save_from: float = typer.Option(None, "--t-save-from", help="drop output before, s"),
+    out: Path = typer.Option(None, "--out", help="result file, .nc or .csv [default: run.nc]"),
+    plot: bool = typer.Option(False, "--plot", help="also draw time history and phase planes"),
+):
+    """Integrate a preset and write its time history (units in the file)."""
+    P_, run = resolve(preset, config, set_)
+    unknown = set(run) - RUN_KEYS
+    if unknown:
+        raise ParameterError("[run]", f"takes only {', '.join(sorted(RUN_KEYS))}",
+                             ", ".join(sorted(unknown)), "remove or rename the key")
+    cli = dict(t_end=t_end, dt=dt, x0=x0, integrator=integrator, save_every=save_every,
+               t_save_from=t_save_from, out=out)
+    opts = {**run, **{k: v for k, v in cli.items() if v is not None}}
+    if isinstance(opts.get("x0"), str):
+        try:
+            opts["x0"] = [float(v) for v in opts["x0"].split(",")]
+        except ValueError:
+            raise ParameterError("--x0", "must be comma-separated numbers", opts["x0"],
+                                 "e.g. --x0 0.05,-0.05,0.01,0.05") from None
+    out_path = Path(opts.pop("out", "run.nc"))
+    with warnings.catch_warnings(record=True) as caught, Progress(transient=True) as bar:
+        warnings.simplefilter("always")
+        task = bar.add_task("integrating", total=1.0)
+        ds = simulate(P_, progress=lambda f: bar.update(task, completed=f), **opts)
+    for w in caught:
+        typer.echo(f"warning: {w.message}", err=True)
+    save(ds, out_path)
+    a = ds.attrs
+    typer.echo(f"{a['preset']}: {ds.sizes['t']} rows, t = 0..{a['t_end']:.4g} s, "
+               f"dt = {a['dt']:.4g} s ({a['integrator']}, {a['n_events']} switch events, "
+               f"{a['n_chatter_steps']} chattering steps) -> {out_path}")
+    if plot:
+        for f in (P.time_history(ds, out_path.with_name(out_path.stem + "_time.png")),
+                  P.phase_planes(ds, out_path.with_name(out_path.stem + "_phase.png"))):
+            typer.echo(f"wrote {f}")

@@ -1,0 +1,29 @@
+"""Errors and warnings that heavyhaul raises, each with a one-line message."""
+
+
+class HeavyhaulError(Exception):
+    """Base class: an error whose message is fit to show a user as it is."""
+
+
+class ParameterError(HeavyhaulError, ValueError):
+    """A parameter or option breaks a rule: names it, the rule, the value and the fix."""
+
+    def __init__(self, name: str, rule: str, value, fix: str):
+        self.name, self.rule, self.value, self.fix = name, rule, value, fix
+        super().__init__(f"{name} {rule}; got {value!r}. Fix: {fix}.")
+
+
+class DivergenceError(HeavyhaulError, ArithmeticError):
+    """An integration left the finite or bounded state space."""
+
+    def __init__(self, message: str, t: float, state):
+        self.t, self.state = t, state
+        super().__init__(message)
+
+
+class CoarseStepWarning(UserWarning):
+    """A user-chosen step resolves the stiffest mode with too few steps."""
+
+
+class ModelWarning(UserWarning):
+    """A model choice that is integrated with known caveats (e.g. the sharp switch)."""

@@ -1,0 +1,323 @@
+"""Fixed-step RK4 kernels over a packed chain (compiled once, cached on disk).
+
+Two methods share one loop:
+
+``RK4`` (0)
+    The paper's classical fixed-step RK4, step for step: the right-hand side
+    reads each element's branch from the state at every stage, with no
+    treatment of the switching surfaces. First order across a step that holds
+    a switch (model-spec.md section 5).
+``RK4_EVENT`` (1)
+    The same grid, but each element's branch is frozen over a step (its force
+    law extended smoothly past the surface). When a switching function leaves
+    the branch's side during the step, the crossing is located on the step's
+    cubic Hermite interpolant, the step is split there, the branch changes and
+    the rest of the step is taken: fourth order again. A step with more than
+    ``MAX_EVENTS`` crossings (a gear sticking on the sharp switch, where the
+    branches push the velocity back and forth across zero) is finished by a
+    plain RK4 stage and counted as a chattering step.
+
+Status codes (``stat[0]``): ``OK``, ``NONFINITE``, ``BOUND`` (an element's
+elongation beyond ``u_bound``).
+"""
+
+import numpy as np
+from numba import njit
+
+from ..models.elements import (
+    CONTACT, EQ8, HARMONIC, FREE, BUFF, BUFF_CLIPPED, DRAFT,
+    force, natural_mode, switching, transition,
+)
+
+RK4, RK4_EVENT = 0, 1
+METHODS = {"rk4": RK4, "rk4_event": RK4_EVENT}
+OK, NONFINITE, BOUND = 0, 1, 2
+MAX_EVENTS = 8
+# stat layout
+S_STATUS, S_NSAVED, S_STEP, S_EVENTS, S_CHATTER = range(5)
+
+
+@njit(cache=True)
+def rhs(t, y, n, minv, kind, a, b, off, p, modes, frozen, dy):
+    """dy = f(t, y) of the chain; branches from ``modes`` if ``frozen``."""
+    for i in range(n):
+        dy[i] = y[n + i]
+        dy[n + i] = 0.0
+    for e in range(kind.shape[0]):
+        ai = a[e]
+        bi = b[e]
+        u = 0.0
+        w = 0.0
+        if ai >= 0:
+            u += y[ai]
+            w += y[n + ai]
+        if bi >= 0:
+            u -= y[bi]
+            w -= y[n + bi]
+        k = kind[e]
+        m = modes[e] if frozen else natural_mode(k, p, off[e], u, w)
+        f = force(k, p, off[e], u, w, t, m)
+        if ai >= 0:
+            dy[n + ai] -= f
+        if bi >= 0:
+            dy[n + bi] += f
+    for i in range(n):
+        dy[n + i] *= minv[i]
+
+
+@njit(cache=True)
+def rk4_step(t, h, y, out, n, minv, kind, a, b, off, p, modes, frozen, k1, k2, k3, k4, tmp):
+    """One classical RK4 step of size h from (t, y) into ``out``; k1 holds f(t, y)."""
+    m = 2 * n
+    rhs(t, y, n, minv, kind, a, b, off, p, modes, frozen, k1)
+    hh = 0.5 * h
+    for i in range(m):
+        tmp[i] = y[i] + hh * k1[i]
+    rhs(t + hh, tmp, n, minv, kind, a, b, off, p, modes, frozen, k2)
+    for i in range(m):
+        tmp[i] = y[i] + hh * k2[i]
+    rhs(t + hh, tmp, n, minv, kind, a, b, off, p, modes, frozen, k3)
+    for i in range(m):
+        tmp[i] = y[i] + h * k3[i]
+    rhs(t + h, tmp, n, minv, kind, a, b, off, p, modes, frozen, k4)
+    h6 = h / 6.0
+    for i in range(m):
+        out[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
+
+
+@njit(cache=True)
+def _inside(kind, mode, k):
+    """Sign of switching function k on the inside of branch ``mode``."""
+    if kind == EQ8:
+        if k == 0:
+            return 1.0 if mode & 2 else -1.0
+        return 1.0 if mode & 1 else -1.0
+    if mode == FREE:
+        return -1.0 if k == 0 else 1.0
+    if mode == BUFF:
+        return 1.0
+    if mode == BUFF_CLIPPED:
+        return 1.0 if k == 0 else -1.0
+    if mode == DRAFT:
+        return -1.0
+    return -1.0 if k == 0 else 1.0  # DRAFT_CLIPPED
+
+
+@njit(cache=True)
+def _uw(y, n, ai, bi):
+    u = 0.0
+    w = 0.0
+    if ai >= 0:
+        u += y[ai]
+        w += y[n + ai]
+    if bi >= 0:
+        u -= y[bi]
+        w -= y[n + bi]
+    return u, w
+
+
+@njit(cache=True)
+def _hermite(j, th, h, y0, f0, y1, f1):
+    """Cubic Hermite interpolant of component j at fraction th of a step h."""
+    t2 = th * th
+    t3 = t2 * th
+    return ((2 * t3 - 3 * t2 + 1) * y0[j] + (t3 - 2 * t2 + th) * h * f0[j]
+            + (-2 * t3 + 3 * t2) * y1[j] + (t3 - t2) * h * f1[j])
+
+
+@njit(cache=True)
+def _uw_hermite(th, h, y0, f0, y1, f1, n, ai, bi):
+    u = 0.0
+    w = 0.0
+    if ai >= 0:
+        u += _hermite(ai, th, h, y0, f0, y1, f1)
+        w += _hermite(n + ai, th, h, y0, f0, y1, f1)
+    if bi >= 0:
+        u -= _hermite(bi, th, h, y0, f0, y1, f1)
+        w -= _hermite(n + bi, th, h, y0, f0, y1, f1)
+    return u, w
+
+
+@njit(cache=True)
+def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1, stat):
+    """One event-aware RK4 step of size h from (t, y), in place; updates ``modes``."""
+    m = 2 * n
+    tc = t
+    rem = h
+    for _ in range(MAX_EVENTS):
+        rk4_step(tc, rem, y, y1, n, minv, kind, a, b, off, p, modes, True, k1, k2, k3, k4, tmp)
+        first = 2.0
+        fe = -1
+        fk = 0
+        have_f1 = False
+        for e in range(kind.shape[0]):
+            ke = kind[e]
+            if ke != EQ8 and ke != CONTACT:
+                continue
+            ai = a[e]
+            bi = b[e]
+            u1, w1 = _uw(y1, n, ai, bi)
+            for k in range(2):
+                g1 = switching(ke, p, off[e], u1, w1, modes[e], k)
+                s_in = _inside(ke, modes[e], k)
+                if not (g1 * s_in < 0.0):  # still inside (or no such surface)
+                    continue
+                if not have_f1:
+                    rhs(tc + rem, y1, n, minv, kind, a, b, off, p, modes, True, f1)
+                    have_f1 = True
+                lo = 0.0
+                hi = 1.0
+                for _it in range(52):  # bisection: lo inside, hi outside
+                    mid = 0.5 * (lo + hi)
+                    um, wm = _uw_hermite(mid, rem, y, k1, y1, f1, n, ai, bi)
+                    if switching(ke, p, off[e], um, wm, modes[e], k) * s_in >= 0.0:
+                        lo = mid
+                    else:
+                        hi = mid
+                if hi < first:
+                    first = hi
+                    fe = e
+                    fk = k
+        if fe < 0:
+            for i in range(m):
+                y[i] = y1[i]
+            return
+        hc = first * rem
+        if first < 1.0:
+            rk4_step(tc, hc, y, y1, n, minv, kind, a, b, off, p, modes, True, k1, k2, k3, k4, tmp)
+        for i in range(m):
+            y[i] = y1[i]
+        modes[fe] = transition(kind[fe], modes[fe], fk)
+        stat[S_EVENTS] += 1
+        tc += hc
+        rem -= hc
+        if rem <= 1e-12 * h:
+            return
+    # Too many crossings in one step: finish with the plain method, resync branches.
+    stat[S_CHATTER] += 1
+    rk4_step(tc, rem, y, y1, n, minv, kind, a, b, off, p, modes, False, k1, k2, k3, k4, tmp)
+    for i in range(m):
+        y[i] = y1[i]
+    for e in range(kind.shape[0]):
+        u, w = _uw(y, n, a[e], b[e])
+        modes[e] = natural_mode(kind[e], p, off[e], u, w)
+
+
+@njit(cache=True)
+def _check(y, n, kind, a, b, u_bound):
+    for i in range(2 * n):
+        if not (y[i] - y[i] == 0.0):
+            return NONFINITE
+    for e in range(kind.shape[0]):
+        if kind[e] == HARMONIC:
+            continue
+        u, w = _uw(y, n, a[e], b[e])
+        if not (abs(u) <= u_bound):
+            return BOUND
+    return OK
+
+
+@njit(cache=True)
+def integrate(y0, t0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
+              minv, kind, a, b, off, p, out, ylast, stat):
+    """Integrate ``n_skip + (n_save-1)*save_every + n_tail`` steps of size h from (t0, y0).
+
+    Row ``j`` of ``out`` receives the state after ``n_skip + j*save_every``
+    steps; ``ylast`` the final state. On a fault, ``stat`` gives its status and
+    step, ``ylast`` the last state that passed the check, and the rows saved so
+    far stay valid.
+    """
+    n = minv.shape[0]
+    m = 2 * n
+    y = y0.copy()
+    k1 = np.empty(m)
+    k2 = np.empty(m)
+    k3 = np.empty(m)
+    k4 = np.empty(m)
+    tmp = np.empty(m)
+    y1 = np.empty(m)
+    f1 = np.empty(m)
+    modes = np.zeros(kind.shape[0], dtype=np.int64)
+    for e in range(kind.shape[0]):
+        u, w = _uw(y, n, a[e], b[e])
+        modes[e] = natural_mode(kind[e], p, off[e], u, w)
+    for i in range(m):
+        ylast[i] = y[i]
+    stat[:] = 0
+    step = 0
+    for j in range(n_save + 1):
+        if j == 0:
+            count = n_skip
+        elif j < n_save:
+            count = save_every
+        else:
+            count = n_tail
+        for _ in range(count):
+            t = t0 + step * h
+            if method == RK4:
+                rk4_step(t, h, y, y1, n, minv, kind, a, b, off, p, modes, False,
+                         k1, k2, k3, k4, tmp)
+                for i in range(m):
+                    y[i] = y1[i]
+            else:
+                event_step(t, h, y, n, minv, kind, a, b, off, p, modes,
+                           k1, k2, k3, k4, tmp, y1, f1, stat)
+            step += 1
+            s = _check(y, n, kind, a, b, u_bound)
+            if s != OK:
+                stat[S_STATUS] = s
+                stat[S_STEP] = step
+                return
+            for i in range(m):
+                ylast[i] = y[i]
+        if j < n_save:
+            for i in range(m):
+                out[j, i] = y[i]
+            stat[S_NSAVED] = j + 1
+    stat[S_STEP] = step
+
+
+@njit(cache=True)
+def element_outputs(ys, ts, minv, kind, a, b, off, p, U, W, F):
+    """Elongation, rate and force of every element at saved states (natural branches)."""
+    n = minv.shape[0]
+    for j in range(ys.shape[0]):
+        for e in range(kind.shape[0]):
+            u, w = _uw(ys[j], n, a[e], b[e])
+            mo = natural_mode(kind[e], p, off[e], u, w)
+            U[j, e] = u
+            W[j, e] = w
+            F[j, e] = force(kind[e], p, off[e], u, w, ts[j], mo)
+
+
+@njit(cache=True)
+def rhs_frozen(t, y, minv, kind, a, b, off, p, modes):
+    """f(t, y) with branches ``modes`` frozen (for the adaptive reference)."""
+    dy = np.empty_like(y)
+    rhs(t, y, minv.shape[0], minv, kind, a, b, off, p, modes, True, dy)
+    return dy
+
+
+@njit(cache=True)
+def modes_of(y, minv, kind, a, b, off, p):
+    """Natural branch of every element at state y."""
+    n = minv.shape[0]
+    modes = np.zeros(kind.shape[0], dtype=np.int64)
+    for e in range(kind.shape[0]):
+        u, w = _uw(y, n, a[e], b[e])
+        modes[e] = natural_mode(kind[e], p, off[e], u, w)
+    return modes
+
+
+@njit(cache=True)
+def switch_value(y, minv, kind, a, b, off, p, modes, e, k):
+    """Signed switching function k of element e: positive inside its branch."""
+    n = minv.shape[0]
+    u, w = _uw(y, n, a[e], b[e])
+    g = switching(kind[e], p, off[e], u, w, modes[e], k)
+    return g * _inside(kind[e], modes[e], k)
+
+
+@njit(cache=True)
+def next_mode(kind, mode, k):
+    return transition(kind, mode, k)

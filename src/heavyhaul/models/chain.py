@@ -1,0 +1,150 @@
+"""The longitudinal chain: masses on a line joined by force elements.
+
+A model is data. :class:`Chain` lists masses and elements; :meth:`Chain.pack`
+turns it into the flat run-time arrays the compiled kernels take, so changing
+a parameter never recompiles anything. The presets of
+:mod:`heavyhaul.params` are built here (model-spec.md sections 4 and 8).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import elements as el
+
+
+@dataclass(frozen=True)
+class Element:
+    """A force element between nodes ``a`` and ``b`` (-1 = ground).
+
+    ``F(u = x_a - x_b, w = v_a - v_b)`` acts as ``-F`` on ``a`` and ``+F`` on ``b``.
+    ``params`` is the packed block of :mod:`heavyhaul.models.elements`.
+    """
+
+    name: str
+    kind: int
+    a: int
+    b: int
+    params: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class Packed:
+    """Run-time arrays of a chain: inverse masses and element tables."""
+
+    minv: np.ndarray
+    kind: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    off: np.ndarray
+    p: np.ndarray
+
+    def args(self):
+        return self.minv, self.kind, self.a, self.b, self.off, self.p
+
+
+@dataclass(frozen=True)
+class Chain:
+    """Masses (kg) with names, and the elements that join them."""
+
+    masses: tuple[float, ...]
+    mass_names: tuple[str, ...]
+    elements: tuple[Element, ...]
+
+    @property
+    def n(self) -> int:
+        return len(self.masses)
+
+    def index(self, name: str) -> int:
+        """Position of element ``name`` in :attr:`elements`."""
+        for i, e in enumerate(self.elements):
+            if e.name == name:
+                return i
+        raise KeyError(name)
+
+    def pack(self) -> Packed:
+        offs, flat = [], []
+        for e in self.elements:
+            offs.append(len(flat))
+            flat.extend(e.params)
+        return Packed(
+            minv=1.0 / np.asarray(self.masses, dtype=np.float64),
+            kind=np.array([e.kind for e in self.elements], dtype=np.int64),
+            a=np.array([e.a for e in self.elements], dtype=np.int64),
+            b=np.array([e.b for e in self.elements], dtype=np.int64),
+            off=np.array(offs, dtype=np.int64),
+            p=np.array(flat, dtype=np.float64),
+        )
+
+
+def contact_block(P) -> tuple[float, ...]:
+    """Packed parameters of the coupler contact (Eqs. 4-7) from parameters ``P``."""
+    cospsi = P["cospsi"]
+    sinpsi = math.sqrt(max(0.0, 1.0 - cospsi * cospsi))
+    return (
+        P["Kc"] / cospsi,
+        P["Cc"],
+        P["d"],
+        cospsi,
+        P["mu"] * sinpsi,
+        1.0 if P["no_adhesion"] else 0.0,
+        0.0 if P["friction"] == "printed" else 1.0,
+        P["friction_eps"],
+    )
+
+
+def eq8_block(P) -> tuple[float, ...]:
+    """Packed parameters of the Eq. 8 draft gear from parameters ``P``."""
+    out = []
+    for branch in ("loading", "unloading"):
+        for key in ("F0", "F1", "F2", "F3", "F4", "g1", "g2", "xmax", "p"):
+            out.append(float(P[f"buffer.{branch}.{key}"]))
+    out += [P["g3"], P["vmax"], P["r"],
+            float(el.SWITCH_SHARP if P["branch_switch"] == "sharp" else el.SWITCH_SMOOTH),
+            P["v_eps"]]
+    assert len(out) == el.EQ8_SIZE
+    return tuple(out)
+
+
+def harmonic_block(P) -> tuple[float, ...]:
+    return (P["Ft"], P["omega"], P["phi"])
+
+
+def build_chain(P) -> Chain:
+    """The chain of preset ``P.preset`` with the values of ``P``.
+
+    ``paper``: [ground]-buffer_L-M_L-contact-M_R-buffer_R-[ground], F_p on M_R
+    (and on M_L with ``drive = "both"``), model-spec.md section 4.
+    ``twocar``: [ground]-train-body_L-buffer_L-M_L-contact-M_R-buffer_R-body_R,
+    F_p on body_R (and body_L with ``drive = "both"``), section 8.
+    """
+    gear, contact, drive = eq8_block(P), contact_block(P), harmonic_block(P)
+    name = P.preset.name
+    if name == "paper":
+        elements = [
+            Element("buffer_L", el.EQ8, 0, -1, gear),
+            Element("contact", el.CONTACT, 0, 1, contact),
+            Element("buffer_R", el.EQ8, 1, -1, gear),
+            Element("drive", el.HARMONIC, -1, 1, drive),
+        ]
+        if P["drive"] == "both":
+            elements.append(Element("drive_L", el.HARMONIC, -1, 0, drive))
+        return Chain((P["M_L"], P["M_R"]), ("coupler_L", "coupler_R"), tuple(elements))
+    if name == "twocar":
+        elements = []
+        if P["K_train"] > 0 or P["C_train"] > 0:
+            elements.append(Element("train", el.SPRING, 0, -1, (P["K_train"], P["C_train"])))
+        elements += [
+            Element("buffer_L", el.EQ8, 1, 0, gear),
+            Element("contact", el.CONTACT, 1, 2, contact),
+            Element("buffer_R", el.EQ8, 2, 3, gear),
+            Element("drive", el.HARMONIC, -1, 3, drive),
+        ]
+        if P["drive"] == "both":
+            elements.append(Element("drive_L", el.HARMONIC, -1, 0, drive))
+        return Chain((P["Mv"], P["M_L"], P["M_R"], P["Mv"]),
+                     ("body_L", "coupler_L", "coupler_R", "body_R"), tuple(elements))
+    raise KeyError(name)

@@ -1,0 +1,297 @@
+"""Parameters: names, units, defaults, sources and rules, and the presets.
+
+Every number the model uses is a named parameter here; nothing is a hidden
+constant. Names follow the symbols of model-spec.md (``M_L``, ``Kc``, ``omega``,
+``buffer.loading.F0`` ...). Each parameter records where its default comes from:
+a table or section of the paper, or "assumption" where the paper gives none
+(model-spec.md says which).
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any, Mapping
+
+from .errors import ParameterError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One model parameter.
+
+    ``rule`` is one of ``positive``, ``nonnegative``, ``finite``, ``unit_interval``
+    (0 < value <= 1), ``bool`` or ``choice`` (one of ``choices``).
+    """
+
+    name: str
+    default: float | str | bool
+    unit: str
+    source: str
+    doc: str
+    rule: str = "finite"
+    choices: tuple[str, ...] = ()
+
+    def check(self, value: Any) -> float | str | bool:
+        """Return ``value`` converted to this parameter's type, or raise ParameterError."""
+        if self.rule == "choice":
+            if not isinstance(value, str) or value not in self.choices:
+                raise ParameterError(
+                    self.name, f"must be one of {', '.join(self.choices)}", value,
+                    f"use e.g. --set {self.name}={self.choices[0]}")
+            return value
+        if self.rule == "bool":
+            if isinstance(value, bool):
+                return value
+            if isinstance(value, str) and value.lower() in ("true", "false", "1", "0", "yes", "no"):
+                return value.lower() in ("true", "1", "yes")
+            if isinstance(value, (int, float)) and value in (0, 1):
+                return bool(value)
+            raise ParameterError(self.name, "must be true or false", value,
+                                 f"use --set {self.name}=true or false")
+        try:
+            if isinstance(value, bool):
+                raise TypeError
+            x = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(self.name, f"must be a number in {self.unit or '1'}", value,
+                                 f"give a number, e.g. --set {self.name}={self.default}") from None
+        if not math.isfinite(x):
+            raise ParameterError(self.name, "must be finite", value,
+                                 f"give a finite number, e.g. {self.default}")
+        bad = {
+            "positive": x <= 0,
+            "nonnegative": x < 0,
+            "unit_interval": not (0 < x <= 1),
+            "finite": False,
+        }[self.rule]
+        if bad:
+            cond = {"positive": "> 0", "nonnegative": ">= 0", "unit_interval": "in (0, 1]"}[self.rule]
+            raise ParameterError(self.name, f"must be {cond}", value,
+                                 f"choose a value {cond} (default {self.default} {self.unit})")
+        return x
+
+
+def _p(name, default, unit, source, doc, rule="finite", choices=()):
+    return Param(name, default, unit, source, doc, rule, tuple(choices))
+
+
+_A = "assumption (model-spec.md)"
+
+_BUFFER_TABLE = {  # paper Table 1, 7 km/h fit: (loading, unloading)
+    "F0": ((-3.6e4, -2.699e4), "N", "static term"),
+    "F1": ((3.6e4, 2.699e4), "N", "exponential stiffening amplitude"),
+    "F2": ((0.0103, -0.2033), "N", "second exponential amplitude"),
+    "F4": ((1.5e4, 1.2e4), "N", "dynamic (rate-dependent) amplitude"),
+    "g1": ((16.00, 0.03279), "1/m", "exponential rate gamma_1"),
+    "xmax": ((0.20, 0.20), "m", "reference stroke x_max"),
+    "p": ((1.12, 1.45), "1", "stroke exponent"),
+}
+
+
+def _buffer_params() -> list[Param]:
+    out = []
+    for i, branch in enumerate(("loading", "unloading")):
+        for key, (vals, unit, doc) in _BUFFER_TABLE.items():
+            rule = "positive" if key in ("xmax", "p") else "finite"
+            out.append(_p(f"buffer.{branch}.{key}", vals[i], unit, "paper Table 1",
+                          f"Eq. 8 {doc}, {branch} branch", rule))
+        out.append(_p(f"buffer.{branch}.g2", 0.0, "1/m", _A,
+                      f"Eq. 8 exponential rate gamma_2, {branch} branch"))
+        out.append(_p(f"buffer.{branch}.F3", 0.0, "N", _A, f"Eq. 8 constant F3, {branch} branch"))
+    return out
+
+
+COMMON: tuple[Param, ...] = (
+    _p("M_L", 415.0, "kg", "paper Table 2", "left coupler (equivalent) mass", "positive"),
+    _p("M_R", 415.0, "kg", "paper Table 2", "right coupler (equivalent) mass", "positive"),
+    _p("Mv", 1.0e5, "kg", "paper Section 3.3 (P = 1)",
+       "wagon total mass (tare + load); Eq. 9 car acceleration, car bodies of 'twocar'",
+       "positive"),
+    _p("M0", 2.0e4, "kg", "paper Table 2",
+       "wagon tare mass; informational, the equations use Mv", "positive"),
+    _p("cospsi", 0.9775, "1", "paper Table 2", "cosine of the coupler contact angle psi",
+       "unit_interval"),
+    _p("d", 0.010, "m", "paper Table 2", "coupler slack half-width (coupling clearance)",
+       "nonnegative"),
+    _p("mu", 0.2, "1", "paper Section 3.1", "friction coefficient at the coupler contact",
+       "nonnegative"),
+    _p("Kc", 1.0e8, "N/m", _A, "coupler contact stiffness", "positive"),
+    _p("Cc", 2.0e4, "N s/m", _A, "coupler contact damping (about 5 % of critical)",
+       "nonnegative"),
+    _p("no_adhesion", False, "", _A + "; off = as printed",
+       "clip the contact normal force so that it never pulls", "bool"),
+    _p("friction", "printed", "", _A + "; 'printed' = paper Eq. 6",
+       "friction law: 'printed' (mu sin(psi) N) or 'coulomb' (opposes sliding)",
+       "choice", ("printed", "coulomb")),
+    _p("friction_eps", 1.0e-3, "m/s", _A, "velocity scale of the smooth Coulomb sign",
+       "positive"),
+    _p("Ft", 5.0e5, "N", "paper Section 3.1", "excitation amplitude (Eq. 3)"),
+    _p("omega", 5.654, "rad/s", "paper Section 3.1 / Fig. 7(a)", "excitation frequency",
+       "positive"),
+    _p("phi", 0.0, "rad", _A, "excitation phase"),
+    _p("drive", "right", "", "model-spec.md section 4",
+       "where F_p acts: 'right' coupler, or 'both' as printed Eq. 1",
+       "choice", ("right", "both")),
+    *_buffer_params(),
+    _p("g3", 1.0, "1", _A, "Eq. 8 velocity decay gamma_3 (both branches)", "nonnegative"),
+    _p("vmax", 7 / 3.6, "m/s", _A + " (7 km/h impact speed of the fit)",
+       "Eq. 8 reference velocity (both branches)", "positive"),
+    _p("r", 1.0, "1", _A, "Eq. 8 velocity exponent (both branches)", "positive"),
+    _p("branch_switch", "smooth", "", "model-spec.md section 3",
+       "loading/unloading switch: 'sharp' (as printed; a Filippov system that RK4 "
+       "chatters on) or 'smooth' (tanh blend)", "choice", ("smooth", "sharp")),
+    _p("v_eps", 0.01, "m/s", _A, "velocity scale of the smooth branch blend", "positive"),
+)
+
+TWOCAR: tuple[Param, ...] = (
+    _p("K_train", 5.0e6, "N/m", "assumption",
+       "stiffness holding the left car body (the rest of the train); 0 = free body",
+       "nonnegative"),
+    _p("C_train", 1.4e5, "N s/m", "assumption",
+       "damping holding the left car body (about 10 % of critical with Mv)", "nonnegative"),
+)
+
+
+@dataclass(frozen=True)
+class Preset:
+    """A named model: its parameters, the chain it builds and its initial state."""
+
+    name: str
+    description: str
+    params: tuple[Param, ...]
+    x0: tuple[float, ...]
+    x0_doc: str
+    overrides: Mapping[str, Any] = field(default_factory=dict)
+
+
+PRESETS: dict[str, Preset] = {
+    "paper": Preset(
+        "paper",
+        "The paper's 2-DOF model: ground-buffer-M_L-contact-M_R-buffer-ground, F_p on M_R.",
+        COMMON,
+        (0.05, -0.05, 0.01, 0.05),
+        "[X1, X2, V1, V2] (m, m, m/s, m/s), paper Section 3.1",
+    ),
+    "twocar": Preset(
+        "twocar",
+        "Car bodies as masses: ground-(K_train,C_train)-Mv-buffer-M_L-contact-M_R-buffer-Mv, "
+        "F_p on the right car body.",
+        COMMON + TWOCAR,
+        (0.0, 0.05, -0.05, 0.0, 0.0, 0.01, 0.05, 0.0),
+        "[x_body_L, x_L, x_R, x_body_R, then their velocities] (absolute, m and m/s); "
+        "couplers as in the paper, bodies at rest",
+    ),
+}
+
+
+class Params(Mapping[str, Any]):
+    """An immutable, validated set of parameter values of one preset."""
+
+    def __init__(self, preset: str = "paper", values: Mapping[str, Any] | None = None):
+        if preset not in PRESETS:
+            raise ParameterError("preset", f"must be one of {', '.join(PRESETS)}", preset,
+                                 "use --preset paper")
+        self.preset = PRESETS[preset]
+        specs = {p.name: p for p in self.preset.params}
+        vals = {name: p.default for name, p in specs.items()}
+        vals.update(self.preset.overrides)
+        for key, value in (values or {}).items():
+            if key not in specs:
+                raise ParameterError(key, f"is not a parameter of preset '{preset}'", value,
+                                     f"see `heavyhaul params --preset {preset}`"
+                                     + _did_you_mean(key, specs))
+            vals[key] = specs[key].check(value)
+        self._values = MappingProxyType(vals)
+        self._specs = specs
+
+    def __getitem__(self, key):
+        return self._values[key]
+
+    def __iter__(self):
+        return iter(self._values)
+
+    def __len__(self):
+        return len(self._values)
+
+    def spec(self, key: str) -> Param:
+        return self._specs[key]
+
+    def replace(self, **values) -> "Params":
+        """A copy with some values changed (keys with dots go through ``**{...}``)."""
+        merged = dict(self._values)
+        merged.update(values)
+        return Params(self.preset.name, merged)
+
+    def as_attrs(self) -> dict[str, float | str | int]:
+        """Values as NetCDF-safe attributes (bools as 0/1)."""
+        return {k: int(v) if isinstance(v, bool) else v for k, v in self._values.items()}
+
+    def __repr__(self):
+        changed = {k: v for k, v in self._values.items() if v != self._specs[k].default}
+        return f"Params({self.preset.name!r}, {changed!r})"
+
+
+def _did_you_mean(key: str, names) -> str:
+    import difflib
+
+    close = difflib.get_close_matches(key, list(names), n=1)
+    return f" (did you mean '{close[0]}'?)" if close else ""
+
+
+def parse_assignments(items: list[str]) -> dict[str, str]:
+    """Parse ``KEY=VALUE`` strings of the command line's ``--set``."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError("--set", "takes KEY=VALUE", item, "e.g. --set omega=5.2")
+        key, value = item.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
+def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    out = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, Mapping):
+            out.update(_flatten(value, name + "."))
+        else:
+            out[name] = value
+    return out
+
+
+def load_config(path: str | Path) -> dict[str, Any]:
+    """Read a TOML run file: ``preset``, a ``[params]`` table and a ``[run]`` table.
+
+    Nested tables flatten with dots, so ``[params.buffer.loading] F0 = -3.6e4``
+    sets ``buffer.loading.F0``.
+    """
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text())
+    except FileNotFoundError:
+        raise ParameterError("--config", "must name an existing file", str(path),
+                             "check the path") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError("--config", "must be valid TOML", str(path), str(exc)) from None
+    unknown = set(data) - {"preset", "params", "run"}
+    if unknown:
+        raise ParameterError("--config", "has only the keys preset, [params], [run]",
+                             ", ".join(sorted(unknown)), "move parameters under [params]")
+    return {
+        "preset": data.get("preset"),
+        "params": _flatten(data.get("params", {})),
+        "run": dict(data.get("run", {})),
+    }
+
+
+def preset(name: str = "paper", **values) -> Params:
+    """The parameters of preset ``name`` with some values changed.
+
+    Dotted names go through a dict: ``preset("paper", **{"buffer.loading.xmax": 0.3})``.
+    """
+    return Params(name, values)

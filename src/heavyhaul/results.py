@@ -1,0 +1,77 @@
+"""Writing and reading results: NetCDF for any result, CSV for a single run.
+
+Files are written atomically: into a temporary file beside the target, then
+renamed, so a crash never leaves a half-written result under the real name.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .errors import ParameterError
+
+FORMATS = (".nc", ".csv")
+
+
+def _atomic(path: Path, write) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _netcdf_attrs(ds: xr.Dataset) -> xr.Dataset:
+    ds = ds.copy()
+    for k, v in list(ds.attrs.items()):
+        if isinstance(v, bool):
+            ds.attrs[k] = int(v)
+        elif isinstance(v, np.ndarray):
+            ds.attrs[k] = v.astype(np.float64)
+    return ds
+
+
+def save(ds: xr.Dataset, path: str | Path) -> Path:
+    """Write ``ds`` to ``path`` (``.nc`` NetCDF-4, or ``.csv`` for a time history)."""
+    path = Path(path)
+    if path.suffix not in FORMATS:
+        raise ParameterError("--out", f"must end in {' or '.join(FORMATS)}", str(path),
+                             "e.g. --out run.nc")
+    if path.suffix == ".nc":
+        return _atomic(path, lambda tmp: _netcdf_attrs(ds).to_netcdf(tmp, engine="netcdf4"))
+
+    def write_csv(tmp):
+        names = [k for k, v in ds.data_vars.items() if v.dims == ("t",)]
+        cols = [ds["t"].values] + [ds[k].values for k in names]
+        head = [f"# {k} = {v}" for k, v in ds.attrs.items() if not isinstance(v, np.ndarray)]
+        head += [f"# {k} = {list(np.asarray(v))}" for k, v in ds.attrs.items()
+                 if isinstance(v, np.ndarray)]
+        units = ["t [s]"] + [f"{k} [{ds[k].attrs.get('units', '')}]" for k in names]
+        with open(tmp, "w") as f:
+            f.write("\n".join(h.replace("\n", " | ") for h in head) + "\n")
+            f.write(",".join(units) + "\n")
+            np.savetxt(f, np.column_stack(cols), delimiter=",", fmt="%.10g")
+
+    return _atomic(path, write_csv)
+
+
+def load(path: str | Path) -> xr.Dataset:
+    """Read a NetCDF result fully into memory."""
+    path = Path(path)
+    if not path.exists():
+        raise ParameterError("file", "must exist", str(path), "check the path")
+    if path.suffix != ".nc":
+        raise ParameterError("file", "must be a NetCDF result (.nc)", str(path),
+                             "write the run with --out run.nc")
+    with xr.open_dataset(path) as ds:
+        return ds.load()

@@ -1,0 +1,240 @@
+"""One simulation of a preset: validate, integrate, and label the result."""
+
+from __future__ import annotations
+
+import math
+import warnings
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .errors import DivergenceError, ModelWarning, ParameterError
+from .integrate import kernels as K
+from .integrate.step import check_step, default_step
+from .models.chain import build_chain
+from .params import Params
+
+DEFAULT_PERIODS = 50  # default t_end, in forcing periods
+POINTS_PER_PERIOD = 2500  # default output density, per forcing period
+U_BOUND = 1.0  # m: an element elongation beyond this is a divergence
+
+VARIABLES = {  # name: (long name, unit)
+    "X1": ("left coupler displacement (gear stroke)", "m"),
+    "X2": ("right coupler displacement (gear stroke)", "m"),
+    "V1": ("left coupler velocity", "m/s"),
+    "V2": ("right coupler velocity", "m/s"),
+    "Y": ("relative displacement X1 - X2", "m"),
+    "Ydot": ("relative velocity V1 - V2", "m/s"),
+    "F_eq": ("coupler contact force (Eq. 4)", "N"),
+    "F_DGL": ("left draft-gear force (Eq. 8)", "N"),
+    "F_DGR": ("right draft-gear force (Eq. 8)", "N"),
+    "F_p": ("excitation force (Eq. 3)", "N"),
+    "a_car": ("car-body acceleration F_DGL/(2 Mv) (Eq. 9)", "m/s2"),
+}
+
+STATUS_TEXT = {K.NONFINITE: "the state became non-finite",
+               K.BOUND: "an element's elongation exceeded u_bound"}
+
+
+def as_params(params: Params | str | Mapping[str, Any] | None) -> Params:
+    """Accept a Params, a preset name, or a mapping with an optional 'preset' key."""
+    if isinstance(params, Params):
+        return params
+    if params is None:
+        return Params("paper")
+    if isinstance(params, str):
+        return Params(params)
+    values = dict(params)
+    return Params(values.pop("preset", "paper"), values)
+
+
+def _x0(P: Params, chain, x0) -> np.ndarray:
+    if x0 is None:
+        x0 = P.preset.x0
+    y = np.asarray(x0, dtype=np.float64).ravel()
+    if y.shape != (2 * chain.n,):
+        raise ParameterError("x0", f"must have {2 * chain.n} numbers {P.preset.x0_doc}",
+                             list(np.atleast_1d(x0)), f"e.g. --x0 {','.join(map(str, P.preset.x0))}")
+    if not np.all(np.isfinite(y)):
+        raise ParameterError("x0", "must be finite", list(y), "give finite numbers")
+    return y
+
+
+def _positive(name, value, fix):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ParameterError(name, "must be a finite number > 0", value, fix)
+
+
+def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
+             t_end: float | None = None, dt: float | None = None,
+             x0: Sequence[float] | None = None, *, integrator: str = "rk4_event",
+             save_every: int | None = None, t_save_from: float = 0.0,
+             u_bound: float = U_BOUND, throw: bool = True,
+             progress: Callable[[float], None] | None = None) -> xr.Dataset:
+    """Integrate a preset with fixed-step RK4 and return its time history.
+
+    Parameters
+    ----------
+    params : Params, preset name, or mapping (``{"preset": "paper", "omega": 5.2}``).
+    t_end : end time (s); default ``DEFAULT_PERIODS`` forcing periods.
+    dt : step (s); default from the stiffest scale with an integer number of steps
+        per forcing period (:func:`heavyhaul.integrate.step.default_step`). A coarse
+        step warns (:class:`CoarseStepWarning`).
+    x0 : initial state, the preset's order (``[X1, X2, V1, V2]`` for ``paper``).
+    integrator : ``"rk4"`` (the paper's plain RK4) or ``"rk4_event"`` (split at
+        switching surfaces, fourth order).
+    save_every : keep every n-th step; default about ``POINTS_PER_PERIOD`` per period.
+    t_save_from : drop output before this time (s), e.g. a transient.
+    u_bound : an element elongation (m) beyond which the run counts as diverged.
+    throw : raise :class:`DivergenceError` on divergence; if False return the rows
+        computed before it with ``attrs["status"] = "diverged"``.
+    progress : called with the fraction done, between chunks of a long run.
+
+    Returns
+    -------
+    xarray.Dataset over ``t`` (s) with ``X1 X2 V1 V2 Y Ydot F_eq F_DGL F_DGR F_p a_car``,
+    the chain state ``q``, ``qdot`` per mass, and the parameters (``param_*``), step,
+    integrator, event counts and software version in ``attrs``.
+    """
+    P = as_params(params)
+    if integrator not in K.METHODS:
+        raise ParameterError("integrator", f"must be one of {', '.join(K.METHODS)}", integrator,
+                             "use --integrator rk4_event (or rk4 for the paper's plain RK4)")
+    chain = build_chain(P)
+    y0 = _x0(P, chain, x0)
+    period = 2 * math.pi / P["omega"]
+    notes = []
+    if dt is None:
+        dt = default_step(chain, P)
+    else:
+        notes += check_step(dt, chain, P)
+    if t_end is None:
+        t_end = DEFAULT_PERIODS * period
+    _positive("t_end", t_end, "give the end time in s, e.g. --t-end 20")
+    _positive("u_bound", u_bound, f"the default is {U_BOUND} m")
+    if not (math.isfinite(t_save_from) and 0 <= t_save_from <= t_end):
+        raise ParameterError("t_save_from", "must lie in [0, t_end]", t_save_from,
+                             f"give a time between 0 and {t_end}")
+    if save_every is None:
+        save_every = max(1, round(period / POINTS_PER_PERIOD / dt))
+    if not (isinstance(save_every, (int, np.integer)) and save_every >= 1):
+        raise ParameterError("save_every", "must be an integer >= 1", save_every,
+                             "e.g. --save-every 10")
+    if P["branch_switch"] == "sharp":
+        msg = ("branch_switch = 'sharp' is a Filippov system: where the gear should stick, "
+               "fixed-step RK4 chatters across V = 0 and the result depends on the step "
+               "(model-spec.md section 3); use branch_switch = 'smooth' for converged results")
+        warnings.warn(msg, ModelWarning, stacklevel=2)
+        notes.append(msg)
+
+    n_steps = int(round(t_end / dt))
+    n_skip = int(math.ceil(t_save_from / dt - 1e-9))
+    n_save = (n_steps - n_skip) // save_every + 1
+    pk = chain.pack()
+    out = np.empty((n_save, 2 * chain.n))
+    ylast = np.empty(2 * chain.n)
+    stat = np.zeros(5, dtype=np.int64)
+    n_tail = n_steps - n_skip - (n_save - 1) * save_every
+    n_ok = _run_chunks(y0, float(dt), n_skip, n_save, int(save_every), n_tail,
+                       K.METHODS[integrator], float(u_bound), pk, out, ylast, stat, progress)
+    status = "ok"
+    if stat[K.S_STATUS] != K.OK:
+        t_fail = stat[K.S_STEP] * dt
+        msg = (f"integration diverged at t = {t_fail:.6g} s (step {stat[K.S_STEP]} of "
+               f"{n_steps}, dt = {dt:.3g} s): {STATUS_TEXT[int(stat[K.S_STATUS])]} "
+               f"(u_bound = {u_bound} m); last good state {np.array2string(ylast, precision=4)}. "
+               f"Try a smaller dt or check the parameters.")
+        if throw:
+            raise DivergenceError(msg, t_fail - dt, ylast.copy())
+        status = "diverged"
+        notes.append(msg)
+    t = (n_skip + np.arange(n_ok) * save_every) * dt
+    ds = to_dataset(chain, P, t, out[:n_ok])
+    ds.attrs.update(
+        preset=P.preset.name, integrator=integrator, dt=float(dt), t_end=float(t_end),
+        save_every=int(save_every), t_save_from=float(t_save_from), u_bound=float(u_bound),
+        x0=y0, x_end=ylast.copy(), t_last=float(stat[K.S_STEP] * dt), status=status, n_events=int(stat[K.S_EVENTS]),
+        n_chatter_steps=int(stat[K.S_CHATTER]), notes="\n".join(notes),
+        heavyhaul_version=__version__,
+        **{f"param_{k}": v for k, v in P.as_attrs().items()},
+    )
+    return ds
+
+
+CHUNK_STEPS = 2_000_000  # a long run is cut into kernel calls of about this many steps
+
+
+def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk, out, ylast,
+                stat, progress):
+    """Run the kernel in chunks (for progress); return the number of rows saved.
+
+    A chunk boundary lies on a saved row; the next chunk re-reads the branches
+    from the state, which is what the event method holds there anyway.
+    """
+    total = n_skip + (n_save - 1) * save_every + n_tail
+    rows_per_chunk = max(1, CHUNK_STEPS // save_every)
+    y = y0.copy()
+    step = 0
+    row = 0
+    events = chatter = 0
+    while True:
+        first = row == 0
+        rows = min(rows_per_chunk, n_save - row)
+        skip = n_skip if first else save_every
+        tail = n_tail if row + rows == n_save else 0
+        K.integrate(y, step * dt, dt, skip, rows, save_every, tail, method, u_bound,
+                    *pk.args(), out[row:row + rows], ylast, stat)
+        events += stat[K.S_EVENTS]
+        chatter += stat[K.S_CHATTER]
+        done = int(stat[K.S_NSAVED])
+        if stat[K.S_STATUS] != K.OK:
+            stat[K.S_STEP] += step
+            break
+        step += stat[K.S_STEP]
+        row += done
+        y = ylast.copy()
+        if progress is not None:
+            progress(step / max(total, 1))
+        if row >= n_save:
+            stat[K.S_STEP] = step
+            break
+    stat[K.S_EVENTS] = events
+    stat[K.S_CHATTER] = chatter
+    return row + (done if stat[K.S_STATUS] != K.OK else 0)
+
+
+def to_dataset(chain, P: Params, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
+    """Named outputs of the chain at times ``t`` and states ``ys``."""
+    pk = chain.pack()
+    ne = len(chain.elements)
+    U, W, F = (np.empty((len(t), ne)) for _ in range(3))
+    K.element_outputs(ys, t.astype(np.float64), *pk.args(), U, W, F)
+    col = chain.index
+    bl, c, br, dr = col("buffer_L"), col("contact"), col("buffer_R"), col("drive")
+    data = {
+        "X1": U[:, bl], "X2": U[:, br], "V1": W[:, bl], "V2": W[:, br],
+        "Y": U[:, c], "Ydot": W[:, c], "F_eq": F[:, c],
+        "F_DGL": F[:, bl], "F_DGR": F[:, br], "F_p": F[:, dr],
+        "a_car": F[:, bl] / (2 * P["Mv"]),
+    }
+    n = chain.n
+    ds = xr.Dataset(
+        {k: ("t", v, {"long_name": VARIABLES[k][0], "units": VARIABLES[k][1]})
+         for k, v in data.items()},
+        coords={"t": ("t", t, {"long_name": "time", "units": "s"}),
+                "mass": ("mass", list(chain.mass_names))},
+    )
+    ds["q"] = (("t", "mass"), ys[:, :n], {"long_name": "chain displacement", "units": "m"})
+    ds["qdot"] = (("t", "mass"), ys[:, n:], {"long_name": "chain velocity", "units": "m/s"})
+    return ds
+
+
+def params_of(ds: xr.Dataset) -> Params:
+    """The Params a result was computed with (from its ``param_*`` attributes)."""
+    vals = {k[6:]: v for k, v in ds.attrs.items() if k.startswith("param_")}
+    for k, v in vals.items():
+        if isinstance(v, np.generic):
+            vals[k] = v.item()
+    return Params(ds.attrs.get("preset", "paper"), vals)
