@@ -16,4 +16,4 @@ from .errors import (CoarseStepWarning as CoarseStepWarning, DivergenceError as 
                      HeavyhaulError as HeavyhaulError, ModelWarning as ModelWarning,
                      ParameterError as ParameterError)
 from .params import PRESETS as PRESETS, Params as Params, preset as preset
-from .simulate import simulate as simulate
+from .simulation import simulate as simulate

@@ -11,7 +11,7 @@ from rich.progress import Progress
 from .. import plot as P
 from ..errors import ParameterError
 from ..results import save
-from ..simulate import simulate
+from ..simulation import simulate
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 

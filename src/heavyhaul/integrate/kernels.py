@@ -321,3 +321,9 @@ def switch_value(y, minv, kind, a, b, off, p, modes, e, k):
 @njit(cache=True)
 def next_mode(kind, mode, k):
     return transition(kind, mode, k)
+
+
+@njit(cache=True)
+def element_force(kind, p, u, w, t):
+    """Force of one element (parameter block ``p``) on its natural branch."""
+    return force(kind, p, 0, u, w, t, natural_mode(kind, p, 0, u, w))

@@ -1,0 +1,98 @@
+"""Force laws against values worked out by hand from paper Table 1 and Eqs. 4-8."""
+
+import math
+
+import numpy as np
+import pytest
+
+import heavyhaul as hh
+from heavyhaul.integrate.kernels import element_force
+from heavyhaul.models import elements as el
+from heavyhaul.models.chain import contact_block, eq8_block
+
+VMAX = 7 / 3.6
+
+
+def bracket_load(s, v):
+    # Table 1 loading column, g2 = F3 = 0, g3 = r = 1, vmax = 7 km/h.
+    return -3.6e4 + 3.6e4 * math.exp(16.0 * s) + 0.0103 + 1.5e4 * (s / 0.2) ** 1.12 * math.exp(-abs(v) / VMAX)
+
+
+def bracket_unload(s, v):
+    return -2.699e4 + 2.699e4 * math.exp(0.03279 * s) - 0.2033 + 1.2e4 * (s / 0.2) ** 1.45 * math.exp(-abs(v) / VMAX)
+
+
+def gear(switch="sharp", **kw):
+    return np.array(eq8_block(hh.preset("paper", branch_switch=switch, **kw)))
+
+
+@pytest.mark.parametrize("X,V,expected", [
+    (0.05, 0.5, bracket_load(0.05, 0.5)),      # buff, compressing: loading
+    (-0.05, -0.5, -bracket_load(0.05, 0.5)),   # draft, extending: loading, odd in X
+    (0.05, -0.5, bracket_unload(0.05, 0.5)),   # buff, releasing: unloading
+    (-0.05, 0.5, -bracket_unload(0.05, 0.5)),  # draft, releasing: unloading
+    (0.12, 0.0, bracket_load(0.12, 0.0)),      # X*V = 0 counts as loading
+])
+def test_eq8_sharp_table1(X, V, expected):
+    assert element_force(el.EQ8, gear(), X, V, 0.0) == pytest.approx(expected, rel=1e-12)
+
+
+def test_eq8_values_by_hand():
+    # s = 0.05, V = 0.5, by hand: e^0.8 = 2.225541, 0.25^1.12 = 0.211684, e^(-0.5/1.9444) = 0.773278:
+    # -36000 + 80119.47 + 0.0103 + 15000 * 0.211684 * 0.773278 = 46574.8
+    assert bracket_load(0.05, 0.5) == pytest.approx(46574.8, abs=0.1)
+    # 26990 * (e^0.0016395 - 1) = 44.286, 0.25^1.45 = 0.133975: 44.286 - 0.2033 + 1243.20 = 1287.3
+    assert bracket_unload(0.05, 0.5) == pytest.approx(1287.3, abs=0.1)
+
+
+def test_eq8_smooth_blend_is_the_spec_formula():
+    p = gear("smooth", v_eps=0.02)
+    for X, V in [(0.05, 0.01), (0.05, -0.003), (-0.08, 0.004), (-0.08, -0.05)]:
+        s, sx = abs(X), math.copysign(1, X)
+        w = (1 + math.tanh(sx * V / 0.02)) / 2
+        bl, bu = bracket_load(s, V), bracket_unload(s, V)
+        assert element_force(el.EQ8, p, X, V, 0.0) == pytest.approx(sx * (bu + (bl - bu) * w), rel=1e-12)
+
+
+def contact(**kw):
+    return np.array(contact_block(hh.preset("paper", **kw)))
+
+
+COS = 0.9775
+SIN = math.sqrt(1 - COS**2)
+
+
+@pytest.mark.parametrize("Y,Yd,N", [
+    (0.005, 0.3, 0.0),                               # free slack
+    (-0.0099, -2.0, 0.0),
+    (0.015, 0.2, 1e8 * 0.005 / COS + 2e4 * 0.2),     # buff contact
+    (-0.015, -0.2, 1e8 * -0.005 / COS - 2e4 * 0.2),  # draft contact
+])
+def test_contact_three_zones(Y, Yd, N):
+    assert element_force(el.CONTACT, contact(), Y, Yd, 0.0) == pytest.approx(
+        COS * N + 0.2 * SIN * N, rel=1e-12, abs=1e-9)
+
+
+def test_contact_no_adhesion_clips_pull():
+    sticky = element_force(el.CONTACT, contact(), 0.011, -10.0, 0.0)
+    assert sticky < 0  # printed law pulls at separation
+    assert element_force(el.CONTACT, contact(no_adhesion=True), 0.011, -10.0, 0.0) == 0.0
+    assert element_force(el.CONTACT, contact(no_adhesion=True), -0.011, 10.0, 0.0) == 0.0
+    push = element_force(el.CONTACT, contact(no_adhesion=True), 0.011, -1.0, 0.0)
+    assert push == pytest.approx(element_force(el.CONTACT, contact(), 0.011, -1.0, 0.0))
+
+
+def test_contact_coulomb_opposes_sliding():
+    p = contact(friction="coulomb", friction_eps=1e-3)
+    N = 1e8 * 0.005 / COS + 2e4 * 0.5
+    F = element_force(el.CONTACT, p, 0.015, 0.5, 0.0)
+    assert F == pytest.approx(COS * N + 0.2 * SIN * abs(N) * math.tanh(0.5 / 1e-3), rel=1e-12)
+    N2 = 1e8 * 0.005 / COS - 2e4 * 0.5
+    F2 = element_force(el.CONTACT, p, 0.015, -0.5, 0.0)
+    assert F2 == pytest.approx(COS * N2 - 0.2 * SIN * abs(N2) * math.tanh(0.5 / 1e-3), rel=1e-12)
+
+
+def test_harmonic_and_spring():
+    assert element_force(el.HARMONIC, np.array([5e5, 5.0, 0.3]), 0, 0, 0.7) == pytest.approx(
+        5e5 * math.sin(5.0 * 0.7 + 0.3))
+    assert element_force(el.SPRING, np.array([2.0, 3.0]), 0.5, -1.0, 0.0) == pytest.approx(-2.0)

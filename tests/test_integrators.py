@@ -1,0 +1,120 @@
+"""Integrator orders, the adaptive reference, compile-once, faults."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+import heavyhaul as hh
+from heavyhaul.integrate import kernels as K
+from heavyhaul.integrate.reference import reference
+from heavyhaul.models import elements as el
+from heavyhaul.models.chain import Chain, Element
+from conftest import run_chain
+
+LINEAR = Chain(
+    (415.0, 300.0),
+    ("a", "b"),
+    (Element("s0", el.SPRING, 0, -1, (2e6, 150.0)),
+     Element("s1", el.SPRING, 0, 1, (5e6, 80.0)),
+     Element("s2", el.SPRING, 1, -1, (1e6, 40.0))),
+)
+Y0 = np.array([0.01, -0.02, 0.3, 0.1])
+
+
+def exact_linear(t):
+    m = np.array(LINEAR.masses)
+    Kmat = np.array([[2e6 + 5e6, -5e6], [-5e6, 5e6 + 1e6]])
+    C = np.array([[150.0 + 80.0, -80.0], [-80.0, 80.0 + 40.0]])
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-Kmat / m[:, None], -C / m[:, None]]])
+    return expm(A * t) @ Y0
+
+
+def slope(hs, errs):
+    return np.polyfit(np.log(hs), np.log(errs), 1)[0]
+
+
+@pytest.mark.parametrize("method", ["rk4", "rk4_event"])
+def test_rk4_order_on_linear_chain(method):
+    T = 0.05
+    ns = [100, 200, 400, 800]
+    errs = [np.abs(run_chain(LINEAR, Y0, T / n, n, method) - exact_linear(T)).max() for n in ns]
+    assert 3.7 <= slope([T / n for n in ns], errs) <= 4.3
+    assert errs[-1] < 1e-8
+
+
+def _errors(P, method, hs, T, ref):
+    errs = []
+    for h in hs:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ds = hh.simulate(P, t_end=T, dt=h, integrator=method, save_every=10**9)
+        errs.append(np.abs(ds.attrs["x_end"] - ref).max())
+    return np.array(errs)
+
+
+def test_orders_across_switches_against_reference():
+    # v_eps = 0.1 keeps the blend out of the way so that the switches decide the order.
+    P = hh.preset("paper", omega=5.0, v_eps=0.1)
+    T = 0.1  # holds impacts, the slack crossings and gear velocity reversals
+    ref = reference(P, np.array([0.0, T]))[-1]
+    hs = np.array([1e-5, 5e-6, 2.5e-6, 1.25e-6])
+    plain = _errors(P, "rk4", hs, T, ref)
+    event = _errors(P, "rk4_event", hs, T, ref)
+    assert slope(hs, event) > 3.3
+    assert slope(hs, plain) < 2.0
+    assert event[-1] < plain[-1] / 100
+
+
+def test_default_step_agrees_with_reference():
+    P = hh.preset("paper")
+    T = 0.3
+    ref = reference(P, np.array([0.0, T]))[-1]
+    ds = hh.simulate(P, t_end=T, save_every=10**9)
+    assert np.abs(ds.attrs["x_end"] - ref).max() < 1e-4
+
+
+def test_reference_refuses_sliding():
+    with pytest.raises(RuntimeError, match="sticks"):
+        reference(hh.preset("paper", branch_switch="sharp"), np.array([0.0, 0.5]))
+
+
+def test_event_integrator_reports_chatter_on_sharp_switch(quiet):
+    ds = hh.simulate(hh.preset("paper", branch_switch="sharp"), t_end=0.5, dt=2e-5)
+    assert ds.attrs["n_chatter_steps"] > 0
+    assert "Filippov" in ds.attrs["notes"]
+
+
+def test_parameter_changes_do_not_recompile(quiet):
+    for omega in np.linspace(4, 6, 5):
+        for Ft in (4e5, 5e5):
+            hh.simulate(hh.preset("paper", omega=omega, Ft=Ft, mu=0.1), t_end=0.05)
+    hh.simulate(hh.preset("paper", branch_switch="sharp", drive="both"), t_end=0.05)
+    hh.simulate("twocar", t_end=0.05, integrator="rk4")
+    assert len(K.integrate.signatures) == 1
+
+
+def test_divergence_is_reported_not_written(quiet):
+    P = hh.preset("paper", Ft=5e9)
+    with pytest.raises(hh.DivergenceError, match=r"diverged at t = .* s"):
+        hh.simulate(P, t_end=2.0, dt=2e-5)
+    ds = hh.simulate(P, t_end=2.0, dt=2e-5, throw=False)
+    assert ds.attrs["status"] == "diverged"
+    assert ds.sizes["t"] >= 1 and np.isfinite(ds["q"].values).all()
+
+
+def test_coarse_step_warns():
+    with pytest.warns(hh.CoarseStepWarning, match="stiffest mode") as rec:
+        hh.simulate("paper", t_end=0.05, dt=1e-3)
+    assert any("beyond RK4's stability" in str(w.message) for w in rec)
+
+
+def test_chunked_run_equals_single_call(monkeypatch):
+    import heavyhaul.simulation as S
+    a = hh.simulate("paper", t_end=0.4, dt=2e-5, save_every=7)
+    monkeypatch.setattr(S, "CHUNK_STEPS", 500)
+    b = hh.simulate("paper", t_end=0.4, dt=2e-5, save_every=7)
+    np.testing.assert_array_equal(a["q"].values, b["q"].values)
+    np.testing.assert_array_equal(a.attrs["x_end"], b.attrs["x_end"])
+    assert a.attrs["n_events"] == b.attrs["n_events"]
