@@ -12,6 +12,7 @@ import xarray as xr
 from . import __version__
 from .errors import DivergenceError, ModelWarning, ParameterError
 from .integrate import kernels as K
+from .integrate.codegen import plain_kernel
 from .integrate.step import check_step, default_step
 from .models.chain import build_chain
 from .params import Params
@@ -167,8 +168,11 @@ CHUNK_STEPS = 2_000_000  # a long run is cut into kernel calls of about this man
 
 
 def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk, out, ylast,
-                stat, progress):
+                stat, progress, fast=True):
     """Run the kernel in chunks (for progress); return the number of rows saved.
+
+    Plain RK4 runs in the kernel generated for the chain's structure
+    (:mod:`heavyhaul.integrate.codegen`) unless ``fast`` is False.
 
     A chunk boundary lies on a saved row; the next chunk re-reads the branches
     from the state, which is what the event method holds there anyway.
@@ -184,8 +188,12 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
         rows = min(rows_per_chunk, n_save - row)
         skip = n_skip if first else save_every
         tail = n_tail if row + rows == n_save else 0
-        K.integrate(y, step * dt, dt, skip, rows, save_every, tail, method, u_bound,
-                    *pk.args(), out[row:row + rows], ylast, stat)
+        if method == K.RK4 and fast:
+            plain_kernel(pk)(y, step * dt, dt, skip, rows, save_every, tail, u_bound, pk.minv,
+                             pk.p, out[row:row + rows], ylast, stat)
+        else:
+            K.integrate(y, step * dt, dt, skip, rows, save_every, tail, method, u_bound,
+                        *pk.args(), out[row:row + rows], ylast, stat)
         events += stat[K.S_EVENTS]
         chatter += stat[K.S_CHATTER]
         done = int(stat[K.S_NSAVED])

@@ -113,6 +113,33 @@ def contact_force(p, o, u, w, mode):
 
 
 @njit(inline="always")
+def contact_force_natural(p, o, u, w):
+    """``contact_force`` on the branch the state is on, in one pass."""
+    d = p[o + C_D]
+    if u >= d:
+        n = p[o + C_KN] * (u - d) + p[o + C_CC] * w
+        if n < 0.0 and p[o + C_NOADH] != 0.0:
+            return 0.0
+    elif u <= -d:
+        n = p[o + C_KN] * (u + d) + p[o + C_CC] * w
+        if n > 0.0 and p[o + C_NOADH] != 0.0:
+            return 0.0
+    else:
+        return 0.0
+    if p[o + C_FMODE] == 0.0:
+        return (p[o + C_COS] + p[o + C_MUSIN]) * n
+    return p[o + C_COS] * n + p[o + C_MUSIN] * abs(n) * math.tanh(w / p[o + C_EPS])
+
+
+@njit(inline="always")
+def force_natural(kind, p, o, u, w, t):
+    """Force of element ``kind`` on the branch the state is on (plain RK4)."""
+    if kind == CONTACT:
+        return contact_force_natural(p, o, u, w)
+    return force(kind, p, o, u, w, t, natural_mode(kind, p, o, u, w))
+
+
+@njit(inline="always")
 def force(kind, p, o, u, w, t, mode):
     """Force of element ``kind`` (see the module docstring for its sign)."""
     if kind == EQ8:

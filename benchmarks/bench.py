@@ -1,0 +1,110 @@
+"""`make bench`: heavyhaul's RK4 kernels against plain C -O3 RK4 of the same model.
+
+The C baseline (benchmarks/rk4_paper.c) reads its parameters at run time, as
+heavyhaul does, and times its own loop. heavyhaul is timed around the kernel
+call (the same work: N steps, no output but the final state) and around a
+whole ``simulate()`` call. Best of REPEAT; ratios are speed ratios (C time /
+heavyhaul time: 1.0 = as fast as C), measured in the same run.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+import heavyhaul as hh
+from heavyhaul.integrate import kernels as K
+from heavyhaul.integrate.codegen import plain_kernel
+from heavyhaul.models.chain import build_chain
+
+HERE = Path(__file__).parent
+N_STEPS = 300_000
+DT = 1e-4
+OMEGA = 5.0
+REPEAT = 5
+
+
+def build_c() -> Path:
+    cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
+    if cc is None:
+        sys.exit("bench: no C compiler found (set CC)")
+    exe = HERE / "bin" / "rk4_paper"
+    exe.parent.mkdir(exist_ok=True)
+    subprocess.run([cc, "-O3", "-march=native", "-o", str(exe), str(HERE / "rk4_paper.c"), "-lm"],
+                   check=True)
+    return exe
+
+
+def time_c(exe, smooth):
+    best = np.inf
+    for _ in range(REPEAT):
+        r = subprocess.run([str(exe), str(int(smooth)), str(OMEGA), str(DT), str(N_STEPS)],
+                           capture_output=True, text=True, check=True)
+        best = min(best, float(r.stdout.split()[0]))
+    return best, np.array(r.stdout.split()[1:], dtype=float)
+
+
+def time_kernel(P, generated):
+    pk = build_chain(P).pack()
+    y0 = np.array(P.preset.x0)
+    out = np.empty((1, 4))
+    ylast = np.empty(4)
+    stat = np.zeros(5, dtype=np.int64)
+    if generated:
+        kern = plain_kernel(pk)
+        call = lambda: kern(y0, 0.0, DT, 0, 1, 1, N_STEPS, 1.0, pk.minv, pk.p, out, ylast, stat)  # noqa: E731
+    else:
+        call = lambda: K.integrate(y0, 0.0, DT, 0, 1, 1, N_STEPS, K.RK4, 1.0, *pk.args(),  # noqa: E731
+                                   out, ylast, stat)
+    call()  # compile / load from cache
+    best = np.inf
+    for _ in range(REPEAT):
+        t = time.perf_counter()
+        call()
+        best = min(best, time.perf_counter() - t)
+    return best, ylast.copy()
+
+
+def time_simulate(P, integrator):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        hh.simulate(P, t_end=0.01, dt=DT, integrator=integrator)
+        best = np.inf
+        for _ in range(REPEAT):
+            t = time.perf_counter()
+            hh.simulate(P, t_end=N_STEPS * DT, dt=DT, integrator=integrator, save_every=N_STEPS)
+            best = min(best, time.perf_counter() - t)
+    return best
+
+
+def main():
+    exe = build_c()
+    print(f"paper preset, omega = {OMEGA} rad/s, {N_STEPS} RK4 steps of {DT} s, best of {REPEAT}")
+    print(f"{'switch':8s} {'implementation':42s} {'time (s)':>9s} {'speed vs C':>11s}")
+    for switch in ("sharp", "smooth"):
+        P = hh.preset("paper", branch_switch=switch, omega=OMEGA)
+        tc, yc = time_c(exe, switch == "smooth")
+        rows = [("plain C -O3 -march=native (baseline)", tc)]
+        tg, yg = time_kernel(P, generated=True)
+        rows.append(("heavyhaul rk4, generated kernel", tg))
+        tk, yk = time_kernel(P, generated=False)
+        rows.append(("heavyhaul rk4, generic kernel (run-time kinds)", tk))
+        rows.append(("heavyhaul simulate(integrator='rk4')", time_simulate(P, "rk4")))
+        rows.append(("heavyhaul simulate(integrator='rk4_event')", time_simulate(P, "rk4_event")))
+        for name, t in rows:
+            print(f"{switch:8s} {name:42s} {t:9.4f} {tc / t:10.2f}x")
+        # 30 s of a chaotic run: fused multiply-adds (C, generated kernel) against none
+        # (generic kernel) move the final states apart; tests compare on short horizons.
+        print(f"{'':8s} final states differ by rounding over this chaotic horizon: generated vs "
+              f"generic {np.abs(yg - yk).max():.1e}, generated vs C {np.abs(yg - yc).max():.1e}")
+
+
+if __name__ == "__main__":
+    main()
