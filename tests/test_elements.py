@@ -96,3 +96,32 @@ def test_harmonic_and_spring():
     assert element_force(el.HARMONIC, np.array([5e5, 5.0, 0.3]), 0, 0, 0.7) == pytest.approx(
         5e5 * math.sin(5.0 * 0.7 + 0.3))
     assert element_force(el.SPRING, np.array([2.0, 3.0]), 0.5, -1.0, 0.0) == pytest.approx(-2.0)
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_X = st.floats(-0.3, 0.3, allow_nan=False)
+_V = st.floats(-5.0, 5.0, allow_nan=False)
+
+
+@settings(max_examples=200, deadline=None)
+@given(X=_X, V=_V, switch=st.sampled_from(["sharp", "smooth"]))
+def test_gear_is_odd_in_the_state(X, V, switch):
+    # A draft gear is compressed in buff and in draft alike: F(-X, -V) = -F(X, V).
+    p = gear(switch)
+    if X == 0.0 or V == 0.0:
+        return  # the branch convention at X*V = 0 is one-sided by definition
+    assert element_force(el.EQ8, p, -X, -V, 0.0) == pytest.approx(
+        -element_force(el.EQ8, p, X, V, 0.0), rel=1e-12, abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(Y=st.floats(-0.05, 0.05, allow_nan=False), Yd=_V,
+       kw=st.sampled_from([{}, {"no_adhesion": True}, {"friction": "coulomb"}]))
+def test_contact_is_odd_and_zero_in_the_slack(Y, Yd, kw):
+    p = contact(**kw)
+    F = element_force(el.CONTACT, p, Y, Yd, 0.0)
+    if abs(Y) < 0.010:
+        assert F == 0.0
+    if abs(Y) != 0.010:
+        assert element_force(el.CONTACT, p, -Y, -Yd, 0.0) == pytest.approx(-F, rel=1e-12, abs=1e-9)

@@ -18,10 +18,25 @@ def _title(ds: xr.Dataset) -> str:
             f"dt = {a.get('dt', float('nan')):.3g} s, switch {a.get('param_branch_switch')}")
 
 
+def _limits(ax, ds, names, scale, t_from):
+    """Fit the y-axis to the motion after ``t_from`` so the start transient does not flatten it."""
+    late = ds.sel(t=slice(t_from, None))
+    lo = min(float(late[k].min()) for k in names) * scale
+    hi = max(float(late[k].max()) for k in names) * scale
+    pad = 0.15 * (hi - lo or 1.0)
+    ax.set_ylim(lo - pad, hi + pad)
+
+
 def time_history(ds: xr.Dataset, path: str | Path) -> Path:
-    """X1, X2 and Y; the forces; the car acceleration, against time."""
+    """X1, X2 and Y; the forces; the car acceleration, against time.
+
+    The axes are scaled to the motion after the first tenth of the run: the
+    paper's initial state starts 90 mm deep in the contact, and its first
+    milliseconds would otherwise flatten everything else (they run off-scale).
+    """
     fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True, constrained_layout=True)
     t = ds["t"]
+    t_from = float(t[0] + 0.1 * (t[-1] - t[0]))
     for k in ("X1", "X2", "Y"):
         ax[0].plot(t, ds[k] * 1e3, lw=0.8, label=k)
     d = ds.attrs.get("param_d")
@@ -34,6 +49,9 @@ def time_history(ds: xr.Dataset, path: str | Path) -> Path:
         ax[1].plot(t, ds[k] / 1e3, lw=0.8, label=k)
     ax[1].set_ylabel("force (kN)")
     ax[1].legend(loc="upper right", ncol=4)
+    _limits(ax[0], ds, ("X1", "X2", "Y"), 1e3, t_from)
+    _limits(ax[1], ds, ("F_eq", "F_DGL", "F_DGR", "F_p"), 1e-3, t_from)
+    _limits(ax[2], ds, ("a_car",), 1.0, t_from)
     ax[2].plot(t, ds["a_car"], lw=0.8, color="C3")
     ax[2].set_ylabel("a_car (m/s$^2$)")
     ax[2].set_xlabel("t (s)")

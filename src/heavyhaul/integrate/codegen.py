@@ -27,6 +27,7 @@ import sys
 from pathlib import Path
 
 from ..models import elements as el
+from ._cache import sources_digest
 
 GENERATOR_VERSION = 2
 
@@ -155,7 +156,8 @@ def plain_kernel(pk):
     if struct in _loaded:
         return _loaded[struct]
     src = _source(struct)
-    digest = hashlib.sha1(f"{GENERATOR_VERSION}{src}".encode()).hexdigest()[:16]
+    # The force laws are inlined: their source is part of the key (see _cache.py).
+    digest = hashlib.sha1(f"{GENERATOR_VERSION}{sources_digest()}{src}".encode()).hexdigest()[:16]
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / f"chain_{digest}.py"

@@ -24,10 +24,13 @@ elongation beyond ``u_bound``).
 import numpy as np
 from numba import njit
 
+from ._cache import guard
 from ..models.elements import (
     CONTACT, EQ8, HARMONIC, FREE, BUFF, BUFF_CLIPPED, DRAFT,
     force, natural_mode, switching, transition,
 )
+
+guard(__file__)
 
 RK4, RK4_EVENT = 0, 1
 METHODS = {"rk4": RK4, "rk4_event": RK4_EVENT}

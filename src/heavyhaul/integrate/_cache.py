@@ -1,0 +1,41 @@
+"""Keep Numba's on-disk caches true to the force laws they inline.
+
+Numba invalidates a cached function only when its own source file changes,
+not when an inlined callee in another module does. The kernels inline the
+force laws of :mod:`heavyhaul.models.elements`, so their cache entries are
+tied here to a hash of that file: a changed force law drops the stale
+entries before anything is loaded.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+from ..models import elements
+
+SOURCES = (Path(elements.__file__),)
+
+
+def sources_digest() -> str:
+    h = hashlib.sha1()
+    for path in SOURCES:
+        h.update(path.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def guard(module_file: str) -> None:
+    """Drop ``module_file``'s Numba cache entries if the force laws changed since."""
+    path = Path(module_file)
+    cache = path.parent / "__pycache__"
+    stamp = cache / f"{path.stem}.elements-digest"
+    digest = sources_digest()
+    try:
+        if stamp.exists() and stamp.read_text() == digest:
+            return
+        for f in cache.glob(f"{path.stem}.*.nb[ic]"):
+            f.unlink(missing_ok=True)
+        cache.mkdir(exist_ok=True)
+        stamp.write_text(digest)
+    except OSError:  # read-only install: nothing to guard, Numba recompiles in memory
+        pass
