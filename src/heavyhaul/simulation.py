@@ -145,7 +145,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
         t_fail = stat[K.S_STEP] * dt
         msg = (f"integration diverged at t = {t_fail:.6g} s (step {stat[K.S_STEP]} of "
                f"{n_steps}, dt = {dt:.3g} s): {STATUS_TEXT[int(stat[K.S_STATUS])]} "
-               f"(u_bound = {u_bound} m); last good state {np.array2string(ylast, precision=4)}. "
+               f"(u_bound = {u_bound} m); last good state {np.array2string(ylast, precision=4, max_line_width=10**6)}. "
                f"Try a smaller dt or check the parameters.")
         if throw:
             raise DivergenceError(msg, t_fail - dt, ylast.copy())

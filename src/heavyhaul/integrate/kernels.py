@@ -40,6 +40,26 @@ MAX_EVENTS = 8
 S_STATUS, S_NSAVED, S_STEP, S_EVENTS, S_CHATTER = range(5)
 
 
+# Impact recorder: ri = [element, on, count, lost]; rt, ry, rs = time, state, side.
+R_E, R_ON, R_COUNT, R_LOST = range(4)
+
+
+@njit(cache=True)
+def rec_add(ri, rt, ry, rs, t, y, side):
+    """Record a contact entry (side +1 buff, -1 draft) if recording is on."""
+    if ri[R_ON] == 0:
+        return
+    c = ri[R_COUNT]
+    if c < rt.shape[0]:
+        rt[c] = t
+        for i in range(y.shape[0]):
+            ry[c, i] = y[i]
+        rs[c] = side
+        ri[R_COUNT] = c + 1
+    else:
+        ri[R_LOST] += 1
+
+
 @njit(cache=True)
 def rhs(t, y, n, minv, kind, a, b, off, p, modes, frozen, dy):
     """dy = f(t, y) of the chain; branches from ``modes`` if ``frozen``."""
@@ -142,8 +162,13 @@ def _uw_hermite(th, h, y0, f0, y1, f1, n, ai, bi):
 
 
 @njit(cache=True)
-def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1, stat):
-    """One event-aware RK4 step of size h from (t, y), in place; updates ``modes``."""
+def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1, stat,
+               ri, rt, ry, rs):
+    """One event-aware RK4 step of size h from (t, y), in place; updates ``modes``.
+
+    Contact element ``ri[R_E]`` entering buff or draft contact is recorded
+    (:func:`rec_add`) at its located crossing.
+    """
     m = 2 * n
     tc = t
     rem = h
@@ -190,6 +215,8 @@ def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp,
             rk4_step(tc, hc, y, y1, n, minv, kind, a, b, off, p, modes, True, k1, k2, k3, k4, tmp)
         for i in range(m):
             y[i] = y1[i]
+        if fe == ri[R_E] and modes[fe] == FREE:
+            rec_add(ri, rt, ry, rs, tc + hc, y, 1.0 if fk == 0 else -1.0)
         modes[fe] = transition(kind[fe], modes[fe], fk)
         stat[S_EVENTS] += 1
         tc += hc
@@ -246,6 +273,11 @@ def integrate(y0, t0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
         modes[e] = natural_mode(kind[e], p, off[e], u, w)
     for i in range(m):
         ylast[i] = y[i]
+    ri = np.zeros(4, dtype=np.int64)
+    ri[R_E] = -1
+    rt = np.empty(0)
+    ry = np.empty((0, m))
+    rs = np.empty(0)
     stat[:] = 0
     step = 0
     for j in range(n_save + 1):
@@ -264,7 +296,7 @@ def integrate(y0, t0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
                     y[i] = y1[i]
             else:
                 event_step(t, h, y, n, minv, kind, a, b, off, p, modes,
-                           k1, k2, k3, k4, tmp, y1, f1, stat)
+                           k1, k2, k3, k4, tmp, y1, f1, stat, ri, rt, ry, rs)
             step += 1
             s = _check(y, n, kind, a, b, u_bound)
             if s != OK:

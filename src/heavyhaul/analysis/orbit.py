@@ -1,0 +1,269 @@
+"""Orbit diagrams: section points over a swept parameter, with labels of the motion.
+
+For every value of the swept parameter the system is integrated for
+``transient`` forcing periods and then ``record`` more; the stroboscopic and
+impact sections of the record, the largest Lyapunov exponent and a label
+(``nP``, quasi-periodic, chaotic, diverged) come back as one xarray Dataset.
+Any numeric parameter of any preset can be swept. A brute-force diagram like
+this is an *orbit diagram*; continuation of periodic orbits is separate work.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Sequence
+
+import numba
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from ..errors import ParameterError
+from ..integrate import kernels as K
+from ..integrate import sections as S
+from ..integrate.step import check_step, default_step
+from ..models.chain import build_chain
+from ..simulation import _x0, as_params, to_dataset
+
+SECTIONS = ("strobe", "impact")
+SEEDS = ("fixed", "continue")
+LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_NONE = -1, -2, -3, 0
+
+
+def label_text(period: int) -> str:
+    return {LABEL_DIVERGED: "diverged", LABEL_QP: "quasi-periodic", LABEL_CHAOS: "chaotic",
+            LABEL_NONE: "not computed"}.get(int(period), f"{int(period)}P")
+
+
+def find_period(points: np.ndarray, tol: float, max_period: int) -> int:
+    """Smallest P <= max_period with x[k+P] = x[k] (within ``tol`` of the state's size).
+
+    ``points`` is (n, m) stroboscopic states. Returns 0 if none.
+    """
+    n = len(points)
+    scale = max(float(np.abs(points).max()), 1e-300)
+    for P in range(1, min(max_period, n - 1) + 1):
+        if np.abs(points[P:] - points[:-P]).max() <= tol * scale:
+            return P
+    return 0
+
+
+def _check_int(name, v, lo, fix):
+    if not (isinstance(v, (int, np.integer)) and v >= lo):
+        raise ParameterError(name, f"must be an integer >= {lo}", v, fix)
+
+
+def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int = 300,
+                  record: int = 100, seed: str = "fixed", direction: str = "up",
+                  integrator: str = "rk4_event", steps_per_period: int | None = None,
+                  phi0: float = 0.0, x0=None, lyapunov: bool = True, d0: float = 1e-8,
+                  tol: float = 1e-6, max_period: int = 32, lyap_tol: float = 0.02,
+                  max_impacts_per_period: int = 16, u_bound: float = 1.0,
+                  progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
+    """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
+
+    Parameters
+    ----------
+    params : Params, preset name or mapping: the fixed parameters.
+    param : name of the swept numeric parameter (``omega``, ``Ft``, ``Mv``,
+        ``buffer.loading.xmax`` ...).
+    values : the values, in the units of the parameter.
+    transient, record : forcing periods discarded, then recorded.
+    seed : ``fixed`` (every point from ``x0``; points run in parallel) or
+        ``continue`` (each point from the previous one's final state: follows an
+        attractor, shows hysteresis; serial).
+    direction : ``up`` or ``down``: the order the values are visited in.
+    integrator : ``rk4_event`` or ``rk4``.
+    steps_per_period : RK4 steps per forcing period; default from
+        :func:`heavyhaul.integrate.step.default_step` at each point.
+    phi0 : forcing phase of the stroboscopic section (rad), rounded to the step grid.
+    lyapunov, d0 : compute the largest Lyapunov exponent with a twin trajectory
+        ``d0`` away (state units), renormalised every period.
+    tol, max_period : a period ``nP`` is found when the strobe points repeat after
+        n periods within ``tol`` times the state's size, for n <= ``max_period``.
+    lyap_tol : an aperiodic point with ``lambda * T > lyap_tol`` is chaotic, else
+        quasi-periodic.
+
+    Returns
+    -------
+    xarray.Dataset over the swept parameter with ``strobe`` (period, state),
+    ``impact_t``, ``impact_phase``, ``impact_state``, ``impact_side``,
+    ``lyapunov`` (1/s), ``period`` (n of nP; -1 diverged, -2 quasi-periodic,
+    -3 chaotic), ``label``, ``impacts_per_period``, ``dt`` and ``status``.
+    """
+    P0 = as_params(params)
+    if param not in P0:
+        raise ParameterError("--param", f"must be a parameter of preset '{P0.preset.name}'",
+                             param, f"see `heavyhaul params --preset {P0.preset.name}`")
+    if P0.spec(param).rule in ("choice", "bool"):
+        raise ParameterError("--param", "must be a numeric parameter", param,
+                             "sweep a number such as omega, Ft, Mv or buffer.loading.xmax")
+    values = np.asarray(values, dtype=np.float64).ravel()
+    if values.size == 0:
+        raise ParameterError("--range", "must hold at least one value", list(values),
+                             "e.g. --range 4:5.7 --n 400")
+    if seed not in SEEDS:
+        raise ParameterError("--seed", f"must be one of {', '.join(SEEDS)}", seed, "use fixed")
+    if direction not in ("up", "down"):
+        raise ParameterError("--direction", "must be up or down", direction, "use up")
+    if integrator not in K.METHODS:
+        raise ParameterError("--integrator", f"must be one of {', '.join(K.METHODS)}",
+                             integrator, "use rk4_event")
+    _check_int("--transient", transient, 0, "e.g. --transient 300")
+    _check_int("--record", record, 2, "e.g. --record 100")
+    _check_int("--max-period", max_period, 1, "e.g. --max-period 32")
+    if not (0 < tol < 1):
+        raise ParameterError("--tol", "must lie in (0, 1)", tol, "e.g. --tol 1e-6")
+    if steps_per_period is not None:
+        _check_int("--steps-per-period", steps_per_period, 4, "e.g. --steps-per-period 20000")
+    order = np.argsort(values, kind="stable")
+    if direction == "down":
+        order = order[::-1]
+    pts = [P0.replace(**{param: float(v)}) for v in values]  # validates every value
+    chains = [build_chain(P) for P in pts]
+    packs = [c.pack() for c in chains]
+    ref = packs[0]
+    for pk in packs[1:]:
+        if not (np.array_equal(pk.kind, ref.kind) and np.array_equal(pk.a, ref.a)
+                and np.array_equal(pk.off, ref.off)):
+            raise ParameterError("--range", f"must keep the chain's structure ({param} = 0 "
+                                 "removes an element)", param, "sweep over non-zero values")
+    y0 = _x0(P0, chains[0], x0)
+    m = y0.size
+    T = np.array([2 * math.pi / P["omega"] for P in pts])
+    if steps_per_period is None:
+        nper = np.array([round(t / default_step(c, P)) for t, c, P in zip(T, chains, pts)])
+    else:
+        nper = np.full(len(pts), steps_per_period)
+        j = int(np.argmax(T))  # the coarsest step of the sweep warns, once
+        check_step(T[j] / steps_per_period, chains[j], pts[j])
+    H = T / nper
+    npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
+    contact_e = chains[0].index("contact")
+    cap = max_impacts_per_period * record
+    nv = len(values)
+    out = dict(
+        strobe=np.full((nv, record, m), np.nan), rt=np.full((nv, cap), np.nan),
+        ry=np.full((nv, cap, m), np.nan), rs=np.zeros((nv, cap)),
+        res=np.zeros((nv, 4), dtype=np.int64), lam=np.full((nv, 1), np.nan),
+        yend=np.full((nv, m), np.nan))
+    done = np.zeros(nv, dtype=bool)
+    minv = np.stack([pk.minv for pk in packs])
+    PS = np.stack([pk.p for pk in packs])
+    method = K.METHODS[integrator]
+    dd = d0 if lyapunov else 0.0
+
+    def run(idx, starts):
+        idx = np.asarray(idx)
+        bufs = {k: v[idx].copy() for k, v in out.items()}
+        S.sweep(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient, record, method,
+                u_bound, minv[idx], ref.kind, ref.a, ref.b, ref.off, PS[idx], contact_e, dd,
+                bufs["strobe"], bufs["rt"], bufs["ry"], bufs["rs"], bufs["res"], bufs["lam"],
+                bufs["yend"])
+        for k, v in bufs.items():
+            out[k][idx] = v
+        done[idx] = True
+
+    interrupted = False
+    try:
+        if seed == "fixed":
+            batch = 2 * max(1, numba.get_num_threads())
+            for i in range(0, nv, batch):
+                idx = order[i:i + batch]
+                run(idx, np.repeat(y0[None], len(idx), axis=0))
+                if progress:
+                    progress(int(done.sum()), nv)
+        else:
+            start = y0
+            for j in order:
+                run([j], start[None].copy())
+                if out["res"][j, S.P_STATUS] == 0:
+                    start = out["yend"][j]
+                if progress:
+                    progress(int(done.sum()), nv)
+    except KeyboardInterrupt:
+        interrupted = True
+    return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
+                    seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted)
+
+
+def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record, seed,
+             direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted):
+    nv = len(values)
+    period = np.zeros(nv, dtype=np.int64)
+    per_period = np.full(nv, np.nan)
+    status = np.array(["not computed"] * nv, dtype=object)
+    lam = out["lam"][:, 0]
+    for j in range(nv):
+        if not done[j]:
+            continue
+        st = out["res"][j, S.P_STATUS]
+        if st != 0:
+            period[j] = LABEL_DIVERGED
+            status[j] = (f"diverged at t = {out['res'][j, S.P_STEP] * H[j]:.6g} s: "
+                         f"{'non-finite state' if st == 1 else 'elongation beyond u_bound'}")
+            continue
+        status[j] = "ok" if out["res"][j, S.P_LOST] == 0 else \
+            f"ok; {out['res'][j, S.P_LOST]} impacts beyond capacity not recorded"
+        per = find_period(out["strobe"][j], tol, max_period)
+        if per:
+            period[j] = per
+        elif lyapunov and lam[j] * T[j] > lyap_tol:
+            period[j] = LABEL_CHAOS
+        elif lyapunov:
+            period[j] = LABEL_QP
+        else:
+            period[j] = LABEL_QP  # aperiodic; without the exponent chaos is not told apart
+        per_period[j] = out["res"][j, S.P_NIMP] / record
+    spec = P0.spec(param)
+    coord = {param: (param, values, {"units": spec.unit, "long_name": spec.doc})}
+    state = [f"x{i}" for i in range(out["strobe"].shape[2])]
+    n = len(state) // 2
+    state_names = [f"q_{i}" for i in range(n)] + [f"qdot_{i}" for i in range(n)]
+    phase = np.mod(out["rt"] * (2 * math.pi / T[:, None]), 2 * math.pi)
+    ds = xr.Dataset(
+        {
+            "strobe": ((param, "k", "state"), out["strobe"],
+                       {"long_name": "stroboscopic section (state each forcing period)"}),
+            "impact_t": ((param, "i"), out["rt"], {"units": "s", "long_name": "impact time"}),
+            "impact_phase": ((param, "i"), phase,
+                             {"units": "rad", "long_name": "forcing phase omega*t mod 2pi"}),
+            "impact_state": ((param, "i", "state"), out["ry"],
+                             {"long_name": "state at contact entry"}),
+            "impact_side": ((param, "i"), out["rs"],
+                            {"long_name": "+1 buff (Y = d, Ydot > 0), -1 draft (Y = -d, Ydot < 0), "
+                                          "0 none"}),
+            "lyapunov": (param, lam, {"units": "1/s", "long_name": "largest Lyapunov exponent"}),
+            "period": (param, period, {"long_name": "n of nP; -1 diverged, -2 quasi-periodic, "
+                                                    "-3 chaotic, 0 not computed"}),
+            "label": (param, np.array([label_text(p) for p in period], dtype=object)),
+            "impacts_per_period": (param, per_period, {"long_name": "contact entries per period"}),
+            "dt": (param, H, {"units": "s"}),
+            "status": (param, status),
+        },
+        coords={**coord, "state": ("state", state_names)},
+    )
+    _named_coordinates(ds, P0)
+    ds.attrs.update(
+        preset=P0.preset.name, swept=param, integrator=integrator, transient_periods=transient,
+        record_periods=record, seed=seed, direction=direction, phi0=phi0, period_tol=tol,
+        max_period=max_period, lyap_tol=lyap_tol, lyapunov=int(lyapunov), d0=d0,
+        complete=int(not interrupted and bool(done.all())), heavyhaul_version=__version__,
+        **{f"param_{k}": v for k, v in P0.as_attrs().items()})
+    return ds
+
+
+NAMED = ("X1", "X2", "V1", "V2", "Y", "Ydot")
+
+
+def _named_coordinates(ds: xr.Dataset, P) -> None:
+    """Add ``strobe_X1``, ``impact_Y`` ... (the named outputs of the section states)."""
+    chain = build_chain(P)
+    for sec, var in (("strobe", "strobe"), ("impact", "impact_state")):
+        arr = ds[var].values
+        flat = arr.reshape(-1, arr.shape[-1])
+        named = to_dataset(chain, P, np.zeros(len(flat)), np.nan_to_num(flat))
+        for k in NAMED:
+            vals = named[k].values.reshape(arr.shape[:-1])
+            vals[np.isnan(arr[..., 0])] = np.nan
+            ds[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(named[k].attrs))

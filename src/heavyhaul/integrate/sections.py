@@ -1,0 +1,175 @@
+"""Section kernels: stroboscopic and impact sections and the largest Lyapunov exponent.
+
+One forced trajectory is integrated period by period (an integer number of
+steps per forcing period), with
+
+* the state at the end of every recorded period (the stroboscopic section at
+  phase ``phi0``, which the driver puts on the step grid),
+* every entry into buff (``Y = d``, ``Ydot > 0``) or draft (``Y = -d``,
+  ``Ydot < 0``) contact during the record (the impact section, paper Eq. 10),
+  located inside the step: by the event-aware step itself, or for plain RK4 on
+  the step's cubic Hermite interpolant,
+* optionally a second trajectory ``d0`` away, renormalised to ``d0`` at the end
+  of every period (Benettin's method); the mean log growth over the record is the
+  largest Lyapunov exponent (1/s). Each copy keeps its own branches, so the
+  estimate is valid across impacts and branch switches.
+
+``sweep`` runs many parameter sets (same chain structure, stacked parameter
+arrays) in parallel with ``prange``; each point is independent, so the result
+equals the serial run.
+"""
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..models.elements import C_D, natural_mode
+from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, _check, _hermite, _uw, event_step,
+                      rec_add, rhs, rk4_step)
+
+P_STATUS, P_STEP, P_NIMP, P_LOST = range(4)
+
+
+@njit(cache=True)
+def _plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes, ri, rt, ry, rs, tmp):
+    """Locate contact entries of a plain RK4 step on its Hermite interpolant."""
+    e = ri[R_E]
+    u0, w0 = _uw(y, n, a[e], b[e])
+    u1, w1 = _uw(y1, n, a[e], b[e])
+    d = p[off[e] + C_D]
+    for side in (1.0, -1.0):
+        g0 = side * u0 - d
+        g1 = side * u1 - d
+        if g0 < 0.0 <= g1:
+            rhs(t + h, y1, n, minv, kind, a, b, off, p, modes, False, f1)
+            lo = 0.0
+            hi = 1.0
+            for _ in range(52):
+                mid = 0.5 * (lo + hi)
+                um = 0.0
+                if a[e] >= 0:
+                    um += _hermite(a[e], mid, h, y, k1, y1, f1)
+                if b[e] >= 0:
+                    um -= _hermite(b[e], mid, h, y, k1, y1, f1)
+                if side * um - d < 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            for i in range(y.shape[0]):
+                tmp[i] = _hermite(i, hi, h, y, k1, y1, f1)
+            rec_add(ri, rt, ry, rs, t + hi * h, tmp, side)
+
+
+@njit(cache=True)
+def _norm(y1, y2):
+    s = 0.0
+    for i in range(y1.shape[0]):
+        s += (y2[i] - y1[i]) ** 2
+    return math.sqrt(s)
+
+
+@njit(cache=True)
+def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind, a, b, off, p,
+                contact_e, d0, strobe, rt, ry, rs, res, lam, yend):
+    """Integrate one parameter set; fill ``strobe`` (n_rec, 2n), impacts, ``lam``, ``yend``.
+
+    ``n_pre`` steps are taken first to put the strobe at its phase. ``res``
+    receives [status, failing step, impacts recorded, impacts lost]; ``lam[0]``
+    the largest Lyapunov exponent if ``d0 > 0`` (else nan).
+    """
+    n = minv.shape[0]
+    m = 2 * n
+    y = y0.copy()
+    z = y0.copy()
+    k1 = np.empty(m)
+    k2 = np.empty(m)
+    k3 = np.empty(m)
+    k4 = np.empty(m)
+    tmp = np.empty(m)
+    y1 = np.empty(m)
+    f1 = np.empty(m)
+    ne = kind.shape[0]
+    modes = np.zeros(ne, dtype=np.int64)
+    zmodes = np.zeros(ne, dtype=np.int64)
+    stat = np.zeros(5, dtype=np.int64)
+    ri = np.zeros(4, dtype=np.int64)
+    ri[R_E] = contact_e
+    nori = np.zeros(4, dtype=np.int64)
+    nori[R_E] = -1
+    if d0 > 0:
+        z[0] += d0
+    for e in range(ne):
+        u, w = _uw(y, n, a[e], b[e])
+        modes[e] = natural_mode(kind[e], p, off[e], u, w)
+        u, w = _uw(z, n, a[e], b[e])
+        zmodes[e] = natural_mode(kind[e], p, off[e], u, w)
+    res[:] = 0
+    lam[0] = math.nan
+    acc = 0.0
+    step = 0
+    total = n_pre + (n_trans + n_rec) * n_per
+    while step < total:
+        k = (step - n_pre) // n_per if step >= n_pre else -1
+        ri[R_ON] = 1 if (k >= n_trans and contact_e >= 0) else 0
+        t = step * h
+        if method == RK4:
+            rk4_step(t, h, y, y1, n, minv, kind, a, b, off, p, modes, False, k1, k2, k3, k4, tmp)
+            if ri[R_ON] == 1:
+                _plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes,
+                               ri, rt, ry, rs, tmp)
+            for i in range(m):
+                y[i] = y1[i]
+        else:
+            event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1,
+                       stat, ri, rt, ry, rs)
+        if d0 > 0:
+            if method == RK4:
+                rk4_step(t, h, z, y1, n, minv, kind, a, b, off, p, zmodes, False,
+                         k1, k2, k3, k4, tmp)
+                for i in range(m):
+                    z[i] = y1[i]
+            else:
+                event_step(t, h, z, n, minv, kind, a, b, off, p, zmodes, k1, k2, k3, k4, tmp,
+                           y1, f1, stat, nori, rt, ry, rs)
+        step += 1
+        s = _check(y, n, kind, a, b, u_bound)
+        if s != 0:
+            res[P_STATUS] = s
+            res[P_STEP] = step
+            break
+        if step >= n_pre and (step - n_pre) % n_per == 0:
+            kk = (step - n_pre) // n_per - 1
+            if kk >= n_trans:
+                for i in range(m):
+                    strobe[kk - n_trans, i] = y[i]
+            if d0 > 0:
+                dist = _norm(y, z)
+                if not (dist > 0.0 and dist < 1e300):
+                    res[P_STATUS] = 1
+                    res[P_STEP] = step
+                    break
+                if kk >= n_trans:
+                    acc += math.log(dist / d0)
+                for i in range(m):
+                    z[i] = y[i] + (z[i] - y[i]) * (d0 / dist)
+                for e in range(ne):
+                    u, w = _uw(z, n, a[e], b[e])
+                    zmodes[e] = natural_mode(kind[e], p, off[e], u, w)
+    res[P_NIMP] = ri[R_COUNT]
+    res[P_LOST] = ri[R_LOST]
+    if d0 > 0 and res[P_STATUS] == 0 and n_rec > 0:
+        lam[0] = acc / (n_rec * n_per * h)
+    for i in range(m):
+        yend[i] = y[i]
+
+
+@njit(cache=True, parallel=True)
+def sweep(Y0, H, NPER, NPRE, n_trans, n_rec, method, u_bound, minv, kind, a, b, off, PS,
+          contact_e, d0, STROBE, RT, RY, RS, RES, LAM, YEND):
+    """``orbit_point`` for every row of the stacked inputs, in parallel."""
+    for j in prange(PS.shape[0]):
+        orbit_point(Y0[j], H[j], NPER[j], NPRE[j], n_trans, n_rec, method, u_bound, minv[j],
+                    kind, a, b, off, PS[j], contact_e, d0, STROBE[j], RT[j], RY[j], RS[j],
+                    RES[j], LAM[j], YEND[j])
+
