@@ -139,7 +139,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         check_step(T[j] / steps_per_period, chains[j], pts[j])
     H = T / nper
     npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
-    contact_e = chains[0].index("contact")
+    names = [e.name for e in chains[0].elements]
+    contact_e = names.index("contact") if "contact" in names else -1
     cap = max_impacts_per_period * record
     nv = len(values)
     out = dict(

@@ -20,10 +20,12 @@ from . import kernels as K
 
 
 def reference(P, t_eval: np.ndarray, x0=None, rtol: float = 1e-11, atol: float = 1e-13,
-              max_events: int = 100000) -> np.ndarray:
+              max_events: int = 100000, log: list | None = None) -> np.ndarray:
     """States at times ``t_eval`` (increasing, from 0) by DOP853 with events.
 
-    Returns an array (len(t_eval), 2n). ``x0`` defaults to the preset's.
+    Returns an array (len(t_eval), 2n). ``x0`` defaults to the preset's. If
+    ``log`` is a list, every switch is appended to it as
+    ``(t, element name, old branch, new branch, state)``.
     """
     chain = build_chain(P)
     pk = chain.pack()
@@ -68,7 +70,10 @@ def reference(P, t_eval: np.ndarray, x0=None, rtol: float = 1e-11, atol: float =
         t = float(sol.t_events[hit[0]][0])
         for n in hit:
             e, k = switchable[n]
+            old = int(modes[e])
             modes[e] = K.next_mode(chain.elements[e].kind, modes[e], k)
+            if log is not None:
+                log.append((t, chain.elements[e].name, old, int(modes[e]), y.copy()))
             # Filippov sliding: the new branch's flow points straight back out.
             probe = y + 1e-9 * K.rhs_frozen(t, y, *args, modes)
             if K.switch_value(probe, *args, modes, e, k) < 0:

@@ -1,0 +1,150 @@
+"""Sections, Lyapunov exponents and labels against known answers."""
+
+import math
+
+import numba
+import numpy as np
+import pytest
+
+import heavyhaul as hh
+from heavyhaul.analysis.orbit import find_period, orbit_diagram
+from heavyhaul.integrate import kernels as K
+from heavyhaul.integrate import sections as S
+from heavyhaul.integrate.reference import reference
+from heavyhaul.models import elements as el
+from heavyhaul.models.chain import Chain, Element
+
+
+def run_point(chain, y0, h, n_per, n_trans, n_rec, method="rk4_event", d0=0.0, contact_e=-1,
+              cap=64):
+    pk = chain.pack()
+    m = 2 * chain.n
+    strobe = np.full((n_rec, m), np.nan)
+    rt, ry, rs = np.full(cap, np.nan), np.full((cap, m), np.nan), np.zeros(cap)
+    res = np.zeros(4, dtype=np.int64)
+    lam, yend = np.full(1, np.nan), np.empty(m)
+    S.orbit_point(np.asarray(y0, float), h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0,
+                  *pk.args(), contact_e, d0, strobe, rt, ry, rs, res, lam, yend)
+    return strobe, rt[:res[S.P_NIMP]], ry[:res[S.P_NIMP]], rs[:res[S.P_NIMP]], res, lam[0]
+
+
+OMEGA = 7.0
+FORCED = Chain((2.0,), ("m",), (Element("k", el.SPRING, 0, -1, (200.0, 4.0)),
+                                Element("f", el.HARMONIC, -1, 0, (3.0, OMEGA, 0.0))))
+
+
+@pytest.mark.parametrize("method", ["rk4", "rk4_event"])
+def test_linear_forced_oscillator_is_1P_with_its_decay_rate(method):
+    T = 2 * math.pi / OMEGA
+    strobe, *_, res, lam = run_point(FORCED, [0.1, 0.0], T / 400, 400, 40, 300, method, d0=1e-8)
+    assert res[S.P_STATUS] == 0
+    assert find_period(strobe, 1e-6, 8) == 1
+    # exponents of x'' + (c/m) x' + (k/m) x = f(t): real part -c/(2m) (underdamped)
+    assert lam == pytest.approx(-4.0 / (2 * 2.0), rel=5e-3)
+
+
+def test_lyapunov_of_two_dof_linear_chain_is_its_slowest_rate():
+    ch = Chain((1.0, 3.0), ("a", "b"),
+               (Element("s0", el.SPRING, 0, -1, (50.0, 0.3)),
+                Element("s1", el.SPRING, 0, 1, (20.0, 0.1)),
+                Element("s2", el.SPRING, 1, -1, (30.0, 0.9)),
+                Element("f", el.HARMONIC, -1, 1, (1.0, 3.0, 0.0))))
+    M = np.diag([1.0, 3.0])
+    Kmat = np.array([[70.0, -20.0], [-20.0, 50.0]])
+    C = np.array([[0.4, -0.1], [-0.1, 1.0]])
+    A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, Kmat), -np.linalg.solve(M, C)]])
+    expected = np.linalg.eigvals(A).real.max()
+    T = 2 * math.pi / 3.0
+    *_, res, lam = run_point(ch, [0.1, 0.0, 0.0, 0.2], T / 500, 500, 30, 300, d0=1e-8)
+    assert lam == pytest.approx(expected, rel=5e-3)
+
+
+def test_find_period_on_known_cycles():
+    rng = np.random.default_rng(1)
+    base = rng.normal(size=(3, 4))
+    two = np.tile(base[:2], (20, 1))
+    three = np.tile(base, (10, 1))
+    assert find_period(two, 1e-9, 8) == 2
+    assert find_period(three, 1e-9, 8) == 3
+    assert find_period(three, 1e-9, 2) == 0
+    assert find_period(rng.normal(size=(40, 4)), 1e-6, 16) == 0
+
+
+@pytest.mark.parametrize("method", ["rk4", "rk4_event"])
+def test_impact_points_lie_on_their_surface(method):
+    P = hh.preset("paper", omega=5.0)
+    ds = orbit_diagram(P, "omega", [5.0], transient=2, record=3, integrator=method,
+                       lyapunov=False)
+    side = ds["impact_side"].values[0]
+    Y = ds["impact_Y"].values[0]
+    Yd = ds["impact_Ydot"].values[0]
+    hit = side != 0
+    assert hit.sum() >= 6
+    d = P["d"]
+    assert np.abs(Y[hit] - side[hit] * d).max() <= 1e-9 * d
+    assert (Yd[hit] * side[hit] > 0).all()
+    phase = ds["impact_phase"].values[0][hit]
+    assert ((0 <= phase) & (phase < 2 * math.pi)).all()
+
+
+def test_impact_location_converges_at_the_integrators_order():
+    P = hh.preset("paper", omega=5.0, v_eps=0.1)
+    T = 2 * math.pi / 5.0
+    log = []
+    reference(P, np.array([0.0, T]), log=log)
+    ref_t = np.array([t for t, name, old, new, _ in log if name == "contact" and old == el.FREE])
+    from heavyhaul.models.chain import build_chain
+    chain = build_chain(P)
+    errs = {}
+    ns = np.array([40000, 80000, 160000, 320000])
+    for method in ("rk4", "rk4_event"):
+        errs[method] = []
+        for n in ns:
+            _, rt, ry, rs, res, lam = run_point(chain, P.preset.x0, T / n, n, 0, 1, method,
+                                                contact_e=chain.index("contact"))
+            assert len(rt) == len(ref_t)
+            # the first 6 entries: the strong impacts of the start transient
+            errs[method].append(np.abs(rt - ref_t)[:6].max())
+    slope = {k: np.polyfit(np.log(T / ns), np.log(v), 1)[0] for k, v in errs.items()}
+    assert slope["rk4_event"] > 3.3 and slope["rk4"] < 2.0, errs
+    assert errs["rk4_event"][-1] < errs["rk4"][-1] / 100, errs
+
+
+def test_parallel_sweep_equals_serial():
+    vals = np.linspace(4.5, 5.5, 4)
+    kw = dict(transient=3, record=4, steps_per_period=40000)
+    par = orbit_diagram("paper", "omega", vals, **kw)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        ser = orbit_diagram("paper", "omega", vals, **kw)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(par["strobe"].values, ser["strobe"].values)
+    np.testing.assert_array_equal(par["lyapunov"].values, ser["lyapunov"].values)
+
+
+def test_continuation_seeds_from_previous_point_and_diverged_points_are_labelled(quiet):
+    vals = [4.0, 4.2]
+    ds = orbit_diagram(hh.preset("paper", Ft=5e9), "omega", vals, transient=1, record=2,
+                       steps_per_period=40000, seed="continue")
+    assert list(ds["label"].values) == ["diverged", "diverged"]
+    assert all(s.startswith("diverged at t =") for s in ds["status"].values)
+    ds = orbit_diagram("paper", "omega", [5.0, 5.1], transient=2, record=2, seed="continue",
+                       direction="down", lyapunov=False)
+    assert ds.attrs["seed"] == "continue" and ds.attrs["complete"] == 1
+
+
+@pytest.mark.parametrize("kw,needle", [
+    (dict(param="omgea", values=[1.0]), "--param must be a parameter"),
+    (dict(param="drive", values=[1.0]), "--param must be a numeric parameter"),
+    (dict(param="omega", values=[]), "--range must hold at least one value"),
+    (dict(param="omega", values=[-1.0]), "omega must be > 0"),
+    (dict(param="omega", values=[5.0], record=1), "--record must be an integer >= 2"),
+    (dict(param="omega", values=[5.0], tol=2.0), "--tol must lie in (0, 1)"),
+    (dict(param="omega", values=[5.0], seed="random"), "--seed must be one of"),
+])
+def test_bad_sweep_input(kw, needle):
+    with pytest.raises(hh.ParameterError, match=None) as exc:
+        orbit_diagram("paper", **kw)
+    assert needle in str(exc.value)
