@@ -88,3 +88,128 @@ def phase_planes(ds: xr.Dataset, path: str | Path, t_from: float | None = None) 
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+_LABEL_COLOURS = {"quasi-periodic": "#7fb3d5", "chaotic": "#e74c3c", "diverged": "#2c2c2c",
+                  "unresolved": "#bbbbbb", "not computed": "#ffffff"}
+
+
+def _label_colour(label: str, periods: list[str]):
+    if label in _LABEL_COLOURS:
+        return _LABEL_COLOURS[label]
+    cmap = plt.get_cmap("Greens")
+    i = periods.index(label)
+    return cmap(0.35 + 0.6 * i / max(1, len(periods) - 1))
+
+
+def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "strobe") -> Path:
+    """Orbit diagram: section points of ``coord`` against the swept parameter (paper Figs. 6, 10),
+    with the motion's label as a colour band and the largest Lyapunov exponent beneath."""
+    import numpy as np
+    from matplotlib.patches import Patch
+
+    param = ds.attrs["swept"]
+    x = ds[param].values
+    var = ds[f"{section}_{coord}"]
+    pts = var.values.reshape(len(x), -1)
+    xs = np.repeat(x, pts.shape[1])
+    fig, ax = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True, constrained_layout=True,
+                           gridspec_kw=dict(height_ratios=[5, 0.5, 2]))
+    ax[0].plot(xs, pts.ravel(), ",", color="k", alpha=0.8, markersize=1)
+    ax[0].plot(xs, pts.ravel(), ".", color="k", markersize=1.2, alpha=0.5)
+    ax[0].set_ylabel(f"{coord} at {section} section ({var.attrs.get('units', '')})")
+    labels = [str(v) for v in ds["label"].values]
+    periods = sorted({lb for lb in labels if lb.endswith("P")}, key=lambda s: int(s[:-1]))
+    edges = np.r_[x[0], 0.5 * (x[1:] + x[:-1]), x[-1]] if len(x) > 1 else np.r_[x[0] - .5, x[0] + .5]
+    for j, lb in enumerate(labels):
+        ax[1].axvspan(edges[j], edges[j + 1], color=_label_colour(lb, periods), lw=0)
+    ax[1].set_yticks([])
+    ax[1].set_ylabel("motion", rotation=0, ha="right", va="center")
+    seen = list(dict.fromkeys(periods + [lb for lb in labels if not lb.endswith("P")]))
+    ax[1].legend(handles=[Patch(color=_label_colour(lb, periods), label=lb) for lb in seen],
+                 loc="upper center", bbox_to_anchor=(0.5, -0.4), ncol=min(8, len(seen)),
+                 fontsize=8, frameon=False)
+    lam = ds["lyapunov"].values
+    ax[2].plot(x, lam, ".-", lw=0.7, ms=2)
+    ax[2].axhline(0, color="0.5", lw=0.7)
+    ax[2].set_ylabel("largest Lyapunov\nexponent (1/s)")
+    unit = ds[param].attrs.get("units", "")
+    ax[2].set_xlabel(f"{param} ({unit})" if unit else param)
+    a = ds.attrs
+    fig.suptitle(f"orbit diagram, preset {a['preset']}: {a['integrator']}, "
+                 f"{a['transient_periods']} + {a['record_periods']} periods, "
+                 f"seed {a['seed']} ({a['direction']}), switch {a.get('param_branch_switch')}",
+                 fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
+def _min_span(ax, x, y):
+    """Keep a fixed point a point: no offset notation, at least 2 % of the value as span."""
+    import numpy as np
+
+    ax.ticklabel_format(useOffset=False)
+    for v, setter in ((x, ax.set_xlim), (y, ax.set_ylim)):
+        v = v[np.isfinite(v)]
+        if v.size == 0:
+            continue
+        lo, hi = v.min(), v.max()
+        half = max(0.5 * (hi - lo) * 1.1, 0.01 * max(abs(lo), abs(hi)), 1e-12)
+        mid = 0.5 * (lo + hi)
+        setter(mid - half, mid + half)
+
+
+def poincare(ds: xr.Dataset, path: str | Path, j: int = 0) -> Path:
+    """Poincare maps of point ``j`` of an orbit-diagram result (paper Figs. 7, 9, 11):
+    the stroboscopic section in (X1, V1) and the impact section in (phase, Ydot)."""
+    import numpy as np
+
+    param = ds.attrs["swept"]
+    pt = ds.isel({param: j})
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
+    ax[0].plot(pt["strobe_X1"] * 1e3, pt["strobe_V1"], "o", ms=3)
+    ax[0].set_xlabel("X1 (mm)")
+    ax[0].set_ylabel("V1 (m/s)")
+    ax[0].set_title("stroboscopic section (once per forcing period)", fontsize=10)
+    _min_span(ax[0], pt["strobe_X1"].values * 1e3, pt["strobe_V1"].values)
+    side = pt["impact_side"].values
+    for s, name, c in ((1, "buff  Y = d, dY/dt > 0", "C0"), (-1, "draft Y = -d, dY/dt < 0", "C3")):
+        hit = side == s
+        ax[1].plot(pt["impact_phase"].values[hit], pt["impact_Ydot"].values[hit], "o", ms=3,
+                   color=c, label=name)
+    ax[1].set_xlim(0, 2 * np.pi)
+    ax[1].set_xlabel("forcing phase tau = omega t mod 2 pi (rad)")
+    ax[1].set_ylabel("dY/dt at impact (m/s)")
+    ax[1].set_title("impact section (paper Eq. 10)", fontsize=10)
+    ax[1].legend(fontsize=8)
+    for a_ in ax:
+        a_.grid(alpha=0.3)
+    fig.suptitle(f"{param} = {float(pt[param]):.6g}: {str(pt['label'].values)}, "
+                 f"lambda = {float(pt['lyapunov']):.3g} 1/s, "
+                 f"{float(pt['impacts_per_period']):.3g} impacts per period", fontsize=10)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
+def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path, coord: str = "X1",
+                section: str = "strobe") -> Path:
+    """'3-D' diagram (paper Figs. 15, 19): orbit diagrams over one parameter stacked
+    along a second one."""
+    import numpy as np
+
+    fig = plt.figure(figsize=(10, 7), constrained_layout=True)
+    ax = fig.add_subplot(projection="3d")
+    for ds in dss:
+        param = ds.attrs["swept"]
+        x = ds[param].values
+        pts = ds[f"{section}_{coord}"].values.reshape(len(x), -1)
+        xs = np.repeat(x, pts.shape[1])
+        ax.scatter(xs, np.full(xs.size, ds.attrs[f"param_{param2}"]), pts.ravel(), s=0.3, c="k")
+    ax.set_xlabel(dss[0].attrs["swept"])
+    ax.set_ylabel(param2)
+    ax.set_zlabel(f"{coord} ({section})")
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)

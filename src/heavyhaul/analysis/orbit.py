@@ -21,18 +21,22 @@ from .. import __version__
 from ..errors import ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
-from ..integrate.step import check_step, default_step
+from ..integrate.step import check_step as step_check, default_step
 from ..models.chain import build_chain
 from ..simulation import _x0, as_params, to_dataset
 
 SECTIONS = ("strobe", "impact")
 SEEDS = ("fixed", "continue")
-LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_NONE = -1, -2, -3, 0
+LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_UNRESOLVED, LABEL_NONE = -1, -2, -3, -4, 0
+LABELS = {LABEL_DIVERGED: "diverged", LABEL_QP: "quasi-periodic", LABEL_CHAOS: "chaotic",
+          LABEL_UNRESOLVED: "unresolved", LABEL_NONE: "not computed"}
 
 
 def label_text(period: int) -> str:
-    return {LABEL_DIVERGED: "diverged", LABEL_QP: "quasi-periodic", LABEL_CHAOS: "chaotic",
-            LABEL_NONE: "not computed"}.get(int(period), f"{int(period)}P")
+    """``nP``, or quasi-periodic, chaotic, unresolved (aperiodic record but a clearly
+    negative exponent: a period above ``max_period`` or a transient still decaying),
+    diverged, not computed."""
+    return LABELS.get(int(period), f"{int(period)}P")
 
 
 def find_period(points: np.ndarray, tol: float, max_period: int) -> int:
@@ -59,6 +63,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   phi0: float = 0.0, x0=None, lyapunov: bool = True, d0: float = 1e-8,
                   tol: float = 1e-6, max_period: int = 32, lyap_tol: float = 0.02,
                   max_impacts_per_period: int = 16, u_bound: float = 1.0,
+                  check_step: bool = False,
                   progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
@@ -83,13 +88,16 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         n periods within ``tol`` times the state's size, for n <= ``max_period``.
     lyap_tol : an aperiodic point with ``lambda * T > lyap_tol`` is chaotic, else
         quasi-periodic.
+    check_step : rerun every point at half the step and add ``label_half_step``
+        and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
+        periodicity at a coarse step; this says where.
 
     Returns
     -------
     xarray.Dataset over the swept parameter with ``strobe`` (period, state),
     ``impact_t``, ``impact_phase``, ``impact_state``, ``impact_side``,
     ``lyapunov`` (1/s), ``period`` (n of nP; -1 diverged, -2 quasi-periodic,
-    -3 chaotic), ``label``, ``impacts_per_period``, ``dt`` and ``status``.
+    -3 chaotic, -4 unresolved), ``label`` (:func:`label_text`), ``impacts_per_period``, ``dt`` and ``status``.
     """
     P0 = as_params(params)
     if param not in P0:
@@ -109,12 +117,32 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     if integrator not in K.METHODS:
         raise ParameterError("--integrator", f"must be one of {', '.join(K.METHODS)}",
                              integrator, "use rk4_event")
+    kw = dict(transient=transient, record=record, seed=seed, direction=direction,
+              integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
+              max_period=max_period, lyap_tol=lyap_tol,
+              max_impacts_per_period=max_impacts_per_period, u_bound=u_bound)
+    ds = _orbit(params, param, values, steps_per_period, progress, **kw)
+    if check_step and ds.attrs["complete"]:
+        fine = _orbit(params, param, values, 2 * ds["steps_per_period"].values, progress, **kw)
+        ds["label_half_step"] = fine["label"]
+        ds["period_half_step"] = fine["period"]
+        ds["label_changed"] = (param, (fine["period"].values != ds["period"].values),
+                               {"long_name": "label differs at half the step"})
+        ds.attrs["check_step"] = 1
+    return ds
+
+
+def _orbit(params, param, values, steps_per_period, progress, *, transient, record, seed,
+           direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
+           max_impacts_per_period, u_bound):
+    P0 = as_params(params)
+    values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("--transient", transient, 0, "e.g. --transient 300")
     _check_int("--record", record, 2, "e.g. --record 100")
     _check_int("--max-period", max_period, 1, "e.g. --max-period 32")
     if not (0 < tol < 1):
         raise ParameterError("--tol", "must lie in (0, 1)", tol, "e.g. --tol 1e-6")
-    if steps_per_period is not None:
+    if steps_per_period is not None and np.ndim(steps_per_period) == 0:
         _check_int("--steps-per-period", steps_per_period, 4, "e.g. --steps-per-period 20000")
     order = np.argsort(values, kind="stable")
     if direction == "down":
@@ -134,9 +162,9 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     if steps_per_period is None:
         nper = np.array([round(t / default_step(c, P)) for t, c, P in zip(T, chains, pts)])
     else:
-        nper = np.full(len(pts), steps_per_period)
-        j = int(np.argmax(T))  # the coarsest step of the sweep warns, once
-        check_step(T[j] / steps_per_period, chains[j], pts[j])
+        nper = np.broadcast_to(np.asarray(steps_per_period, dtype=np.int64), (len(pts),)).copy()
+        j = int(np.argmax(T / nper))  # the coarsest step of the sweep warns, once
+        step_check(T[j] / nper[j], chains[j], pts[j])
     H = T / nper
     npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
     names = [e.name for e in chains[0].elements]
@@ -211,6 +239,8 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
             period[j] = per
         elif lyapunov and lam[j] * T[j] > lyap_tol:
             period[j] = LABEL_CHAOS
+        elif lyapunov and lam[j] * T[j] < -lyap_tol:
+            period[j] = LABEL_UNRESOLVED
         elif lyapunov:
             period[j] = LABEL_QP
         else:
@@ -236,10 +266,11 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
                                           "0 none"}),
             "lyapunov": (param, lam, {"units": "1/s", "long_name": "largest Lyapunov exponent"}),
             "period": (param, period, {"long_name": "n of nP; -1 diverged, -2 quasi-periodic, "
-                                                    "-3 chaotic, 0 not computed"}),
+                                                    "-3 chaotic, -4 unresolved, 0 not computed"}),
             "label": (param, np.array([label_text(p) for p in period], dtype=object)),
             "impacts_per_period": (param, per_period, {"long_name": "contact entries per period"}),
-            "dt": (param, H, {"units": "s"}),
+            "dt": (param, H, {"units": "s", "long_name": "RK4 step"}),
+            "steps_per_period": (param, nper.astype(np.int64)),
             "status": (param, status),
         },
         coords={**coord, "state": ("state", state_names)},

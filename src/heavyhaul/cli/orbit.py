@@ -1,0 +1,164 @@
+"""``heavyhaul orbit-diagram`` and ``heavyhaul poincare``: sections over a parameter."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import typer
+import xarray as xr
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+from .. import plot as PL
+from ..analysis.orbit import orbit_diagram
+from ..errors import ParameterError
+from ..results import save
+from . import app
+from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+
+
+def parse_values(rng: str | None, n: int | None, values: str | None, name: str = "--range"):
+    """Values from ``A:B`` with ``--n`` points, or a comma list."""
+    if values:
+        try:
+            return np.array([float(v) for v in values.split(",")])
+        except ValueError:
+            raise ParameterError("--values", "must be comma-separated numbers", values,
+                                 "e.g. --values 4.0,4.5,5.0") from None
+    if rng is None:
+        raise ParameterError(name, "is required (or --values)", None, "e.g. --range 4:5.7 --n 400")
+    try:
+        lo, hi = (float(v) for v in rng.split(":"))
+    except ValueError:
+        raise ParameterError(name, "must be A:B", rng, "e.g. --range 4:5.7") from None
+    if not (n and n >= 1):
+        raise ParameterError("--n", "must be an integer >= 1", n, "e.g. --n 400")
+    if n > 1 and lo == hi:
+        raise ParameterError(name, "must not be empty (A = B)", rng, "e.g. --range 4:5.7")
+    return np.linspace(lo, hi, n)
+
+
+def _progress():
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                    TimeRemainingColumn(), transient=True)
+
+
+Common = dict(
+    transient=typer.Option(300, "--transient", help="forcing periods discarded"),
+    record=typer.Option(100, "--record", help="forcing periods recorded"),
+    integrator=typer.Option("rk4_event", "--integrator", help="rk4_event or rk4"),
+    steps=typer.Option(None, "--steps-per-period", help="RK4 steps per forcing period "
+                       "[default: from the stiffest scale]"),
+    phi0=typer.Option(0.0, "--phi0", help="forcing phase of the stroboscopic section, rad"),
+    no_lyap=typer.Option(False, "--no-lyapunov", help="skip the Lyapunov exponent (2x faster)"),
+    tol=typer.Option(1e-6, "--tol", help="period tolerance, relative to the state's size"),
+    max_period=typer.Option(32, "--max-period", help="largest n of nP looked for"),
+)
+
+
+@app.command("orbit-diagram")
+def orbit_cmd(
+    preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
+    param: str = typer.Option("omega", "--param", help="swept parameter (any numeric one)"),
+    rng: str = typer.Option(None, "--range", help="A:B, in the parameter's unit"),
+    n: int = typer.Option(100, "--n", help="number of values in --range"),
+    values: str = typer.Option(None, "--values", help="explicit comma-separated values"),
+    section: str = typer.Option("strobe", "--section", help="strobe or impact"),
+    coord: str = typer.Option("X1", "--coord", help="plotted coordinate: X1 X2 V1 V2 Y Ydot"),
+    seed: str = typer.Option("fixed", "--seed", help="fixed (x0 at every point) or continue"),
+    direction: str = typer.Option("up", "--direction", help="up or down"),
+    check_step: bool = typer.Option(False, "--check-step", help="rerun at half the step and "
+                                    "report the points whose label changed"),
+    param2: str = typer.Option(None, "--param2", help="second parameter: one diagram per value "
+                               "(3-D diagram as the paper's Figs. 15 and 19)"),
+    values2: str = typer.Option(None, "--values2", help="comma-separated values of --param2"),
+    transient: int = Common["transient"], record: int = Common["record"],
+    integrator: str = Common["integrator"], steps: int = Common["steps"],
+    phi0: float = Common["phi0"], no_lyap: bool = Common["no_lyap"], tol: float = Common["tol"],
+    max_period: int = Common["max_period"],
+    out: Path = typer.Option(Path("orbit.nc"), "--out", help="result, NetCDF"),
+    plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
+):
+    """Orbit diagram: section points, labels (nP, quasi-periodic, chaotic) and Lyapunov
+    exponents over a swept parameter; runs the points in parallel on all cores."""
+    if section not in ("strobe", "impact"):
+        raise ParameterError("--section", "must be strobe or impact", section, "use strobe")
+    if coord not in ("X1", "X2", "V1", "V2", "Y", "Ydot"):
+        raise ParameterError("--coord", "must be one of X1 X2 V1 V2 Y Ydot", coord, "use X1")
+    P, _ = resolve(preset, config, set_)
+    vals = parse_values(rng, n, values)
+    outer = [None]
+    if param2:
+        if not values2:
+            raise ParameterError("--values2", "is required with --param2", None,
+                                 "e.g. --values2 1e5,2e5,3e5")
+        outer = list(parse_values(None, None, values2))
+    results = []
+    with _progress() as bar:
+        for v2 in outer:
+            Pv = P if v2 is None else P.replace(**{param2: v2})
+            label = f"{param} sweep" + ("" if v2 is None else f", {param2} = {v2:g}")
+            task = bar.add_task(label, total=len(vals) * (2 if check_step else 1))
+            offset = [0]
+
+            def prog(done, total, task=task, offset=offset):
+                bar.update(task, completed=offset[0] + done)
+                if done == total:
+                    offset[0] += total
+
+            ds = orbit_diagram(Pv, param, vals, transient=transient, record=record, seed=seed,
+                               direction=direction, integrator=integrator,
+                               steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap, tol=tol,
+                               max_period=max_period, check_step=check_step, progress=prog)
+            results.append(ds)
+            if not ds.attrs["complete"]:
+                break
+    ds = results[0] if param2 is None else xr.concat(
+        results, dim=xr.DataArray([r.attrs[f"param_{param2}"] for r in results], dims=param2,
+                                  name=param2), combine_attrs="drop_conflicts")
+    save(ds, out)
+    for r in results:
+        counts = {}
+        for lb in r["label"].values:
+            counts[str(lb)] = counts.get(str(lb), 0) + 1
+        head = "" if param2 is None else f"{param2} = {r.attrs[f'param_{param2}']:g}: "
+        typer.echo(head + ", ".join(f"{k}: {v}" for k, v in counts.items()))
+        if check_step and "label_changed" in r:
+            changed = r[param].values[r["label_changed"].values]
+            typer.echo(f"  label changed at half the step at {param} = "
+                       f"{', '.join(f'{c:.6g}' for c in changed) or 'none'}")
+    typer.echo(f"wrote {out}")
+    if plot:
+        if param2 is None:
+            PL.orbit(ds, plot, coord=coord, section=section)
+        else:
+            PL.orbit_stack(results, param2, plot, coord=coord, section=section)
+        typer.echo(f"wrote {plot}")
+    if not results[-1].attrs["complete"]:
+        typer.echo("interrupted: the points computed so far are saved; the rest are "
+                   "labelled 'not computed'", err=True)
+        sys.exit(130)
+
+
+@app.command("poincare")
+def poincare_cmd(
+    preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
+    transient: int = Common["transient"], record: int = Common["record"],
+    integrator: str = Common["integrator"], steps: int = Common["steps"],
+    phi0: float = Common["phi0"], no_lyap: bool = Common["no_lyap"], tol: float = Common["tol"],
+    max_period: int = Common["max_period"],
+    out: Path = typer.Option(Path("poincare.nc"), "--out", help="result, NetCDF"),
+    plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
+):
+    """Stroboscopic and impact Poincare sections of one parameter set, with its label."""
+    P, _ = resolve(preset, config, set_)
+    ds = orbit_diagram(P, "omega", [P["omega"]], transient=transient, record=record,
+                       integrator=integrator, steps_per_period=steps, phi0=phi0,
+                       lyapunov=not no_lyap, tol=tol, max_period=max_period)
+    save(ds, out)
+    typer.echo(f"omega = {P['omega']:g}: {ds['label'].values[0]}, lambda = "
+               f"{ds['lyapunov'].values[0]:.4g} 1/s, {ds['impacts_per_period'].values[0]:.3g} "
+               f"impacts per period -> {out}")
+    if plot:
+        typer.echo(f"wrote {PL.poincare(ds, plot)}")

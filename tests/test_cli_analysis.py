@@ -1,0 +1,79 @@
+"""Command line of the analyses: orbit-diagram, poincare, analyse; interrupted sweeps."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from heavyhaul.analysis.orbit import orbit_diagram
+from heavyhaul.results import load
+
+HH = [sys.executable, "-m", "heavyhaul"]
+
+
+def run(args, cwd):
+    return subprocess.run(HH + args, cwd=cwd, capture_output=True, text=True)
+
+
+def test_orbit_diagram_cli_with_check_step_and_plot(tmp_path):
+    r = run(["orbit-diagram", "--param", "omega", "--range", "4.5:5.5", "--n", "3",
+             "--transient", "3", "--record", "4", "--check-step", "--out", "od.nc",
+             "--plot", "od.png"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert "label changed at half the step" in r.stdout
+    ds = load(tmp_path / "od.nc")
+    assert ds.sizes["omega"] == 3 and ds.attrs["check_step"] == 1
+    assert set(ds["label"].values) <= {"1P", "2P", "quasi-periodic", "chaotic", "unresolved"}
+    assert (tmp_path / "od.png").stat().st_size > 20000
+
+
+def test_orbit_diagram_cli_over_a_buffer_parameter_and_a_second_parameter(tmp_path):
+    r = run(["orbit-diagram", "--preset", "twocar", "--param", "buffer.loading.xmax",
+             "--values", "0.2,0.3", "--param2", "Mv", "--values2", "1e5,2e5", "--transient", "2",
+             "--record", "3", "--no-lyapunov", "--out", "od3.nc", "--plot", "od3.png"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    ds = load(tmp_path / "od3.nc")
+    assert ds["strobe_X1"].dims[:2] == ("Mv", "buffer.loading.xmax")
+    assert (tmp_path / "od3.png").exists()
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--range", "5:5", "--n", "3"], "--range must not be empty"),
+    (["--range", "4-5"], "--range must be A:B"),
+    (["--param", "drive", "--values", "1"], "--param must be a numeric parameter"),
+    (["--section", "both", "--values", "5"], "--section must be strobe or impact"),
+    (["--values", "5", "--record", "1"], "--record must be an integer >= 2"),
+])
+def test_orbit_diagram_cli_errors(args, needle, tmp_path):
+    r = run(["orbit-diagram", *args], tmp_path)
+    assert r.returncode == 2 and needle in r.stderr and "Traceback" not in r.stderr
+
+
+def test_poincare_and_analyse_cli(tmp_path):
+    r = run(["poincare", "--set", "omega=5.18", "--transient", "3", "--record", "4",
+             "--out", "p.nc", "--plot", "p.png"], tmp_path)
+    assert r.returncode == 0, r.stderr and "impacts per period" in r.stdout
+    assert (tmp_path / "p.png").exists()
+    r = run(["analyse", "--set", "omega=5.18", "--transient", "3", "--record", "3",
+             "--out-dir", "an"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    for f in ("run.nc", "sections.nc", "time.png", "phase.png", "poincare.png"):
+        assert (tmp_path / "an" / f).exists()
+
+
+def test_interrupted_sweep_keeps_what_was_computed():
+    calls = []
+
+    def progress(done, total):
+        calls.append(done)
+        raise KeyboardInterrupt
+
+    vals = np.linspace(4.0, 6.0, 12)
+    ds = orbit_diagram("paper", "omega", vals, transient=1, record=2, lyapunov=False,
+                       steps_per_period=40000, progress=progress)
+    assert ds.attrs["complete"] == 0
+    computed = ds["status"].values != "not computed"
+    assert 0 < computed.sum() < len(vals)
+    assert np.isfinite(ds["strobe"].values[computed]).all()
+    assert (ds["label"].values[~computed] == "not computed").all()
