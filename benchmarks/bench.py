@@ -31,15 +31,57 @@ OMEGA = 5.0
 REPEAT = 5
 
 
-def build_c() -> Path:
+def build_c(name="rk4_paper") -> Path:
     cc = shutil.which(os.environ.get("CC", "cc")) or shutil.which("gcc")
     if cc is None:
         sys.exit("bench: no C compiler found (set CC)")
-    exe = HERE / "bin" / "rk4_paper"
+    exe = HERE / "bin" / name
     exe.parent.mkdir(exist_ok=True)
-    subprocess.run([cc, "-O3", "-march=native", "-o", str(exe), str(HERE / "rk4_paper.c"), "-lm"],
+    subprocess.run([cc, "-O3", "-march=native", "-o", str(exe), str(HERE / f"{name}.c"), "-lm"],
                    check=True)
     return exe
+
+
+# The orbit-diagram benchmark of issue 3: 64 omega values in [4, 6], 2000 steps per
+# period, 100 transient + 50 recorded periods, sharp switch, plain RK4, strobe section.
+OD = dict(lo=4.0, hi=6.0, n=64, nper=2000, trans=100, rec=50)
+
+
+def orbit_bench():
+    import numba
+
+    from heavyhaul.analysis.orbit import orbit_diagram
+
+    exe = build_c("orbit_paper")
+    args = [str(exe), "0", str(OD["lo"]), str(OD["hi"]), str(OD["n"]), str(OD["nper"]),
+            str(OD["trans"]), str(OD["rec"])]
+    P = hh.preset("paper", branch_switch="sharp")
+    vals = np.linspace(OD["lo"], OD["hi"], OD["n"])
+
+    def ours(threads):
+        numba.set_num_threads(threads)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t = time.perf_counter()
+            ds = orbit_diagram(P, "omega", vals, transient=OD["trans"], record=OD["rec"],
+                               integrator="rk4", steps_per_period=OD["nper"], lyapunov=False)
+            return time.perf_counter() - t, ds
+
+    ours(1)  # compile / load
+    all_threads = numba.config.NUMBA_NUM_THREADS
+    tc = min(float(subprocess.run(args, capture_output=True, text=True, check=True).stdout.split()[0])
+             for _ in range(3))
+    t1 = min(ours(1)[0] for _ in range(3))
+    tn, ds = min((ours(all_threads) for _ in range(3)), key=lambda r: r[0])
+    numba.set_num_threads(all_threads)
+    print(f"\norbit diagram: {OD['n']} omega in [{OD['lo']}, {OD['hi']}], {OD['nper']} steps per "
+          f"period, {OD['trans']} + {OD['rec']} periods, sharp switch, plain RK4, best of 3")
+    print(f"{'plain C -O3 -march=native, one core':48s} {tc:8.3f} s   1.00x")
+    print(f"{'heavyhaul orbit_diagram, 1 thread':48s} {t1:8.3f} s   {tc / t1:.2f}x C")
+    print(f"{f'heavyhaul orbit_diagram, {all_threads} threads':48s} {tn:8.3f} s   {tc / tn:.2f}x C, "
+          f"{t1 / tn:.2f}x one thread")
+    print(f"(heavyhaul also locates every impact; labels: "
+          f"{dict(zip(*np.unique(ds['label'].values.astype(str), return_counts=True)))})")
 
 
 def time_c(exe, smooth):
@@ -72,12 +114,12 @@ def time_kernel(P, generated):
     return best, ylast.copy()
 
 
-def time_simulate(P, integrator):
+def time_simulate(P, integrator, repeat=REPEAT):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         hh.simulate(P, t_end=0.01, dt=DT, integrator=integrator)
         best = np.inf
-        for _ in range(REPEAT):
+        for _ in range(repeat):
             t = time.perf_counter()
             hh.simulate(P, t_end=N_STEPS * DT, dt=DT, integrator=integrator, save_every=N_STEPS)
             best = min(best, time.perf_counter() - t)
@@ -97,13 +139,15 @@ def main():
         tk, yk = time_kernel(P, generated=False)
         rows.append(("heavyhaul rk4, generic kernel (run-time kinds)", tk))
         rows.append(("heavyhaul simulate(integrator='rk4')", time_simulate(P, "rk4")))
-        rows.append(("heavyhaul simulate(integrator='rk4_event')", time_simulate(P, "rk4_event")))
+        rows.append(("heavyhaul simulate(integrator='rk4_event')",
+                     time_simulate(P, "rk4_event", repeat=1 if switch == "sharp" else REPEAT)))
         for name, t in rows:
             print(f"{switch:8s} {name:42s} {t:9.4f} {tc / t:10.2f}x")
         # 30 s of a chaotic run: fused multiply-adds (C, generated kernel) against none
         # (generic kernel) move the final states apart; tests compare on short horizons.
         print(f"{'':8s} final states differ by rounding over this chaotic horizon: generated vs "
               f"generic {np.abs(yg - yk).max():.1e}, generated vs C {np.abs(yg - yc).max():.1e}")
+    orbit_bench()
 
 
 if __name__ == "__main__":

@@ -25,6 +25,8 @@ def test_orbit_diagram_cli_with_check_step_and_plot(tmp_path):
     ds = load(tmp_path / "od.nc")
     assert ds.sizes["omega"] == 3 and ds.attrs["check_step"] == 1
     assert set(ds["label"].values) <= {"1P", "2P", "quasi-periodic", "chaotic", "unresolved"}
+    assert ds["label_changed"].values.tolist() == list(
+        ds["period_half_step"].values != ds["period"].values)
     assert (tmp_path / "od.png").stat().st_size > 20000
 
 

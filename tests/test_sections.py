@@ -148,3 +148,22 @@ def test_bad_sweep_input(kw, needle):
     with pytest.raises(hh.ParameterError, match=None) as exc:
         orbit_diagram("paper", **kw)
     assert needle in str(exc.value)
+
+
+def test_generated_plain_sweep_matches_generic_kernel(quiet):
+    from heavyhaul.analysis import orbit as O
+    kw = dict(transient=2, record=4, seed="fixed", direction="up", integrator="rk4", phi0=0.0,
+              x0=None, lyapunov=True, d0=1e-8, tol=1e-6, max_period=32, lyap_tol=0.02,
+              max_impacts_per_period=16, u_bound=1.0)
+    a = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, fast=True, **kw)
+    b = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, fast=False, **kw)
+    np.testing.assert_allclose(a["strobe"].values, b["strobe"].values, atol=1e-9)
+    np.testing.assert_allclose(a["impact_t"].values, b["impact_t"].values, atol=1e-9)
+    np.testing.assert_allclose(a["lyapunov"].values, b["lyapunov"].values, rtol=1e-4)
+    assert (a["impact_side"].values == b["impact_side"].values).all()
+
+
+def test_without_lyapunov_aperiodic_points_are_not_called_quasi_periodic(quiet):
+    ds = orbit_diagram(hh.preset("paper", branch_switch="sharp"), "omega", [5.0], transient=5,
+                       record=8, integrator="rk4", steps_per_period=2000, lyapunov=False)
+    assert ds["label"].values[0] in ("aperiodic",) or ds["label"].values[0].endswith("P")

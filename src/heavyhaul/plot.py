@@ -91,7 +91,7 @@ def phase_planes(ds: xr.Dataset, path: str | Path, t_from: float | None = None) 
 
 
 _LABEL_COLOURS = {"quasi-periodic": "#7fb3d5", "chaotic": "#e74c3c", "diverged": "#2c2c2c",
-                  "unresolved": "#bbbbbb", "not computed": "#ffffff"}
+                  "unresolved": "#bbbbbb", "aperiodic": "#f5b041", "not computed": "#ffffff"}
 
 
 def _label_colour(label: str, periods: list[str]):

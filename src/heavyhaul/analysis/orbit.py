@@ -21,21 +21,25 @@ from .. import __version__
 from ..errors import ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
+from ..integrate.codegen import plain_sweep
 from ..integrate.step import check_step as step_check, default_step
 from ..models.chain import build_chain
 from ..simulation import _x0, as_params, to_dataset
 
 SECTIONS = ("strobe", "impact")
 SEEDS = ("fixed", "continue")
-LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_UNRESOLVED, LABEL_NONE = -1, -2, -3, -4, 0
+LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_UNRESOLVED, LABEL_APERIODIC, LABEL_NONE = (
+    -1, -2, -3, -4, -5, 0)
 LABELS = {LABEL_DIVERGED: "diverged", LABEL_QP: "quasi-periodic", LABEL_CHAOS: "chaotic",
-          LABEL_UNRESOLVED: "unresolved", LABEL_NONE: "not computed"}
+          LABEL_UNRESOLVED: "unresolved", LABEL_APERIODIC: "aperiodic",
+          LABEL_NONE: "not computed"}
 
 
 def label_text(period: int) -> str:
     """``nP``, or quasi-periodic, chaotic, unresolved (aperiodic record but a clearly
     negative exponent: a period above ``max_period`` or a transient still decaying),
-    diverged, not computed."""
+    aperiodic (no exponent computed to tell chaos from quasi-periodicity), diverged,
+    not computed."""
     return LABELS.get(int(period), f"{int(period)}P")
 
 
@@ -134,7 +138,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
 
 def _orbit(params, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
-           max_impacts_per_period, u_bound):
+           max_impacts_per_period, u_bound, fast=True):
     P0 = as_params(params)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("--transient", transient, 0, "e.g. --transient 300")
@@ -185,10 +189,15 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     def run(idx, starts):
         idx = np.asarray(idx)
         bufs = {k: v[idx].copy() for k, v in out.items()}
-        S.sweep(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient, record, method,
-                u_bound, minv[idx], ref.kind, ref.a, ref.b, ref.off, PS[idx], contact_e, dd,
-                bufs["strobe"], bufs["rt"], bufs["ry"], bufs["rs"], bufs["res"], bufs["lam"],
+        outs = (bufs["strobe"], bufs["rt"], bufs["ry"], bufs["rs"], bufs["res"], bufs["lam"],
                 bufs["yend"])
+        if method == K.RK4 and fast:
+            plain_sweep(ref)(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient,
+                             record, u_bound, minv[idx], PS[idx], dd, *outs)
+        else:
+            S.sweep(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient, record,
+                    method, u_bound, minv[idx], ref.kind, ref.a, ref.b, ref.off, PS[idx],
+                    contact_e, dd, *outs)
         for k, v in bufs.items():
             out[k][idx] = v
         done[idx] = True
@@ -244,7 +253,7 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
         elif lyapunov:
             period[j] = LABEL_QP
         else:
-            period[j] = LABEL_QP  # aperiodic; without the exponent chaos is not told apart
+            period[j] = LABEL_APERIODIC  # without the exponent chaos is not told apart
         per_period[j] = out["res"][j, S.P_NIMP] / record
     spec = P0.spec(param)
     coord = {param: (param, values, {"units": spec.unit, "long_name": spec.doc})}
@@ -266,7 +275,8 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
                                           "0 none"}),
             "lyapunov": (param, lam, {"units": "1/s", "long_name": "largest Lyapunov exponent"}),
             "period": (param, period, {"long_name": "n of nP; -1 diverged, -2 quasi-periodic, "
-                                                    "-3 chaotic, -4 unresolved, 0 not computed"}),
+                                                    "-3 chaotic, -4 unresolved, -5 aperiodic, "
+                                                    "0 not computed"}),
             "label": (param, np.array([label_text(p) for p in period], dtype=object)),
             "impacts_per_period": (param, per_period, {"long_name": "contact entries per period"}),
             "dt": (param, H, {"units": "s", "long_name": "RK4 step"}),

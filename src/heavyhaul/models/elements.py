@@ -132,6 +132,22 @@ def contact_force_natural(p, o, u, w):
 
 
 @njit(inline="always")
+def eq8_force_natural(p, o, u, w):
+    """``eq8_force`` on the branch the state is on."""
+    return eq8_force(p, o, u, w, (2 if u >= 0.0 else 0) + (1 if w >= 0.0 else 0))
+
+
+@njit(inline="always")
+def spring_force(p, o, u, w):
+    return p[o] * u + p[o + 1] * w
+
+
+@njit(inline="always")
+def harmonic_force(p, o, t):
+    return p[o] * math.sin(p[o + 1] * t + p[o + 2])
+
+
+@njit(inline="always")
 def force_natural(kind, p, o, u, w, t):
     """Force of element ``kind`` on the branch the state is on (plain RK4)."""
     if kind == CONTACT:
@@ -147,8 +163,8 @@ def force(kind, p, o, u, w, t, mode):
     if kind == CONTACT:
         return contact_force(p, o, u, w, mode)
     if kind == SPRING:
-        return p[o] * u + p[o + 1] * w
-    return p[o] * math.sin(p[o + 1] * t + p[o + 2])
+        return spring_force(p, o, u, w)
+    return harmonic_force(p, o, t)
 
 
 @njit(inline="always")
