@@ -29,7 +29,7 @@ from pathlib import Path
 from ..models import elements as el
 from ._cache import sources_digest
 
-GENERATOR_VERSION = 5
+GENERATOR_VERSION = 6
 
 
 def cache_dir() -> Path:
@@ -89,7 +89,7 @@ def _source(struct) -> str:
         return ", ".join(f"{prefix}{i}" for i in range(m))
 
     contact = [(e, a, b, o) for e, (k, a, b, o) in enumerate(elems) if k == el.CONTACT]
-    impacts = []
+    impacts, locate = [], []
     if contact:
         e, a, b, o = contact[0]
 
@@ -107,26 +107,35 @@ def _source(struct) -> str:
             f"            d = p[{o + el.C_D}]",
             f"            uc0 = {u_of('y')}",
             f"            uc1 = {u_of('z')}",
-            "            for side in (1.0, -1.0):",
-            "                if side * uc0 - d < 0.0 <= side * uc1 - d:",
-            f"                    {sub(m, 'f1_')} = rhs(p, minv, t + h, {Z})",
-            "                    lo = 0.0",
-            "                    hi = 1.0",
-            "                    for _ in range(52):",
-            "                        th = 0.5 * (lo + hi)",
-            f"                        if side * ({u_mid}) - d < 0.0:",
-            "                            lo = th",
-            "                        else:",
-            "                            hi = th",
-            "                    th = hi",
-            "                    if cnt[0] < rt.shape[0]:",
-            "                        c = cnt[0]",
-            "                        rt[c] = t + th * h",
-            "                        rs[c] = side",
-            *[f"                        ry[c, {i}] = {herm(i)}" for i in range(m)],
-            "                        cnt[0] = c + 1",
-            "                    else:",
-            "                        cnt[1] += 1",
+            "            if uc0 - d < 0.0 <= uc1 - d:",
+            f"                locate(p, minv, t, h, 1.0, d, {Y}, {K1}, {Z}, rt, ry, rs, cnt)",
+            "            elif -uc0 - d < 0.0 <= -uc1 - d:",
+            f"                locate(p, minv, t, h, -1.0, d, {Y}, {K1}, {Z}, rt, ry, rs, cnt)",
+        ]
+        locate = [
+            FLAGS,
+            f"def locate(p, minv, t, h, side, d, {Y}, {K1}, {Z}, rt, ry, rs, cnt):",
+            '    """Record a contact entry inside the step (rare: kept out of the hot loop)."""',
+            f"    {sub(m, 'f1_')} = rhs(p, minv, t + h, {Z})",
+            "    lo = 0.0",
+            "    hi = 1.0",
+            "    for _ in range(52):",
+            "        th = 0.5 * (lo + hi)",
+            f"        if side * ({u_mid}) - d < 0.0:",
+            "            lo = th",
+            "        else:",
+            "            hi = th",
+            "    th = hi",
+            "    if cnt[0] < rt.shape[0]:",
+            "        c = cnt[0]",
+            "        rt[c] = t + th * h",
+            "        rs[c] = side",
+            *[f"        ry[c, {i}] = {herm(i)}" for i in range(m)],
+            "        cnt[0] = c + 1",
+            "    else:",
+            "        cnt[1] += 1",
+            "",
+            "",
         ]
 
     def step(ind, src, dst, k1):
@@ -210,6 +219,7 @@ def _source(struct) -> str:
         "    stat[2] = step_i",
         "",
         "",
+        *locate,
         FLAGS,
         "def orbit_point(y, h, n_per, n_pre, n_trans, n_rec, u_bound, minv, p, d0,",
         "                strobe, rt, ry, rs, res, lam, yend):",
