@@ -25,8 +25,10 @@ def test_orbit_diagram_cli_with_check_step_and_plot(tmp_path):
     ds = load(tmp_path / "od.nc")
     assert ds.sizes["omega"] == 3 and ds.attrs["check_step"] == 1
     assert set(ds["label"].values) <= {"1P", "2P", "quasi-periodic", "chaotic", "unresolved"}
-    assert ds["label_changed"].values.tolist() == list(
-        ds["period_half_step"].values != ds["period"].values)
+    # the half-step labels are those of an independent run at twice the steps
+    fine = orbit_diagram("paper", "omega", ds["omega"].values, transient=3, record=4,
+                         steps_per_period=2 * ds["steps_per_period"].values)
+    assert (fine["period"].values == ds["period_half_step"].values).all()
     assert (tmp_path / "od.png").stat().st_size > 20000
 
 
@@ -55,7 +57,8 @@ def test_orbit_diagram_cli_errors(args, needle, tmp_path):
 def test_poincare_and_analyse_cli(tmp_path):
     r = run(["poincare", "--set", "omega=5.18", "--transient", "3", "--record", "4",
              "--out", "p.nc", "--plot", "p.png"], tmp_path)
-    assert r.returncode == 0, r.stderr and "impacts per period" in r.stdout
+    assert r.returncode == 0, r.stderr
+    assert "impacts per period" in r.stdout
     assert (tmp_path / "p.png").exists()
     r = run(["analyse", "--set", "omega=5.18", "--transient", "3", "--record", "3",
              "--out-dir", "an"], tmp_path)

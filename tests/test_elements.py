@@ -32,6 +32,7 @@ def gear(switch="sharp", **kw):
     (0.05, -0.5, bracket_unload(0.05, 0.5)),   # buff, releasing: unloading
     (-0.05, 0.5, -bracket_unload(0.05, 0.5)),  # draft, releasing: unloading
     (0.12, 0.0, bracket_load(0.12, 0.0)),      # X*V = 0 counts as loading
+    (-0.12, 0.0, -bracket_load(0.12, 0.0)),    # on either side
 ])
 def test_eq8_sharp_table1(X, V, expected):
     assert element_force(el.EQ8, gear(), X, V, 0.0) == pytest.approx(expected, rel=1e-12)
@@ -109,8 +110,8 @@ _V = st.floats(-5.0, 5.0, allow_nan=False)
 def test_gear_is_odd_in_the_state(X, V, switch):
     # A draft gear is compressed in buff and in draft alike: F(-X, -V) = -F(X, V).
     p = gear(switch)
-    if X == 0.0 or V == 0.0:
-        return  # the branch convention at X*V = 0 is one-sided by definition
+    if X == 0.0:
+        return  # at X = 0 the sign convention sgn(0) = +1 is one-sided by definition
     assert element_force(el.EQ8, p, -X, -V, 0.0) == pytest.approx(
         -element_force(el.EQ8, p, X, V, 0.0), rel=1e-12, abs=1e-9)
 

@@ -127,6 +127,15 @@ def test_divergence_is_reported_not_written(quiet):
     assert ds.sizes["t"] >= 1 and np.isfinite(ds["q"].values).all()
 
 
+def test_runs_too_long_or_too_stiff_are_refused_before_they_start():
+    with pytest.raises(hh.ParameterError, match="dt gives .* steps"):
+        hh.simulate("paper", t_end=10.0, dt=1e-25)
+    with pytest.raises(hh.ParameterError, match="dt has no usable default"):
+        hh.simulate(hh.preset("paper", **{"buffer.unloading.g1": 400.0}), t_end=1.0)
+    ds = hh.simulate("paper", t_end=0.00123456, t_save_from=0.00123456)
+    assert ds.sizes["t"] == 1 and ds.attrs["t_last"] == pytest.approx(0.00123456, abs=4e-5)
+
+
 def test_coarse_step_warns():
     with pytest.warns(hh.CoarseStepWarning, match="stiffest mode") as rec:
         hh.simulate("paper", t_end=0.05, dt=1e-3)

@@ -45,9 +45,28 @@ def test_twocar_heavy_bodies_follow_the_coupler_model():
     np.testing.assert_allclose(ds["Y"].values, pa["Y"].values, atol=1e-6)
 
 
-def test_drive_both_applies_force_to_both_couplers():
-    ds = hh.simulate(hh.preset("paper", drive="both"), t_end=0.05)
-    assert ds.attrs["param_drive"] == "both"
+def _accel(P, y):
+    from heavyhaul.integrate import kernels as K
+    from heavyhaul.models.chain import build_chain
+    pk = build_chain(P).pack()
+    y = np.asarray(y, float)
+    return K.rhs_frozen(0.0, y, *pk.args(), K.modes_of(y, *pk.args()))[len(y) // 2:]
+
+
+@pytest.mark.parametrize("name,drive,pushed", [
+    ("paper", "right", [1]), ("paper", "both", [0, 1]),   # F_p on the couplers
+    ("twocar", "right", [3]), ("twocar", "both", [0, 3]),  # F_p on the car bodies
+])
+def test_excitation_acts_where_the_spec_says(name, drive, pushed):
+    # phi = pi/2: F_p(0) = Ft; the difference to Ft = 0 is Ft/m on the driven masses only
+    P = hh.preset(name, drive=drive, phi=np.pi / 2, Ft=4e5)
+    y = np.array(P.preset.x0) * 0.01
+    diff = _accel(P, y) - _accel(P.replace(Ft=0.0), y)
+    masses = np.array([P["M_L"], P["M_R"]] if name == "paper" else
+                      [P["Mv"], P["M_L"], P["M_R"], P["Mv"]])
+    expected = np.zeros(len(masses))
+    expected[pushed] = 4e5 / masses[pushed]
+    np.testing.assert_allclose(diff, expected, rtol=1e-12, atol=1e-9)
 
 
 def test_cli_simulate_params_plot(tmp_path):

@@ -143,6 +143,10 @@ def test_continuation_seeds_from_previous_point_and_diverged_points_are_labelled
     (dict(param="omega", values=[5.0], record=1), "--record must be an integer >= 2"),
     (dict(param="omega", values=[5.0], tol=2.0), "--tol must lie in (0, 1)"),
     (dict(param="omega", values=[5.0], seed="random"), "--seed must be one of"),
+    (dict(param="omega", values=[5.0], d0=0.0), "d0 must be a finite number > 0"),
+    (dict(param="omega", values=[5.0], phi0=float("nan")), "--phi0 must be a finite phase"),
+    (dict(param="omega", values=[5.0], max_impacts_per_period=-1), "must be an integer >= 0"),
+    (dict(param="omega", values=[5.0], u_bound=-1.0), "u_bound must be a finite number > 0"),
 ])
 def test_bad_sweep_input(kw, needle):
     with pytest.raises(hh.ParameterError, match=None) as exc:
@@ -164,6 +168,33 @@ def test_generated_plain_sweep_matches_generic_kernel(quiet):
 
 
 def test_without_lyapunov_aperiodic_points_are_not_called_quasi_periodic(quiet):
-    ds = orbit_diagram(hh.preset("paper", branch_switch="sharp"), "omega", [5.0], transient=5,
-                       record=8, integrator="rk4", steps_per_period=2000, lyapunov=False)
-    assert ds["label"].values[0] in ("aperiodic",) or ds["label"].values[0].endswith("P")
+    # the chattering sharp switch at a coarse step: aperiodic strobe points (make bench)
+    with pytest.warns(hh.ModelWarning, match="Filippov"):
+        ds = orbit_diagram(hh.preset("paper", branch_switch="sharp"), "omega", [5.0],
+                           transient=5, record=8, integrator="rk4", steps_per_period=2000,
+                           lyapunov=False)
+    assert ds["period"].values[0] == 0 or ds["label"].values[0] == "aperiodic"
+    assert ds["label"].values[0] == "aperiodic"
+
+
+def test_generated_and_generic_lyapunov_agree_with_a_strobe_phase_and_no_transient():
+    from heavyhaul.integrate.codegen import plain_sweep
+    T = 2 * math.pi / OMEGA
+    pk = FORCED.pack()
+    n_per, n_pre, n_rec = 400, 150, 30
+    outs = []
+    for gen in (True, False):
+        strobe = np.full((1, n_rec, 2), np.nan)
+        rt, ry, rs = np.full((1, 4), np.nan), np.full((1, 4, 2), np.nan), np.zeros((1, 4))
+        res, lam, yend = np.zeros((1, S.RES_SIZE), np.int64), np.full((1, 1), np.nan), np.empty((1, 2))
+        args = (np.array([[0.1, 0.0]]), np.array([T / n_per]), np.array([n_per]),
+                np.array([n_pre]), 0, n_rec)
+        if gen:
+            plain_sweep(pk)(*args, 10.0, pk.minv[None], pk.p[None], 1e-8, strobe, rt, ry, rs,
+                            res, lam, yend)
+        else:
+            S.sweep(*args, K.RK4, 10.0, pk.minv[None], pk.kind, pk.a, pk.b, pk.off, pk.p[None],
+                    -1, 1e-8, strobe, rt, ry, rs, res, lam, yend)
+        outs.append((strobe, lam[0, 0]))
+    np.testing.assert_allclose(outs[0][0], outs[1][0], atol=1e-12)
+    assert outs[0][1] == pytest.approx(outs[1][1], rel=1e-6)  # FMA rounding only

@@ -13,7 +13,7 @@ from . import __version__
 from .errors import DivergenceError, ModelWarning, ParameterError
 from .integrate import kernels as K
 from .integrate.codegen import plain_kernel
-from .integrate.step import check_step, default_step
+from .integrate.step import check_count, check_step, default_step
 from .models.chain import build_chain
 from .params import Params
 
@@ -115,12 +115,15 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
         t_end = DEFAULT_PERIODS * period
     _positive("t_end", t_end, "give the end time in s, e.g. --t-end 20")
     _positive("u_bound", u_bound, f"the default is {U_BOUND} m")
-    if not (math.isfinite(t_save_from) and 0 <= t_save_from <= t_end):
+    t_save_from = 0.0 if t_save_from is None else t_save_from
+    if not (isinstance(t_save_from, (int, float)) and math.isfinite(t_save_from)
+            and 0 <= t_save_from <= t_end):
         raise ParameterError("t_save_from", "must lie in [0, t_end]", t_save_from,
                              f"give a time between 0 and {t_end}")
     if save_every is None:
         save_every = max(1, round(period / POINTS_PER_PERIOD / dt))
-    if not (isinstance(save_every, (int, np.integer)) and save_every >= 1):
+    if isinstance(save_every, bool) or not (isinstance(save_every, (int, np.integer))
+                                            and save_every >= 1):
         raise ParameterError("save_every", "must be an integer >= 1", save_every,
                              "e.g. --save-every 10")
     if P["branch_switch"] == "sharp":
@@ -130,8 +133,9 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
         warnings.warn(msg, ModelWarning, stacklevel=2)
         notes.append(msg)
 
+    check_count(int(t_end / dt), dt, f"t_end = {t_end} s")
     n_steps = int(round(t_end / dt))
-    n_skip = int(math.ceil(t_save_from / dt - 1e-9))
+    n_skip = min(int(math.ceil(t_save_from / dt - 1e-9)), n_steps)
     n_save = (n_steps - n_skip) // save_every + 1
     pk = chain.pack()
     out = np.empty((n_save, 2 * chain.n))

@@ -11,6 +11,7 @@ this is an *orbit diagram*; continuation of periodic orbits is separate work.
 from __future__ import annotations
 
 import math
+import warnings
 from typing import Callable, Sequence
 
 import numba
@@ -18,11 +19,11 @@ import numpy as np
 import xarray as xr
 
 from .. import __version__
-from ..errors import ParameterError
+from ..errors import ModelWarning, ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
 from ..integrate.codegen import plain_sweep
-from ..integrate.step import check_step as step_check, default_step
+from ..integrate.step import check_count, check_step as step_check, default_step
 from ..models.chain import build_chain
 from ..simulation import _x0, as_params, to_dataset
 
@@ -146,8 +147,15 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     _check_int("--max-period", max_period, 1, "e.g. --max-period 32")
     if not (0 < tol < 1):
         raise ParameterError("--tol", "must lie in (0, 1)", tol, "e.g. --tol 1e-6")
-    if steps_per_period is not None and np.ndim(steps_per_period) == 0:
-        _check_int("--steps-per-period", steps_per_period, 4, "e.g. --steps-per-period 20000")
+    _check_int("--max-impacts-per-period", max_impacts_per_period, 0, "e.g. 16")
+    for name, v, fix in (("d0", d0, "e.g. 1e-8"), ("u_bound", u_bound, "e.g. 1.0 m")):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ParameterError(name, "must be a finite number > 0", v, fix)
+    if not (isinstance(phi0, (int, float)) and math.isfinite(phi0)):
+        raise ParameterError("--phi0", "must be a finite phase in rad", phi0, "e.g. --phi0 0")
+    if steps_per_period is not None:
+        for v in np.atleast_1d(steps_per_period):
+            _check_int("--steps-per-period", v, 4, "e.g. --steps-per-period 20000")
     order = np.argsort(values, kind="stable")
     if direction == "down":
         order = order[::-1]
@@ -169,6 +177,13 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
         nper = np.broadcast_to(np.asarray(steps_per_period, dtype=np.int64), (len(pts),)).copy()
         j = int(np.argmax(T / nper))  # the coarsest step of the sweep warns, once
         step_check(T[j] / nper[j], chains[j], pts[j])
+    check_count(int(nper.max()) * (transient + record), float((T / nper).min()),
+                f"{transient + record} periods")
+    if P0["branch_switch"] == "sharp":
+        warnings.warn("branch_switch = 'sharp' is a Filippov system: where the gear should "
+                      "stick, fixed-step RK4 chatters across V = 0 and the labels depend on the "
+                      "step (model-spec.md section 3); check them with check_step=True",
+                      ModelWarning, stacklevel=3)
     H = T / nper
     npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
     names = [e.name for e in chains[0].elements]
@@ -178,7 +193,7 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     out = dict(
         strobe=np.full((nv, record, m), np.nan), rt=np.full((nv, cap), np.nan),
         ry=np.full((nv, cap, m), np.nan), rs=np.zeros((nv, cap)),
-        res=np.zeros((nv, 4), dtype=np.int64), lam=np.full((nv, 1), np.nan),
+        res=np.zeros((nv, S.RES_SIZE), dtype=np.int64), lam=np.full((nv, 1), np.nan),
         yend=np.full((nv, m), np.nan))
     done = np.zeros(nv, dtype=bool)
     minv = np.stack([pk.minv for pk in packs])
@@ -246,6 +261,8 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
         per = find_period(out["strobe"][j], tol, max_period)
         if per:
             period[j] = per
+        elif lyapunov and not np.isfinite(lam[j]):
+            period[j] = LABEL_APERIODIC
         elif lyapunov and lam[j] * T[j] > lyap_tol:
             period[j] = LABEL_CHAOS
         elif lyapunov and lam[j] * T[j] < -lyap_tol:
@@ -280,6 +297,9 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
             "label": (param, np.array([label_text(p) for p in period], dtype=object)),
             "impacts_per_period": (param, per_period, {"long_name": "contact entries per period"}),
             "dt": (param, H, {"units": "s", "long_name": "RK4 step"}),
+            "chatter_steps": (param, out["res"][:, S.P_CHATTER],
+                              {"long_name": "steps where the event method chattered "
+                                            "(sharp switch sticking)"}),
             "steps_per_period": (param, nper.astype(np.int64)),
             "status": (param, status),
         },

@@ -29,7 +29,7 @@ from pathlib import Path
 from ..models import elements as el
 from ._cache import sources_digest
 
-GENERATOR_VERSION = 6
+GENERATOR_VERSION = 7
 
 
 def cache_dir() -> Path:
@@ -251,7 +251,7 @@ def _source(struct) -> str:
         "        if left == 0:",
         "            if k >= n_trans:",
         *[f"                strobe[k - n_trans, {i}] = y{i}" for i in range(m)],
-        "            if d0 > 0 and k >= 0:",
+        "            if d0 > 0:",
         f"                dist = math.sqrt({' + '.join(f'(q{i} - y{i}) ** 2' for i in range(m))})",
         "                if not (dist > 0.0 and dist < 1e300):",
         "                    res[0] = 1",
@@ -266,6 +266,7 @@ def _source(struct) -> str:
         "            rec = k >= n_trans",
         "    res[2] = cnt[0]",
         "    res[3] = cnt[1]",
+        "    res[4] = 0  # plain RK4 has no chattering count",
         "    if d0 > 0 and res[0] == 0 and n_rec > 0:",
         "        lam[0] = acc / (n_rec * n_per * h)",
         *[f"    yend[{i}] = y{i}" for i in range(m)],

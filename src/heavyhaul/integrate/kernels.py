@@ -12,8 +12,8 @@ Two methods share one loop:
     law extended smoothly past the surface). When a switching function leaves
     the branch's side during the step, the crossing is located on the step's
     cubic Hermite interpolant, the step is split there, the branch changes and
-    the rest of the step is taken: fourth order again. A step with more than
-    ``MAX_EVENTS`` crossings (a gear sticking on the sharp switch, where the
+    the rest of the step is taken: fourth order again. A step with ``MAX_EVENTS``
+    or more crossings (a gear sticking on the sharp switch, where the
     branches push the velocity back and forth across zero) is finished by a
     plain RK4 stage and counted as a chattering step.
 

@@ -25,10 +25,11 @@ import numpy as np
 from numba import njit, prange
 
 from ..models.elements import C_D, natural_mode
-from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, _check, _hermite, _uw, event_step,
-                      rec_add, rhs, rk4_step)
+from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _hermite, _uw,
+                      event_step, rec_add, rhs, rk4_step)
 
-P_STATUS, P_STEP, P_NIMP, P_LOST = range(4)
+P_STATUS, P_STEP, P_NIMP, P_LOST, P_CHATTER = range(5)
+RES_SIZE = 5
 
 
 @njit(cache=True)
@@ -75,7 +76,8 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
     """Integrate one parameter set; fill ``strobe`` (n_rec, 2n), impacts, ``lam``, ``yend``.
 
     ``n_pre`` steps are taken first to put the strobe at its phase. ``res``
-    receives [status, failing step, impacts recorded, impacts lost]; ``lam[0]``
+    receives [status, failing step, impacts recorded, impacts lost, chattering
+    steps of the event method]; ``lam[0]``
     the largest Lyapunov exponent if ``d0 > 0`` (else nan).
     """
     n = minv.shape[0]
@@ -158,6 +160,7 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
                     zmodes[e] = natural_mode(kind[e], p, off[e], u, w)
     res[P_NIMP] = ri[R_COUNT]
     res[P_LOST] = ri[R_LOST]
+    res[P_CHATTER] = stat[S_CHATTER]
     if d0 > 0 and res[P_STATUS] == 0 and n_rec > 0:
         lam[0] = acc / (n_rec * n_per * h)
     for i in range(m):

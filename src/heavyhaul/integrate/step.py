@@ -28,6 +28,7 @@ from ..errors import CoarseStepWarning, ParameterError
 from ..models import elements as el
 
 STEPS_PER_MODE = 50
+MAX_STEPS = 10**10  # more than this in one run is a mistake, not a computation
 MIN_STEPS_PER_MODE = 20
 STIFF_FACTOR = 2.0
 RK4_STABILITY = 2.78
@@ -48,11 +49,18 @@ class StepScales:
         return h
 
 
+def _exp(x):
+    try:
+        return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
 def _gear(p, o, s, branch):
     q = o + (el.Q_LOAD if branch == 0 else el.Q_UNLOAD)
     F0, F1, F2, F3, F4, g1, g2, xm, pp = p[q:q + el.BRANCH_SIZE]
-    force = F0 + F1 * math.exp(g1 * s) + F2 * math.exp(g2 * s) + F3 + F4 * (s / xm) ** pp
-    slope = F1 * g1 * math.exp(g1 * s) + F2 * g2 * math.exp(g2 * s)
+    force = F0 + F1 * _exp(g1 * s) + F2 * _exp(g2 * s) + F3 + F4 * (s / xm) ** pp
+    slope = F1 * g1 * _exp(g1 * s) + F2 * g2 * _exp(g2 * s)
     slope += F4 * pp * (s / xm) ** (pp - 1) / xm if s > 0 else 0.0
     return force, slope
 
@@ -106,7 +114,18 @@ def default_step(chain, P) -> float:
     """The default RK4 step (s): resolves every stiff scale, integer steps per period."""
     T = 2 * math.pi / P["omega"]
     h = scales(chain, P).h_max()
+    if not (h > 0 and T / h < MAX_STEPS):
+        raise ParameterError("dt", "has no usable default: the stiffest scale of these parameters "
+                             f"asks for {h:.3g} s", h, "make the model less stiff (v_eps, "
+                             "friction_eps, Kc, the gear's g1) or give --dt")
     return T / math.ceil(T / h)
+
+
+def check_count(n_steps: int, dt: float, span: str) -> None:
+    """Refuse a run of more than ``MAX_STEPS`` steps before it starts."""
+    if n_steps > MAX_STEPS:
+        raise ParameterError("dt", f"gives {n_steps:.3g} steps over {span}, more than "
+                             f"{MAX_STEPS:.0e}", dt, "use a larger dt or a shorter run")
 
 
 def check_step(dt: float, chain, P) -> list[str]:

@@ -132,9 +132,21 @@ def contact_force_natural(p, o, u, w):
 
 
 @njit(inline="always")
+def eq8_mode(u, w):
+    """Quadrant of the gear: bit 1 for X >= 0, bit 0 for V > 0 (or V = 0 with X >= 0),
+    so that ``X V >= 0`` is loading on either side, as the spec says."""
+    sx = 2 if u >= 0.0 else 0
+    if w > 0.0:
+        return sx + 1
+    if w < 0.0:
+        return sx
+    return sx + (1 if sx else 0)
+
+
+@njit(inline="always")
 def eq8_force_natural(p, o, u, w):
     """``eq8_force`` on the branch the state is on."""
-    return eq8_force(p, o, u, w, (2 if u >= 0.0 else 0) + (1 if w >= 0.0 else 0))
+    return eq8_force(p, o, u, w, eq8_mode(u, w))
 
 
 @njit(inline="always")
@@ -171,7 +183,7 @@ def force(kind, p, o, u, w, t, mode):
 def natural_mode(kind, p, o, u, w):
     """The branch the element is on at elongation ``u`` and rate ``w``."""
     if kind == EQ8:
-        return (2 if u >= 0.0 else 0) + (1 if w >= 0.0 else 0)
+        return eq8_mode(u, w)
     if kind == CONTACT:
         d = p[o + C_D]
         if u >= d:
