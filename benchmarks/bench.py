@@ -101,9 +101,9 @@ def time_kernel(P, generated):
     stat = np.zeros(5, dtype=np.int64)
     if generated:
         kern = plain_kernel(pk)
-        call = lambda: kern(y0, 0.0, DT, 0, 1, 1, N_STEPS, 1.0, pk.minv, pk.p, out, ylast, stat)  # noqa: E731
+        call = lambda: kern(y0, 0, DT, 0, 1, 1, N_STEPS, 1.0, pk.minv, pk.p, out, ylast, stat)  # noqa: E731
     else:
-        call = lambda: K.integrate(y0, 0.0, DT, 0, 1, 1, N_STEPS, K.RK4, 1.0, *pk.args(),  # noqa: E731
+        call = lambda: K.integrate(y0, 0, DT, 0, 1, 1, N_STEPS, K.RK4, 1.0, *pk.args(),  # noqa: E731
                                    out, ylast, stat)
     call()  # compile / load from cache
     best = np.inf

@@ -13,7 +13,7 @@ def run_chain(chain, y0, dt, n_steps, method="rk4"):
     out = np.empty((1, 2 * chain.n))
     ylast = np.empty(2 * chain.n)
     stat = np.zeros(5, dtype=np.int64)
-    K.integrate(np.asarray(y0, float), 0.0, dt, 0, 1, 1, n_steps, K.METHODS[method], 1e3,
+    K.integrate(np.asarray(y0, float), 0, dt, 0, 1, 1, n_steps, K.METHODS[method], 1e3,
                 *pk.args(), out, ylast, stat)
     assert stat[K.S_STATUS] == K.OK
     return ylast

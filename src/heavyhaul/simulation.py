@@ -12,7 +12,7 @@ import xarray as xr
 from . import __version__
 from .errors import DivergenceError, ModelWarning, ParameterError
 from .integrate import kernels as K
-from .integrate.codegen import plain_kernel
+from .integrate.codegen import event_kernel, plain_kernel
 from .integrate.step import check_count, check_step, default_step
 from .models.chain import build_chain
 from .params import Params
@@ -175,8 +175,9 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
                 stat, progress, fast=True):
     """Run the kernel in chunks (for progress); return the number of rows saved.
 
-    Plain RK4 runs in the kernel generated for the chain's structure
-    (:mod:`heavyhaul.integrate.codegen`) unless ``fast`` is False.
+    Both methods run in the kernels generated for the chain's structure
+    (:mod:`heavyhaul.integrate.codegen`) unless ``fast`` is False, which runs
+    the generic kernels of :mod:`heavyhaul.integrate.kernels` (same results).
 
     A chunk boundary lies on a saved row; the next chunk re-reads the branches
     from the state, which is what the event method holds there anyway.
@@ -193,10 +194,13 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
         skip = n_skip if first else save_every
         tail = n_tail if row + rows == n_save else 0
         if method == K.RK4 and fast:
-            plain_kernel(pk)(y, step * dt, dt, skip, rows, save_every, tail, u_bound, pk.minv,
+            plain_kernel(pk)(y, step, dt, skip, rows, save_every, tail, u_bound, pk.minv,
                              pk.p, out[row:row + rows], ylast, stat)
+        elif method == K.RK4_EVENT and fast:
+            event_kernel(pk)(y, step, dt, skip, rows, save_every, tail, u_bound, pk.minv,
+                             pk.kind, pk.a, pk.b, pk.off, pk.p, out[row:row + rows], ylast, stat)
         else:
-            K.integrate(y, step * dt, dt, skip, rows, save_every, tail, method, u_bound,
+            K.integrate(y, step, dt, skip, rows, save_every, tail, method, u_bound,
                         *pk.args(), out[row:row + rows], ylast, stat)
         events += stat[K.S_EVENTS]
         chatter += stat[K.S_CHATTER]

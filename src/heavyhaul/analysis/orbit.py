@@ -22,7 +22,7 @@ from .. import __version__
 from ..errors import ModelWarning, ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
-from ..integrate.codegen import plain_sweep
+from ..integrate.codegen import event_sweep, plain_sweep
 from ..integrate.step import check_count, check_step as step_check, default_step
 from ..models.chain import build_chain
 from ..simulation import _x0, as_params, to_dataset
@@ -209,6 +209,10 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
         if method == K.RK4 and fast:
             plain_sweep(ref)(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient,
                              record, u_bound, minv[idx], PS[idx], dd, *outs)
+        elif fast:
+            event_sweep(ref)(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient,
+                             record, u_bound, minv[idx], ref.kind, ref.a, ref.b, ref.off, PS[idx],
+                             contact_e, dd, *outs)
         else:
             S.sweep(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient, record,
                     method, u_bound, minv[idx], ref.kind, ref.a, ref.b, ref.off, PS[idx],

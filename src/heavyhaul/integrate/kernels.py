@@ -29,6 +29,7 @@ from ..models.elements import (
     CONTACT, EQ8, HARMONIC, FREE, BUFF, BUFF_CLIPPED, DRAFT,
     force, natural_mode, switching, transition,
 )
+from ..models.elements import inside as _inside
 
 guard(__file__)
 
@@ -106,24 +107,6 @@ def rk4_step(t, h, y, out, n, minv, kind, a, b, off, p, modes, frozen, k1, k2, k
     h6 = h / 6.0
     for i in range(m):
         out[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-
-
-@njit(cache=True)
-def _inside(kind, mode, k):
-    """Sign of switching function k on the inside of branch ``mode``."""
-    if kind == EQ8:
-        if k == 0:
-            return 1.0 if mode & 2 else -1.0
-        return 1.0 if mode & 1 else -1.0
-    if mode == FREE:
-        return -1.0 if k == 0 else 1.0
-    if mode == BUFF:
-        return 1.0
-    if mode == BUFF_CLIPPED:
-        return 1.0 if k == 0 else -1.0
-    if mode == DRAFT:
-        return -1.0
-    return -1.0 if k == 0 else 1.0  # DRAFT_CLIPPED
 
 
 @njit(cache=True)
@@ -248,9 +231,10 @@ def _check(y, n, kind, a, b, u_bound):
 
 
 @njit(cache=True)
-def integrate(y0, t0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
+def integrate(y0, s0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
               minv, kind, a, b, off, p, out, ylast, stat):
-    """Integrate ``n_skip + (n_save-1)*save_every + n_tail`` steps of size h from (t0, y0).
+    """Integrate ``n_skip + (n_save-1)*save_every + n_tail`` steps of size h from y0 at
+    step ``s0`` (time ``s0*h``: an integer, so that a run cut into chunks is the same run).
 
     Row ``j`` of ``out`` receives the state after ``n_skip + j*save_every``
     steps; ``ylast`` the final state. On a fault, ``stat`` gives its status and
@@ -288,7 +272,7 @@ def integrate(y0, t0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
         else:
             count = n_tail
         for _ in range(count):
-            t = t0 + step * h
+            t = (s0 + step) * h
             if method == RK4:
                 rk4_step(t, h, y, y1, n, minv, kind, a, b, off, p, modes, False,
                          k1, k2, k3, k4, tmp)

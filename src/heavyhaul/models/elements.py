@@ -239,3 +239,30 @@ def transition(kind, mode, k):
             return FREE if k == 0 else DRAFT_CLIPPED
         return FREE if k == 0 else DRAFT
     return mode
+
+
+@njit(inline="always")
+def inside(kind, mode, k):
+    """Sign of switching function k on the inside of branch ``mode``."""
+    if kind == EQ8:
+        if k == 0:
+            return 1.0 if mode & 2 else -1.0
+        return 1.0 if mode & 1 else -1.0
+    if mode == FREE:
+        return -1.0 if k == 0 else 1.0
+    if mode == BUFF:
+        return 1.0
+    if mode == BUFF_CLIPPED:
+        return 1.0 if k == 0 else -1.0
+    if mode == DRAFT:
+        return -1.0
+    return -1.0 if k == 0 else 1.0  # DRAFT_CLIPPED
+
+
+@njit(inline="always")
+def outside(kind, p, o, u, w, mode):
+    """True if (u, w) has left branch ``mode`` across one of its switching surfaces."""
+    for k in range(MAX_SWITCHES):
+        if switching(kind, p, o, u, w, mode, k) * inside(kind, mode, k) < 0.0:
+            return True
+    return False
