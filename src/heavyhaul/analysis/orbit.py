@@ -224,7 +224,9 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     interrupted = False
     try:
         if seed == "fixed":
-            batch = 2 * max(1, numba.get_num_threads())
+            # batches of a multiple of the threads: about ten progress updates, few barriers
+            threads = max(1, numba.get_num_threads())
+            batch = threads * max(2, math.ceil(nv / (10 * threads)))
             for i in range(0, nv, batch):
                 idx = order[i:i + batch]
                 run(idx, np.repeat(y0[None], len(idx), axis=0))
