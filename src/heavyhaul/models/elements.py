@@ -79,8 +79,12 @@ def eq8_force(p, o, u, w, mode):
     with ``s = |X|``; loading when ``X V >= 0`` (sharp switch) or the tanh
     blend of model-spec.md section 3 (smooth switch).
     """
-    sx = 1.0 if mode & 2 else -1.0
-    sv = 1.0 if mode & 1 else -1.0
+    return _eq8(p, o, u, w, 1.0 if mode & 2 else -1.0, 1.0 if mode & 1 else -1.0)
+
+
+@njit(inline="always")
+def _eq8(p, o, u, w, sx, sv):
+    """Eq. 8 with the signs of X and V of the branch given as +-1."""
     s = sx * u
     dyn = math.exp(-p[o + Q_G3] * _spow(sv * w / p[o + Q_VMAX], p[o + Q_R]))
     if p[o + Q_SWITCH] == SWITCH_SHARP:
@@ -145,8 +149,10 @@ def eq8_mode(u, w):
 
 @njit(inline="always")
 def eq8_force_natural(p, o, u, w):
-    """``eq8_force`` on the branch the state is on."""
-    return eq8_force(p, o, u, w, eq8_mode(u, w))
+    """``eq8_force`` on the branch the state is on (as ``eq8_mode`` reads it)."""
+    sx = 1.0 if u >= 0.0 else -1.0
+    sv = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else sx)
+    return _eq8(p, o, u, w, sx, sv)
 
 
 @njit(inline="always")
