@@ -198,3 +198,26 @@ def test_generated_and_generic_lyapunov_agree_with_a_strobe_phase_and_no_transie
         outs.append((strobe, lam[0, 0]))
     np.testing.assert_allclose(outs[0][0], outs[1][0], atol=1e-12)
     assert outs[0][1] == pytest.approx(outs[1][1], rel=1e-6)  # FMA rounding only
+
+
+@pytest.mark.parametrize("method", ["rk4", "rk4_event"])
+def test_a_twin_that_merges_to_rounding_is_strong_contraction_not_divergence(method):
+    from heavyhaul.integrate.codegen import event_sweep, plain_sweep
+    stiff = Chain((1.0,), ("m",), (Element("k", el.SPRING, 0, -1, (1e4, 220.0)),
+                                   Element("f", el.HARMONIC, -1, 0, (3.0, OMEGA, 0.0))))
+    T = 2 * math.pi / OMEGA
+    strobe, *_, res, lam = run_point(stiff, [0.1, 0.0], T / 400, 400, 5, 10, method, d0=1e-8)
+    assert res[S.P_STATUS] == 0 and find_period(strobe, 1e-6, 4) == 1
+    assert lam < -10  # the slowest rate is about -110 1/s; the merged twin bounds it
+    pk = stiff.pack()
+    for gen, sweep in ((plain_sweep(pk), True), (event_sweep(pk), False)):
+        st = np.full((1, 10, 2), np.nan)
+        out = (st, np.full((1, 4), np.nan), np.full((1, 4, 2), np.nan), np.zeros((1, 4)),
+               np.zeros((1, S.RES_SIZE), np.int64), np.full((1, 1), np.nan), np.empty((1, 2)))
+        args = (np.array([[0.1, 0.0]]), np.array([T / 400]), np.array([400]), np.array([0]), 5, 10,
+                10.0, pk.minv[None])
+        if sweep:
+            gen(*args, pk.p[None], 1e-8, *out)
+        else:
+            gen(*args, pk.kind, pk.a, pk.b, pk.off, pk.p[None], -1, 1e-8, *out)
+        assert out[4][0, 0] == 0 and out[5][0, 0] < -10

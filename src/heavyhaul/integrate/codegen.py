@@ -28,8 +28,9 @@ from pathlib import Path
 
 from ..models import elements as el
 from ._cache import sources_digest
+from .sections import MERGED
 
-GENERATOR_VERSION = 10
+GENERATOR_VERSION = 11
 
 
 def cache_dir() -> Path:
@@ -278,14 +279,21 @@ def _source(struct) -> str:
             *[f"                strobe[k - n_trans, {i}] = y{i}" for i in range(m)],
             "            if d0 > 0:",
             f"                dist = math.sqrt({' + '.join(f'(q{i} - y{i}) ** 2' for i in range(m))})",
-            "                if not (dist > 0.0 and dist < 1e300):",
+            "                if not (dist < 1e300):",
             "                    res[0] = 1",
             "                    res[1] = step_i + 1",
             "                    break",
-            "                if k >= n_trans:",
-            "                    acc += math.log(dist / d0)",
-            "                r = d0 / dist",
-            *[f"                q{i} = y{i} + (q{i} - y{i}) * r" for i in range(m)],
+            f"                floor = {MERGED} * max(1e-300, {', '.join(f'abs(y{i})' for i in range(m))})",
+            "                if dist <= floor:",
+            "                    if k >= n_trans:",
+            "                        acc += math.log(floor / d0)",
+            f"                    {sub(m, 'q')} = {Y}",
+            "                    q0 += d0",
+            "                else:",
+            "                    if k >= n_trans:",
+            "                        acc += math.log(dist / d0)",
+            "                    r = d0 / dist",
+            *[f"                    q{i} = y{i} + (q{i} - y{i}) * r" for i in range(m)],
             *renormalised,
             "            k += 1",
             "            left = n_per",

@@ -12,7 +12,9 @@ steps per forcing period), with
 * optionally a second trajectory ``d0`` away, renormalised to ``d0`` at the end
   of every period (Benettin's method); the mean log growth over the record is the
   largest Lyapunov exponent (1/s). Each copy keeps its own branches, so the
-  estimate is valid across impacts and branch switches.
+  estimate is valid across impacts and branch switches. A twin that merges with
+  the trajectory to rounding (strong contraction) counts as a contraction to
+  ``MERGED`` times the state's size and is started again.
 
 ``sweep`` runs many parameter sets (same chain structure, stacked parameter
 arrays) in parallel with ``prange``; each point is independent, so the result
@@ -60,6 +62,17 @@ def _plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes, ri, 
             for i in range(y.shape[0]):
                 tmp[i] = _hermite(i, hi, h, y, k1, y1, f1)
             rec_add(ri, rt, ry, rs, t + hi * h, tmp, side)
+
+
+MERGED = 1e-14  # twin closer than this times the state's size: merged to rounding
+
+
+@njit(cache=True)
+def _scale(y):
+    s = 1e-300
+    for i in range(y.shape[0]):
+        s = max(s, abs(y[i]))
+    return s
 
 
 @njit(cache=True)
@@ -147,14 +160,24 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
                     strobe[kk - n_trans, i] = y[i]
             if d0 > 0:
                 dist = _norm(y, z)
-                if not (dist > 0.0 and dist < 1e300):
+                if not (dist < 1e300):
                     res[P_STATUS] = 1
                     res[P_STEP] = step
                     break
-                if kk >= n_trans:
-                    acc += math.log(dist / d0)
-                for i in range(m):
-                    z[i] = y[i] + (z[i] - y[i]) * (d0 / dist)
+                floor = MERGED * _scale(y)
+                if dist <= floor:
+                    # the twin merged with the trajectory to rounding: a contraction of
+                    # at least d0/floor this period; start it again d0 away
+                    if kk >= n_trans:
+                        acc += math.log(floor / d0)
+                    for i in range(m):
+                        z[i] = y[i]
+                    z[0] += d0
+                else:
+                    if kk >= n_trans:
+                        acc += math.log(dist / d0)
+                    for i in range(m):
+                        z[i] = y[i] + (z[i] - y[i]) * (d0 / dist)
                 for e in range(ne):
                     u, w = _uw(z, n, a[e], b[e])
                     zmodes[e] = natural_mode(kind[e], p, off[e], u, w)
