@@ -21,7 +21,7 @@ def run_point(chain, y0, h, n_per, n_trans, n_rec, method="rk4_event", d0=0.0, c
     m = 2 * chain.n
     strobe = np.full((n_rec, m), np.nan)
     rt, ry, rs = np.full(cap, np.nan), np.full((cap, m), np.nan), np.zeros(cap)
-    res = np.zeros(4, dtype=np.int64)
+    res = np.zeros(S.RES_SIZE, dtype=np.int64)
     lam, yend = np.full(1, np.nan), np.empty(m)
     S.orbit_point(np.asarray(y0, float), h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0,
                   *pk.args(), contact_e, d0, strobe, rt, ry, rs, res, lam, yend)
@@ -220,4 +220,4 @@ def test_a_twin_that_merges_to_rounding_is_strong_contraction_not_divergence(met
             gen(*args, pk.p[None], 1e-8, *out)
         else:
             gen(*args, pk.kind, pk.a, pk.b, pk.off, pk.p[None], -1, 1e-8, *out)
-        assert out[4][0, 0] == 0 and out[5][0, 0] < -10
+        assert out[4][0, 0] == 0 and out[5][0, 0] < -10 and out[4][0, S.P_MERGED] == 10

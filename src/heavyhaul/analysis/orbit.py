@@ -303,6 +303,10 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
             "label": (param, np.array([label_text(p) for p in period], dtype=object)),
             "impacts_per_period": (param, per_period, {"long_name": "contact entries per period"}),
             "dt": (param, H, {"units": "s", "long_name": "RK4 step"}),
+            "lyapunov_is_bound": (param, out["res"][:, S.P_MERGED] > 0,
+                                  {"long_name": "the twin merged with the trajectory to rounding "
+                                                "in some periods: lyapunov is an upper bound "
+                                                "(strong contraction)"}),
             "chatter_steps": (param, out["res"][:, S.P_CHATTER],
                               {"long_name": "steps where the event method chattered "
                                             "(sharp switch sticking)"}),

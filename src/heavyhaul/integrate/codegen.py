@@ -30,7 +30,7 @@ from ..models import elements as el
 from ._cache import sources_digest
 from .sections import MERGED
 
-GENERATOR_VERSION = 11
+GENERATOR_VERSION = 12
 
 
 def cache_dir() -> Path:
@@ -287,6 +287,7 @@ def _source(struct) -> str:
             "                if dist <= floor:",
             "                    if k >= n_trans:",
             "                        acc += math.log(floor / d0)",
+            "                        res[5] += 1",
             f"                    {sub(m, 'q')} = {Y}",
             "                    q0 += d0",
             "                else:",

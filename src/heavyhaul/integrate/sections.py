@@ -30,8 +30,8 @@ from ..models.elements import C_D, natural_mode
 from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _hermite, _uw,
                       event_step, rec_add, rhs, rk4_step)
 
-P_STATUS, P_STEP, P_NIMP, P_LOST, P_CHATTER = range(5)
-RES_SIZE = 5
+P_STATUS, P_STEP, P_NIMP, P_LOST, P_CHATTER, P_MERGED = range(6)
+RES_SIZE = 6
 
 
 @njit(cache=True)
@@ -90,7 +90,8 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
 
     ``n_pre`` steps are taken first to put the strobe at its phase. ``res``
     receives [status, failing step, impacts recorded, impacts lost, chattering
-    steps of the event method]; ``lam[0]``
+    steps of the event method, recorded periods in which the twin merged (then
+    ``lam`` is an upper bound)]; ``lam[0]``
     the largest Lyapunov exponent if ``d0 > 0`` (else nan).
     """
     n = minv.shape[0]
@@ -170,6 +171,7 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
                     # at least d0/floor this period; start it again d0 away
                     if kk >= n_trans:
                         acc += math.log(floor / d0)
+                        res[P_MERGED] += 1
                     for i in range(m):
                         z[i] = y[i]
                     z[0] += d0
