@@ -131,6 +131,12 @@ def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "s
                  fontsize=8, frameon=False)
     lam = ds["lyapunov"].values
     ax[2].plot(x, lam, ".-", lw=0.7, ms=2)
+    if "lyapunov_is_bound" in ds:
+        bound = ds["lyapunov_is_bound"].values.astype(bool)
+        if bound.any():
+            ax[2].plot(x[bound], lam[bound], "v", mfc="none", color="C0", ms=5,
+                       label="upper bound (twin merged to rounding)")
+            ax[2].legend(fontsize=8, loc="lower right")
     ax[2].axhline(0, color="0.5", lw=0.7)
     ax[2].set_ylabel("largest Lyapunov\nexponent (1/s)")
     unit = ds[param].attrs.get("units", "")
