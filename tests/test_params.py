@@ -74,3 +74,12 @@ def test_cli_errors_are_one_line_without_traceback(args, needle, tmp_path):
     assert r.returncode == 2
     assert needle in r.stderr and "Traceback" not in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("args", [[], ["simulate", "--bogus"], ["nosuch"]])
+def test_cli_usage_errors_are_clean(args, tmp_path):
+    r = subprocess.run([sys.executable, "-m", "heavyhaul", *args], cwd=tmp_path,
+                       capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr + r.stdout
+    assert "Usage" in r.stdout + r.stderr

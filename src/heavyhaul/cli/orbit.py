@@ -80,8 +80,10 @@ def orbit_cmd(
     out: Path = typer.Option(Path("orbit.nc"), "--out", help="result, NetCDF"),
     plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
 ):
-    """Orbit diagram: section points, labels (nP, quasi-periodic, chaotic) and Lyapunov
-    exponents over a swept parameter; runs the points in parallel on all cores."""
+    """Orbit diagram: section points, labels and Lyapunov exponents over a parameter.
+
+    Labels: nP, quasi-periodic, chaotic, unresolved, aperiodic, diverged. The points
+    run in parallel on all cores."""
     if section not in ("strobe", "impact"):
         raise ParameterError("--section", "must be strobe or impact", section, "use strobe")
     if coord not in ("X1", "X2", "V1", "V2", "Y", "Ydot"):
