@@ -7,6 +7,8 @@ STAMP := $(VENV)/.installed-stamp
 .PHONY: setup demo test test-slow bench clean
 
 $(STAMP): pyproject.toml
+	@$(PY) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
+	  { echo "heavyhaul needs Python >= 3.11; $(PY) is older: run e.g. make PY=python3.11 test"; exit 1; }
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test]'
