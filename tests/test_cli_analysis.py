@@ -82,3 +82,29 @@ def test_interrupted_sweep_keeps_what_was_computed():
     assert 0 < computed.sum() < len(vals)
     assert np.isfinite(ds["strobe"].values[computed]).all()
     assert (ds["label"].values[~computed] == "not computed").all()
+
+
+def test_a_killed_sweep_resumes_from_its_file(tmp_path):
+    vals = np.linspace(4.0, 6.0, 6)
+    kw = dict(transient=1, record=2, lyapunov=False, steps_per_period=40000)
+    saved = []
+
+    def stop_after_first(ds):
+        saved.append(ds)
+        if len(saved) == 1:
+            raise KeyboardInterrupt  # as if killed after the first checkpoint
+
+    part = orbit_diagram("paper", "omega", vals, checkpoint=stop_after_first, **kw)
+    first = saved[0]
+    n_first = int((first["status"].values != "not computed").sum())
+    assert 0 < n_first < len(vals) and first.attrs["complete"] == 0
+    from heavyhaul.results import save
+    back = load(save(first, tmp_path / "part.nc"))
+    full = orbit_diagram("paper", "omega", vals, resume=back, **kw)
+    assert full.attrs["complete"] == 1
+    ref = orbit_diagram("paper", "omega", vals, **kw)
+    np.testing.assert_array_equal(full["strobe"].values, ref["strobe"].values)
+    assert list(full["label"].values) == list(ref["label"].values)
+    with pytest.raises(Exception, match="--resume needs a partial result of the same sweep"):
+        orbit_diagram("paper", "omega", vals[:3], resume=back, **kw)
+    del part

@@ -69,7 +69,9 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   tol: float = 1e-6, max_period: int = 32, lyap_tol: float = 0.02,
                   max_impacts_per_period: int = 16, u_bound: float = 1.0,
                   check_step: bool = False,
-                  progress: Callable[[int, int], None] | None = None) -> xr.Dataset:
+                  progress: Callable[[int, int], None] | None = None,
+                  checkpoint: Callable[[xr.Dataset], None] | None = None,
+                  resume: xr.Dataset | None = None) -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
     Parameters
@@ -93,6 +95,10 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         n periods within ``tol`` times the state's size, for n <= ``max_period``.
     lyap_tol : an aperiodic point with ``lambda * T > lyap_tol`` is chaotic, else
         quasi-periodic.
+    checkpoint : called with the partial result after every batch (the CLI writes it
+        to ``--out``, so that a killed sweep keeps its finished points).
+    resume : a partial result of the same sweep: its finished points are kept, the
+        rest computed.
     check_step : rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
         periodicity at a coarse step; this says where.
@@ -126,7 +132,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
               max_impacts_per_period=max_impacts_per_period, u_bound=u_bound)
-    ds = _orbit(params, param, values, steps_per_period, progress, **kw)
+    ds = _orbit(params, param, values, steps_per_period, progress, checkpoint=checkpoint,
+                resume=resume, **kw)
     if check_step and ds.attrs["complete"]:
         fine = _orbit(params, param, values, 2 * ds["steps_per_period"].values, progress, **kw)
         ds["label_half_step"] = fine["label"]
@@ -139,7 +146,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
 
 def _orbit(params, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
-           max_impacts_per_period, u_bound, fast=True):
+           max_impacts_per_period, u_bound, fast=True, checkpoint=None, resume=None):
     P0 = as_params(params)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("--transient", transient, 0, "e.g. --transient 300")
@@ -221,21 +228,34 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
             out[k][idx] = v
         done[idx] = True
 
+    def partial():
+        return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
+                        seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, True)
+
+    if resume is not None:
+        _resume(resume, out, done, param, values, nper, transient, record, integrator, seed,
+                direction, lyapunov)
     interrupted = False
     try:
         if seed == "fixed":
             # batches of a multiple of the threads: about ten progress updates, few barriers
             threads = max(1, numba.get_num_threads())
             batch = threads * max(2, math.ceil(nv / (10 * threads)))
-            for i in range(0, nv, batch):
-                idx = order[i:i + batch]
+            todo = order[~done[order]]
+            for i in range(0, len(todo), batch):
+                idx = todo[i:i + batch]
                 run(idx, np.repeat(y0[None], len(idx), axis=0))
+                if checkpoint:
+                    checkpoint(partial())
                 if progress:
                     progress(int(done.sum()), nv)
         else:
             start = y0
             for j in order:
-                run([j], start[None].copy())
+                if not done[j]:
+                    run([j], start[None].copy())
+                    if checkpoint:
+                        checkpoint(partial())
                 if out["res"][j, S.P_STATUS] == 0:
                     start = out["yend"][j]
                 if progress:
@@ -244,6 +264,34 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
         interrupted = True
     return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
                     seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted)
+
+
+def _resume(old, out, done, param, values, nper, transient, record, integrator, seed,
+            direction, lyapunov):
+    """Take the finished points of a partial result ``old`` of the same sweep."""
+    same = (param in old.dims and old.sizes[param] == len(values)
+            and np.allclose(old[param].values, values, rtol=1e-12, atol=0)
+            and "kernel_result" in old
+            and np.array_equal(old["steps_per_period"].values, nper)
+            and (old.attrs.get("transient_periods"), old.attrs.get("record_periods"),
+                 old.attrs.get("integrator"), old.attrs.get("seed"), old.attrs.get("direction"),
+                 old.attrs.get("lyapunov")) == (transient, record, integrator, seed, direction,
+                                                int(lyapunov)))
+    if not same:
+        raise ParameterError("--resume", "needs a partial result of the same sweep (parameter, "
+                             "values, steps, periods, integrator, seed)", param,
+                             "rerun without --resume or with the original options")
+    keep = old["status"].values.astype(str) != "not computed"
+    cap = out["rt"].shape[1]
+    for j in np.flatnonzero(keep):
+        out["strobe"][j] = old["strobe"].values[j]
+        out["rt"][j] = old["impact_t"].values[j][:cap]
+        out["ry"][j] = old["impact_state"].values[j][:cap]
+        out["rs"][j] = old["impact_side"].values[j][:cap]
+        out["res"][j] = old["kernel_result"].values[j]
+        out["lam"][j, 0] = old["lyapunov"].values[j]
+        out["yend"][j] = old["state_end"].values[j]
+        done[j] = True
 
 
 def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record, seed,
@@ -303,6 +351,9 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
             "label": (param, np.array([label_text(p) for p in period], dtype=object)),
             "impacts_per_period": (param, per_period, {"long_name": "contact entries per period"}),
             "dt": (param, H, {"units": "s", "long_name": "RK4 step"}),
+            "kernel_result": ((param, "field"), out["res"],
+                              {"long_name": "status, step, impacts, lost, chatter, merged"}),
+            "state_end": ((param, "state"), out["yend"], {"long_name": "final state"}),
             "lyapunov_is_bound": (param, out["res"][:, S.P_MERGED] > 0,
                                   {"long_name": "the twin merged with the trajectory to rounding "
                                                 "in some periods: lyapunov is an upper bound "

@@ -77,8 +77,10 @@ def orbit_cmd(
     integrator: str = Common["integrator"], steps: int = Common["steps"],
     phi0: float = Common["phi0"], no_lyap: bool = Common["no_lyap"], tol: float = Common["tol"],
     max_period: int = Common["max_period"],
-    out: Path = typer.Option(Path("orbit.nc"), "--out", help="result, NetCDF"),
+    out: Path = typer.Option(Path("orbit.nc"), "--out", help="result, NetCDF; rewritten after "
+                             "every batch, so a killed sweep keeps its finished points"),
     plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
+    resume: bool = typer.Option(False, "--resume", help="continue the partial sweep in --out"),
 ):
     """Orbit diagram: section points, labels and Lyapunov exponents over a parameter.
 
@@ -96,6 +98,13 @@ def orbit_cmd(
             raise ParameterError("--values2", "is required with --param2", None,
                                  "e.g. --values2 1e5,2e5,3e5")
         outer = list(parse_values(None, None, values2))
+    if resume and param2:
+        raise ParameterError("--resume", "works for one swept parameter", param2,
+                             "rerun the 3-D diagram without --resume")
+    previous = None
+    if resume:
+        from ..results import load
+        previous = load(out)
     results = []
     with _progress() as bar:
         for v2 in outer:
@@ -112,7 +121,9 @@ def orbit_cmd(
             ds = orbit_diagram(Pv, param, vals, transient=transient, record=record, seed=seed,
                                direction=direction, integrator=integrator,
                                steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap, tol=tol,
-                               max_period=max_period, check_step=check_step, progress=prog)
+                               max_period=max_period, check_step=check_step, progress=prog,
+                               checkpoint=None if param2 else (lambda d: save(d, out)),
+                               resume=previous)
             results.append(ds)
             if not ds.attrs["complete"]:
                 break
