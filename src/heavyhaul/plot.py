@@ -115,7 +115,6 @@ def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "s
     xs = np.repeat(x, pts.shape[1])
     fig, ax = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True, constrained_layout=True,
                            gridspec_kw=dict(height_ratios=[5, 0.5, 2]))
-    ax[0].plot(xs, pts.ravel(), ",", color="k", alpha=0.8, markersize=1)
     ax[0].plot(xs, pts.ravel(), ".", color="k", markersize=1.2, alpha=0.5)
     ax[0].set_ylabel(f"{coord} at {section} section ({var.attrs.get('units', '')})")
     labels = [str(v) for v in ds["label"].values]

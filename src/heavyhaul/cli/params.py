@@ -6,7 +6,7 @@ import typer
 from rich.console import Console
 from rich.table import Table
 
-from ..params import PRESETS, Params
+from ..params import PRESETS
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
@@ -28,5 +28,3 @@ def params_cmd(preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str]
     con.print(f"x0 default: {list(P.preset.x0)}  {P.preset.x0_doc}")
     con.print("* = changed from the default.  Presets: " + ", ".join(PRESETS))
 
-
-_ = Params  # re-exported for type checkers
