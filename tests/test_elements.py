@@ -96,7 +96,10 @@ def test_contact_coulomb_opposes_sliding():
 def test_harmonic_and_spring():
     assert element_force(el.HARMONIC, np.array([5e5, 5.0, 0.3]), 0, 0, 0.7) == pytest.approx(
         5e5 * math.sin(5.0 * 0.7 + 0.3))
-    assert element_force(el.SPRING, np.array([2.0, 3.0]), 0.5, -1.0, 0.0) == pytest.approx(-2.0)
+    assert element_force(el.SPRING, np.array([2.0, 3.0, 0.0]), 0.5, -1.0, 0.0) == pytest.approx(-2.0)
+    # cubic (Duffing) term: k u + k3 u^3 + c w
+    assert element_force(el.SPRING, np.array([-1.0, 0.3, 1.0]), 0.5, -1.0, 0.0) == pytest.approx(
+        -0.5 + 0.125 - 0.3)
 
 
 from hypothesis import given, settings, strategies as st  # noqa: E402

@@ -16,9 +16,9 @@ from conftest import run_chain
 LINEAR = Chain(
     (415.0, 300.0),
     ("a", "b"),
-    (Element("s0", el.SPRING, 0, -1, (2e6, 150.0)),
-     Element("s1", el.SPRING, 0, 1, (5e6, 80.0)),
-     Element("s2", el.SPRING, 1, -1, (1e6, 40.0))),
+    (Element("s0", el.SPRING, 0, -1, (2e6, 150.0, 0.0)),
+     Element("s1", el.SPRING, 0, 1, (5e6, 80.0, 0.0)),
+     Element("s2", el.SPRING, 1, -1, (1e6, 40.0, 0.0))),
 )
 Y0 = np.array([0.01, -0.02, 0.3, 0.1])
 

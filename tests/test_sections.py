@@ -29,7 +29,7 @@ def run_point(chain, y0, h, n_per, n_trans, n_rec, method="rk4_event", d0=0.0, c
 
 
 OMEGA = 7.0
-FORCED = Chain((2.0,), ("m",), (Element("k", el.SPRING, 0, -1, (200.0, 4.0)),
+FORCED = Chain((2.0,), ("m",), (Element("k", el.SPRING, 0, -1, (200.0, 4.0, 0.0)),
                                 Element("f", el.HARMONIC, -1, 0, (3.0, OMEGA, 0.0))))
 
 
@@ -45,9 +45,9 @@ def test_linear_forced_oscillator_is_1P_with_its_decay_rate(method):
 
 def test_lyapunov_of_two_dof_linear_chain_is_its_slowest_rate():
     ch = Chain((1.0, 3.0), ("a", "b"),
-               (Element("s0", el.SPRING, 0, -1, (50.0, 0.3)),
-                Element("s1", el.SPRING, 0, 1, (20.0, 0.1)),
-                Element("s2", el.SPRING, 1, -1, (30.0, 0.9)),
+               (Element("s0", el.SPRING, 0, -1, (50.0, 0.3, 0.0)),
+                Element("s1", el.SPRING, 0, 1, (20.0, 0.1, 0.0)),
+                Element("s2", el.SPRING, 1, -1, (30.0, 0.9, 0.0)),
                 Element("f", el.HARMONIC, -1, 1, (1.0, 3.0, 0.0))))
     M = np.diag([1.0, 3.0])
     Kmat = np.array([[70.0, -20.0], [-20.0, 50.0]])
@@ -203,7 +203,7 @@ def test_generated_and_generic_lyapunov_agree_with_a_strobe_phase_and_no_transie
 @pytest.mark.parametrize("method", ["rk4", "rk4_event"])
 def test_a_twin_that_merges_to_rounding_is_strong_contraction_not_divergence(method):
     from heavyhaul.integrate.codegen import event_sweep, plain_sweep
-    stiff = Chain((1.0,), ("m",), (Element("k", el.SPRING, 0, -1, (1e4, 220.0)),
+    stiff = Chain((1.0,), ("m",), (Element("k", el.SPRING, 0, -1, (1e4, 220.0, 0.0)),
                                    Element("f", el.HARMONIC, -1, 0, (3.0, OMEGA, 0.0))))
     T = 2 * math.pi / OMEGA
     strobe, *_, res, lam = run_point(stiff, [0.1, 0.0], T / 400, 400, 5, 10, method, d0=1e-8)

@@ -57,6 +57,28 @@ def find_period(points: np.ndarray, tol: float, max_period: int) -> int:
     return 0
 
 
+def classify(strobe: np.ndarray, lam: float, T: float, tol: float, max_period: int,
+             lyap_tol: float) -> int:
+    """The label code of one recorded trajectory (see :func:`label_text`).
+
+    ``strobe``: (n, m) stroboscopic states; ``lam``: the largest exponent (1/s)
+    or nan when none was computed; ``T``: the forcing period (s). Periodic if the
+    strobe repeats (:func:`find_period`); else chaotic if ``lam*T > lyap_tol``,
+    unresolved if ``lam*T < -lyap_tol``, quasi-periodic in between, aperiodic
+    without an exponent.
+    """
+    per = find_period(strobe, tol, max_period)
+    if per:
+        return per
+    if not np.isfinite(lam):
+        return LABEL_APERIODIC  # without the exponent chaos is not told apart
+    if lam * T > lyap_tol:
+        return LABEL_CHAOS
+    if lam * T < -lyap_tol:
+        return LABEL_UNRESOLVED
+    return LABEL_QP
+
+
 def _check_int(name, v, lo, fix):
     if not (isinstance(v, (int, np.integer)) and v >= lo):
         raise ParameterError(name, f"must be an integer >= {lo}", v, fix)
@@ -312,19 +334,8 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
             continue
         status[j] = "ok" if out["res"][j, S.P_LOST] == 0 else \
             f"ok; {out['res'][j, S.P_LOST]} impacts beyond capacity not recorded"
-        per = find_period(out["strobe"][j], tol, max_period)
-        if per:
-            period[j] = per
-        elif lyapunov and not np.isfinite(lam[j]):
-            period[j] = LABEL_APERIODIC
-        elif lyapunov and lam[j] * T[j] > lyap_tol:
-            period[j] = LABEL_CHAOS
-        elif lyapunov and lam[j] * T[j] < -lyap_tol:
-            period[j] = LABEL_UNRESOLVED
-        elif lyapunov:
-            period[j] = LABEL_QP
-        else:
-            period[j] = LABEL_APERIODIC  # without the exponent chaos is not told apart
+        period[j] = classify(out["strobe"][j], lam[j] if lyapunov else math.nan, T[j], tol,
+                             max_period, lyap_tol)
         per_period[j] = out["res"][j, S.P_NIMP] / record
     spec = P0.spec(param)
     coord = {param: (param, values, {"units": spec.unit, "long_name": spec.doc})}

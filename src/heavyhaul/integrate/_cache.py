@@ -1,10 +1,12 @@
 """Keep Numba's on-disk caches true to the force laws they inline.
 
 Numba invalidates a cached function only when its own source file changes,
-not when an inlined callee in another module does. The kernels inline the
-force laws of :mod:`heavyhaul.models.elements`, so their cache entries are
-tied here to a hash of that file: a changed force law drops the stale
-entries before anything is loaded.
+not when a callee in another module does (its code is linked into the
+caller's cache entry). The kernels inline the force laws of
+:mod:`heavyhaul.models.elements`, and the section kernels call the steps of
+:mod:`heavyhaul.integrate.kernels`, so their cache entries are tied here to a
+hash of both files: a changed force law or step drops the stale entries
+before anything is loaded.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ from pathlib import Path
 
 from ..models import elements
 
-SOURCES = (Path(elements.__file__),)
+SOURCES = (Path(elements.__file__), Path(__file__).with_name("kernels.py"))
 
 
 def sources_digest() -> str:
@@ -25,7 +27,7 @@ def sources_digest() -> str:
 
 
 def guard(module_file: str) -> None:
-    """Drop ``module_file``'s Numba cache entries if the force laws changed since."""
+    """Drop ``module_file``'s Numba cache entries if the force laws or steps changed since."""
     path = Path(module_file)
     cache = path.parent / "__pycache__"
     stamp = cache / f"{path.stem}.elements-digest"

@@ -27,8 +27,11 @@ import numpy as np
 from numba import njit, prange
 
 from ..models.elements import C_D, natural_mode
+from ._cache import guard
 from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _hermite, _uw,
                       event_step, rec_add, rhs, rk4_step)
+
+guard(__file__)
 
 P_STATUS, P_STEP, P_NIMP, P_LOST, P_CHATTER, P_MERGED = range(6)
 RES_SIZE = 6

@@ -16,6 +16,10 @@ import numpy as np
 from . import elements as el
 
 
+BLOCK_SIZES = {el.SPRING: el.SPRING_SIZE, el.CONTACT: el.CONTACT_SIZE, el.EQ8: el.EQ8_SIZE,
+               el.HARMONIC: el.HARMONIC_SIZE}
+
+
 @dataclass(frozen=True)
 class Element:
     """A force element between nodes ``a`` and ``b`` (-1 = ground).
@@ -68,6 +72,10 @@ class Chain:
     def pack(self) -> Packed:
         offs, flat = [], []
         for e in self.elements:
+            size = BLOCK_SIZES[e.kind]
+            if len(e.params) != size:
+                raise ValueError(f"element {e.name!r} ({el.KIND_NAMES[e.kind]}) takes {size} "
+                                 f"parameters, got {len(e.params)}")
             offs.append(len(flat))
             flat.extend(e.params)
         return Packed(
@@ -136,7 +144,7 @@ def build_chain(P) -> Chain:
     if name == "twocar":
         elements = []
         if P["K_train"] > 0 or P["C_train"] > 0:
-            elements.append(Element("train", el.SPRING, 0, -1, (P["K_train"], P["C_train"])))
+            elements.append(Element("train", el.SPRING, 0, -1, (P["K_train"], P["C_train"], 0.0)))
         elements += [
             Element("buffer_L", el.EQ8, 1, 0, gear),
             Element("contact", el.CONTACT, 1, 2, contact),

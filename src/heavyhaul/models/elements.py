@@ -24,12 +24,14 @@ import math
 
 from numba import njit
 
-SPRING = 0  # linear spring-damper: [k, c]
+SPRING = 0  # spring-damper, optionally cubic (Duffing): [k, c, k3]
 CONTACT = 1  # coupler slack contact, paper Eqs. 4-7
 EQ8 = 2  # draft gear, paper Eq. 8
 HARMONIC = 3  # excitation Ft*sin(omega*t + phi), paper Eq. 3
 
 KIND_NAMES = {SPRING: "spring", CONTACT: "contact", EQ8: "eq8", HARMONIC: "harmonic"}
+SPRING_SIZE = 3
+HARMONIC_SIZE = 3
 
 # Contact block layout.
 C_KN, C_CC, C_D, C_COS, C_MUSIN, C_NOADH, C_FMODE, C_EPS = range(8)
@@ -157,7 +159,8 @@ def eq8_force_natural(p, o, u, w):
 
 @njit(inline="always")
 def spring_force(p, o, u, w):
-    return p[o] * u + p[o + 1] * w
+    """``F = k u + k3 u^3 + c w`` (N; k in N/m, k3 in N/m^3, c in N s/m)."""
+    return (p[o] + p[o + 2] * u * u) * u + p[o + 1] * w
 
 
 @njit(inline="always")

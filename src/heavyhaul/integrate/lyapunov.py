@@ -1,0 +1,107 @@
+"""Lyapunov spectrum of any ODE ``y' = f(t, y)``, by Benettin's method with QR.
+
+The chain's own estimator (:mod:`heavyhaul.integrate.sections`) follows one
+twin per trajectory through impacts and branch switches. This module is the
+general form for a model written as a plain right-hand side: it checks the
+renormalisation arithmetic on systems whose exponents are known (Lorenz, a
+diagonal linear system), and it serves models outside the chain.
+
+``k`` copies of the trajectory start ``d0`` away along orthonormal directions
+and take the same fixed RK4 steps. Every ``every`` steps their separations are
+re-orthonormalised (modified Gram-Schmidt) and rescaled to ``d0``; the mean log
+stretch of the j-th direction over the record is the j-th exponent (1/s),
+largest first. ``f(t, y, args, dy)`` is a Numba-compiled function that writes
+``dy``; ``args`` is a float array of its parameters.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def _rk4(f, t, y, h, args, k1, k2, k3, k4, tmp):
+    m = y.shape[0]
+    f(t, y, args, k1)
+    for i in range(m):
+        tmp[i] = y[i] + 0.5 * h * k1[i]
+    f(t + 0.5 * h, tmp, args, k2)
+    for i in range(m):
+        tmp[i] = y[i] + 0.5 * h * k2[i]
+    f(t + 0.5 * h, tmp, args, k3)
+    for i in range(m):
+        tmp[i] = y[i] + h * k3[i]
+    f(t + h, tmp, args, k4)
+    for i in range(m):
+        y[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def spectrum(f, args, y0, h, n_trans, n_rec, every, k, d0):
+    """The ``k`` largest exponents (1/s) after ``n_trans`` and over ``n_rec`` renormalisations.
+
+    Returns ``(exponents, y_end)``; exponents are nan if a state stops being finite.
+    """
+    m = y0.shape[0]
+    y = y0.copy()
+    k1, k2, k3, k4, tmp = (np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m))
+    t = 0.0
+    for s in range(n_trans * every):
+        _rk4(f, t, y, h, args, k1, k2, k3, k4, tmp)
+        t = (s + 1) * h
+    Z = np.empty((k, m))
+    for j in range(k):
+        for i in range(m):
+            Z[j, i] = y[i] + (d0 if i == j else 0.0)
+    acc = np.zeros(k)
+    D = np.empty((k, m))
+    step = n_trans * every
+    for r in range(n_rec):
+        for s in range(every):
+            t = step * h
+            _rk4(f, t, y, h, args, k1, k2, k3, k4, tmp)
+            for j in range(k):
+                _rk4(f, t, Z[j], h, args, k1, k2, k3, k4, tmp)
+            step += 1
+        for j in range(k):
+            for i in range(m):
+                D[j, i] = (Z[j, i] - y[i]) / d0
+            for q in range(j):
+                dot = 0.0
+                for i in range(m):
+                    dot += D[j, i] * D[q, i]
+                for i in range(m):
+                    D[j, i] -= dot * D[q, i]
+            nrm = 0.0
+            for i in range(m):
+                nrm += D[j, i] * D[j, i]
+            nrm = math.sqrt(nrm)
+            if not (nrm > 0.0 and nrm < 1e300):
+                acc[:] = math.nan
+                return acc, y
+            acc[j] += math.log(nrm)
+            for i in range(m):
+                D[j, i] /= nrm
+                Z[j, i] = y[i] + d0 * D[j, i]
+    return acc / (n_rec * every * h), y
+
+
+def lyapunov_spectrum(f, y0, *, args=(), h: float, transient: float, record: float,
+                      renorm: float, k: int | None = None, d0: float = 1e-8) -> np.ndarray:
+    """Exponents of ``y' = f(t, y, args, dy)`` (1/s), largest first.
+
+    ``transient`` and ``record`` are durations (s), ``renorm`` the time between
+    re-orthonormalisations, ``h`` the RK4 step; ``k`` exponents (default all).
+    """
+    y0 = np.asarray(y0, dtype=np.float64)
+    k = y0.size if k is None else k
+    for name, v in (("h", h), ("renorm", renorm), ("record", record), ("d0", d0)):
+        if not (math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+    if not 1 <= k <= y0.size:
+        raise ValueError(f"k must be in 1..{y0.size}, got {k}")
+    every = max(1, round(renorm / h))
+    lam, _ = spectrum(f, np.asarray(args, dtype=np.float64), y0, h, round(transient / (every * h)),
+                      max(1, round(record / (every * h))), every, k, d0)
+    return lam
