@@ -28,7 +28,8 @@ def balance(ds, P):
     return W_p, parts
 
 
-@pytest.mark.parametrize("preset_kw", [dict(), dict(omega=3.0, Ft=4e5)])
+@pytest.mark.parametrize("preset_kw", [dict(), dict(omega=3.0, Ft=4e5), dict(gear="mt2"),
+                                       dict(gear="mt2", gear_model="envelope", Ft=2e6)])
 def test_energy_balance(preset_kw):
     P = hh.preset("paper", **preset_kw)
     ds = hh.simulate(P, t_end=3.0, dt=5e-6, save_every=1, t_save_from=1.0)

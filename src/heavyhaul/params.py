@@ -145,6 +145,19 @@ COMMON: tuple[Param, ...] = (
        "loading/unloading switch: 'sharp' (as printed; a Filippov system that RK4 "
        "chatters on) or 'smooth' (tanh blend)", "choice", ("smooth", "sharp")),
     _p("v_eps", 0.01, "m/s", _A, "velocity scale of the smooth branch blend", "positive"),
+    _p("gear", "printed", "", "model-spec.md section 3; heavyhaul.gears",
+       "draft-gear preset whose values apply unless given: 'printed' (Table 1), 'mt2', 'mt3'",
+       "choice", ("printed", "mt2", "mt3")),
+    _p("gear_model", "eq8", "", "model-spec.md section 3",
+       "draft-gear element: 'eq8' (as printed, no stroke limit), 'eq8_solid' (solid beyond "
+       "buffer.travel) or 'envelope' (force state between the Eq. 8 branches as envelopes)",
+       "choice", ("eq8", "eq8_solid", "envelope")),
+    _p("buffer.travel", 0.083, "m", "MT-2/MT-3 rated travel (TB/T 2915, model-spec.md 3)",
+       "gear travel; beyond it the gear is solid (eq8_solid, envelope)", "positive"),
+    _p("buffer.K_solid", 5.0e8, "N/m", _A + " (order 1e8-1e9 N/m)",
+       "stiffness of the solid gear beyond its travel", "nonnegative"),
+    _p("buffer.K_lock", 1.0e9, "N/m", "assumption",
+       "locked stiffness of the envelope gear between its envelopes", "positive"),
 )
 
 TWOCAR: tuple[Param, ...] = (
@@ -199,13 +212,20 @@ class Params(Mapping[str, Any]):
         specs = {p.name: p for p in self.preset.params}
         vals = {name: p.default for name, p in specs.items()}
         vals.update(self.preset.overrides)
+        explicit = {}
         for key, value in (values or {}).items():
             if key not in specs:
                 raise ParameterError(key, f"is not a parameter of preset '{preset}'", value,
                                      f"see `heavyhaul params --preset {preset}`"
                                      + _did_you_mean(key, specs))
-            vals[key] = specs[key].check(value)
+            explicit[key] = specs[key].check(value)
+        if "gear" in specs:
+            from .gears import GEARS
+
+            vals.update(GEARS[explicit.get("gear", vals["gear"])])
+        vals.update(explicit)
         self._values = MappingProxyType(vals)
+        self._explicit = MappingProxyType(explicit)
         self._specs = specs
 
     def __getitem__(self, key):
@@ -221,8 +241,11 @@ class Params(Mapping[str, Any]):
         return self._specs[key]
 
     def replace(self, **values) -> "Params":
-        """A copy with some values changed (keys with dots go through ``**{...}``)."""
-        merged = dict(self._values)
+        """A copy with some values changed (keys with dots go through ``**{...}``).
+
+        Values not given explicitly keep following the ``gear`` preset.
+        """
+        merged = dict(self._explicit)
         merged.update(values)
         return Params(self.preset.name, merged)
 
@@ -230,8 +253,13 @@ class Params(Mapping[str, Any]):
         """Values as NetCDF-safe attributes (bools as 0/1)."""
         return {k: int(v) if isinstance(v, bool) else v for k, v in self._values.items()}
 
+    @property
+    def explicit(self) -> Mapping[str, Any]:
+        """The values that were given, not taken from defaults or the gear preset."""
+        return self._explicit
+
     def __repr__(self):
-        changed = {k: v for k, v in self._values.items() if v != self._specs[k].default}
+        changed = dict(self._explicit)
         return f"Params({self.preset.name!r}, {changed!r})"
 
 

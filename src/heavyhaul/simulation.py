@@ -14,7 +14,7 @@ from .errors import DivergenceError, ModelWarning, ParameterError
 from .integrate import kernels as K
 from .integrate.codegen import event_kernel, plain_kernel
 from .integrate.step import check_count, check_step, default_step
-from .models.chain import build_chain
+from .models.chain import STATEFUL, build_chain
 from .params import Params
 
 DEFAULT_PERIODS = 50  # default t_end, in forcing periods
@@ -138,7 +138,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
     n_skip = min(int(math.ceil(t_save_from / dt - 1e-9)), n_steps)
     n_save = (n_steps - n_skip) // save_every + 1
     pk = chain.pack()
-    out = np.empty((n_save, 2 * chain.n))
+    out = np.empty((n_save, 2 * chain.n + n_state_columns(chain)))
     ylast = np.empty(2 * chain.n)
     stat = np.zeros(5, dtype=np.int64)
     n_tail = n_steps - n_skip - (n_save - 1) * save_every
@@ -178,11 +178,15 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
     Both methods run in the kernels generated for the chain's structure
     (:mod:`heavyhaul.integrate.codegen`) unless ``fast`` is False, which runs
     the generic kernels of :mod:`heavyhaul.integrate.kernels` (same results).
+    Chains with a stateful element (the envelope gear) always run generic: its
+    state lives in ``pk.p`` and carries over from chunk to chunk, and it is
+    saved with each row in the columns of ``out`` after the state.
 
     A chunk boundary lies on a saved row; the next chunk re-reads the branches
     from the state, which is what the event method holds there anyway.
     """
     total = n_skip + (n_save - 1) * save_every + n_tail
+    fast = fast and not pk.has_state  # the envelope gear runs in the generic kernels
     rows_per_chunk = max(1, CHUNK_STEPS // save_every)
     y = y0.copy()
     step = 0
@@ -221,8 +225,18 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
     return row + (done if stat[K.S_STATUS] != K.OK else 0)
 
 
+def n_state_columns(chain) -> int:
+    """Columns saved after the state for the chain's stateful elements (2 each)."""
+    return 2 * sum(e.kind in STATEFUL for e in chain.elements)
+
+
 def to_dataset(chain, P: Params, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
-    """Named outputs of the chain at times ``t`` and states ``ys``."""
+    """Named outputs of the chain at times ``t`` and states ``ys`` (with the columns of
+    its stateful elements' states after them, see :func:`n_state_columns`; without
+    them the forces of those elements are nan)."""
+    want = 2 * chain.n + n_state_columns(chain)
+    if ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
+        ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
     pk = chain.pack()
     ne = len(chain.elements)
     U, W, F = (np.empty((len(t), ne)) for _ in range(3))
@@ -243,7 +257,7 @@ def to_dataset(chain, P: Params, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
                 "mass": ("mass", list(chain.mass_names))},
     )
     ds["q"] = (("t", "mass"), ys[:, :n], {"long_name": "chain displacement", "units": "m"})
-    ds["qdot"] = (("t", "mass"), ys[:, n:], {"long_name": "chain velocity", "units": "m/s"})
+    ds["qdot"] = (("t", "mass"), ys[:, n:2 * n], {"long_name": "chain velocity", "units": "m/s"})
     return ds
 
 

@@ -229,6 +229,7 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     PS = np.stack([pk.p for pk in packs])
     method = K.METHODS[integrator]
     dd = d0 if lyapunov else 0.0
+    fast = fast and not ref.has_state  # the envelope gear runs in the generic kernels
 
     def run(idx, starts):
         idx = np.asarray(idx)

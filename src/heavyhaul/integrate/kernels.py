@@ -17,6 +17,11 @@ Two methods share one loop:
     branches push the velocity back and forth across zero) is finished by a
     plain RK4 stage and counted as a chattering step.
 
+Stateful elements (the envelope gear) keep their state in their block of
+``p``: it is set from the initial state where it is nan, committed after every
+step, and, when ``out`` has more columns than the state, saved after it with
+each row (force and elongation of each stateful element in turn).
+
 Status codes (``stat[0]``): ``OK``, ``NONFINITE``, ``BOUND`` (an element's
 elongation beyond ``u_bound``).
 """
@@ -26,8 +31,8 @@ from numba import njit
 
 from ._cache import guard
 from ..models.elements import (
-    CONTACT, EQ8, HARMONIC, FREE, BUFF, BUFF_CLIPPED, DRAFT,
-    force, natural_mode, switching, transition,
+    CONTACT, E_F, E_U, ENVELOPE, EQ8, HARMONIC, FREE, BUFF, BUFF_CLIPPED, DRAFT,
+    commit_state, force, init_state, natural_mode, switching, transition,
 )
 from ..models.elements import inside as _inside
 
@@ -217,6 +222,46 @@ def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp,
 
 
 @njit(cache=True)
+def init_all(y, n, kind, a, b, off, p):
+    """Initial state of every stateful element that has none."""
+    for e in range(kind.shape[0]):
+        if kind[e] == ENVELOPE:
+            u, w = _uw(y, n, a[e], b[e])
+            init_state(kind[e], p, off[e], u, w)
+
+
+@njit(cache=True)
+def commit_all(y, n, kind, a, b, off, p):
+    """Commit the state of every stateful element after a step to ``y``."""
+    for e in range(kind.shape[0]):
+        if kind[e] == ENVELOPE:
+            u, w = _uw(y, n, a[e], b[e])
+            commit_state(kind[e], p, off[e], u, w)
+
+
+@njit(cache=True)
+def save_state(row, m, kind, off, p):
+    """Copy the stateful elements' states into ``row[m:]`` (if it has room)."""
+    c = m
+    for e in range(kind.shape[0]):
+        if kind[e] == ENVELOPE and c + 1 < row.shape[0]:
+            row[c] = p[off[e] + E_F]
+            row[c + 1] = p[off[e] + E_U]
+            c += 2
+
+
+@njit(cache=True)
+def load_state(row, m, kind, off, p):
+    """The inverse of :func:`save_state`."""
+    c = m
+    for e in range(kind.shape[0]):
+        if kind[e] == ENVELOPE and c + 1 < row.shape[0]:
+            p[off[e] + E_F] = row[c]
+            p[off[e] + E_U] = row[c + 1]
+            c += 2
+
+
+@njit(cache=True)
 def _check(y, n, kind, a, b, u_bound):
     for i in range(2 * n):
         if not (y[i] - y[i] == 0.0):
@@ -252,9 +297,13 @@ def integrate(y0, s0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
     y1 = np.empty(m)
     f1 = np.empty(m)
     modes = np.zeros(kind.shape[0], dtype=np.int64)
+    stateful = False
     for e in range(kind.shape[0]):
         u, w = _uw(y, n, a[e], b[e])
         modes[e] = natural_mode(kind[e], p, off[e], u, w)
+        stateful = stateful or kind[e] == ENVELOPE
+    if stateful:
+        init_all(y, n, kind, a, b, off, p)
     for i in range(m):
         ylast[i] = y[i]
     ri = np.zeros(4, dtype=np.int64)
@@ -287,20 +336,26 @@ def integrate(y0, s0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
                 stat[S_STATUS] = s
                 stat[S_STEP] = step
                 return
+            if stateful:
+                commit_all(y, n, kind, a, b, off, p)
             for i in range(m):
                 ylast[i] = y[i]
         if j < n_save:
             for i in range(m):
                 out[j, i] = y[i]
+            if stateful:
+                save_state(out[j], m, kind, off, p)
             stat[S_NSAVED] = j + 1
     stat[S_STEP] = step
 
 
 @njit(cache=True)
 def element_outputs(ys, ts, minv, kind, a, b, off, p, U, W, F):
-    """Elongation, rate and force of every element at saved states (natural branches)."""
+    """Elongation, rate and force of every element at saved states (natural branches;
+    stateful elements from the states saved after each row, see :func:`save_state`)."""
     n = minv.shape[0]
     for j in range(ys.shape[0]):
+        load_state(ys[j], 2 * n, kind, off, p)
         for e in range(kind.shape[0]):
             u, w = _uw(ys[j], n, a[e], b[e])
             mo = natural_mode(kind[e], p, off[e], u, w)
@@ -340,6 +395,16 @@ def switch_value(y, minv, kind, a, b, off, p, modes, e, k):
 @njit(cache=True)
 def next_mode(kind, mode, k):
     return transition(kind, mode, k)
+
+
+@njit(cache=True)
+def drive_element(kind, p, u, w, f):
+    """Force ``f[i]`` of one element (block ``p``, its state kept in it) driven along the
+    elongations ``u[i]`` at rates ``w[i]``, its state committed at each point."""
+    for i in range(u.shape[0]):
+        init_state(kind, p, 0, u[i], w[i])
+        f[i] = force(kind, p, 0, u[i], w[i], 0.0, natural_mode(kind, p, 0, u[i], w[i]))
+        commit_state(kind, p, 0, u[i], w[i])
 
 
 @njit(cache=True)

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from ..errors import ParameterError
 from ..models import elements as el
 from ..models.chain import build_chain
 from . import kernels as K
@@ -29,6 +30,10 @@ def reference(P, t_eval: np.ndarray, x0=None, rtol: float = 1e-11, atol: float =
     """
     chain = build_chain(P)
     pk = chain.pack()
+    if pk.has_state:
+        raise ParameterError("gear_model", "'envelope' has a force state that the adaptive "
+                             "reference does not carry", P["gear_model"],
+                             "check the envelope gear by step halving of rk4 instead")
     args = pk.args()
     y = np.asarray(P.preset.x0 if x0 is None else x0, dtype=np.float64)
     t_eval = np.asarray(t_eval, dtype=np.float64)

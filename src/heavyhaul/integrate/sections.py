@@ -19,6 +19,12 @@ steps per forcing period), with
 ``sweep`` runs many parameter sets (same chain structure, stacked parameter
 arrays) in parallel with ``prange``; each point is independent, so the result
 equals the serial run.
+
+Stateful elements (the envelope gear) keep their state in a private copy of
+the parameter block, one for the trajectory and one for its twin; the twin
+takes the trajectory's state at every renormalisation. A point starts with
+the state set from its initial state (so continuation carries the mechanical
+state only).
 """
 
 import math
@@ -26,10 +32,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..models.elements import C_D, natural_mode
+from ..models.elements import C_D, ENVELOPE, natural_mode
 from ._cache import guard
 from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _hermite, _uw,
-                      event_step, rec_add, rhs, rk4_step)
+                      commit_all, event_step, init_all, rec_add, rhs, rk4_step)
 
 guard(__file__)
 
@@ -101,6 +107,12 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
     m = 2 * n
     y = y0.copy()
     z = y0.copy()
+    p = p.copy()
+    init_all(y, n, kind, a, b, off, p)
+    pz = p.copy()
+    stateful = False
+    for e in range(kind.shape[0]):
+        stateful = stateful or kind[e] == ENVELOPE
     k1 = np.empty(m)
     k2 = np.empty(m)
     k3 = np.empty(m)
@@ -142,15 +154,19 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
         else:
             event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1,
                        stat, ri, rt, ry, rs)
+        if stateful:
+            commit_all(y, n, kind, a, b, off, p)
         if d0 > 0:
             if method == RK4:
-                rk4_step(t, h, z, y1, n, minv, kind, a, b, off, p, zmodes, False,
+                rk4_step(t, h, z, y1, n, minv, kind, a, b, off, pz, zmodes, False,
                          k1, k2, k3, k4, tmp)
                 for i in range(m):
                     z[i] = y1[i]
             else:
-                event_step(t, h, z, n, minv, kind, a, b, off, p, zmodes, k1, k2, k3, k4, tmp,
+                event_step(t, h, z, n, minv, kind, a, b, off, pz, zmodes, k1, k2, k3, k4, tmp,
                            y1, f1, stat, nori, rt, ry, rs)
+            if stateful:
+                commit_all(z, n, kind, a, b, off, pz)
         step += 1
         s = _check(y, n, kind, a, b, u_bound)
         if s != 0:
@@ -183,6 +199,8 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
                         acc += math.log(dist / d0)
                     for i in range(m):
                         z[i] = y[i] + (z[i] - y[i]) * (d0 / dist)
+                if stateful:
+                    pz[:] = p[:]
                 for e in range(ne):
                     u, w = _uw(z, n, a[e], b[e])
                     zmodes[e] = natural_mode(kind[e], p, off[e], u, w)

@@ -11,7 +11,9 @@ Fixed-step RK4 must resolve (model-spec.md section 5):
   stable for ``h*lambda < 2.78``; the default keeps ``h*lambda <= STIFF_FACTOR``.
 
 The gear stiffness and the blend's force jump are taken at the stroke where the
-loading branch carries the excitation amplitude ``Ft``. The default step is then
+loading branch carries the excitation amplitude ``Ft`` (with the solid stiffness
+if that stroke lies beyond the travel); the envelope gear's stiffness is at
+least its locked stiffness. The default step is then
 shortened so that a forcing period holds an integer number of steps.
 """
 
@@ -62,6 +64,9 @@ def _gear(p, o, s, branch):
     force = F0 + F1 * _exp(g1 * s) + F2 * _exp(g2 * s) + F3 + F4 * (s / xm) ** pp
     slope = F1 * g1 * _exp(g1 * s) + F2 * g2 * _exp(g2 * s)
     slope += F4 * pp * (s / xm) ** (pp - 1) / xm if s > 0 else 0.0
+    if s > p[o + el.Q_TRAVEL]:  # solid beyond the travel
+        force += p[o + el.Q_KSOLID] * (s - p[o + el.Q_TRAVEL])
+        slope += p[o + el.Q_KSOLID]
     return force, slope
 
 
@@ -83,7 +88,7 @@ def scales(chain, P) -> StepScales:
             if p[o + el.C_FMODE] != 0.0:
                 mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
                 rate = max(rate, p[o + el.C_MUSIN] * fmax / p[o + el.C_EPS] * mi)
-        elif elem.kind == el.EQ8:
+        elif elem.kind in (el.EQ8, el.ENVELOPE):
             lo, hi = 0.0, 10.0 * p[o + el.B_XMAX]
             if _gear(p, o, hi, 0)[0] > fmax:
                 for _ in range(60):
@@ -92,11 +97,13 @@ def scales(chain, P) -> StepScales:
             s = hi
             stroke = max(stroke, s)
             fl, k = _gear(p, o, s, 0)
-            if p[o + el.Q_SWITCH] == el.SWITCH_SMOOTH:
+            if elem.kind == el.EQ8 and p[o + el.Q_SWITCH] == el.SWITCH_SMOOTH:
                 fu, _ = _gear(p, o, s, 1)
                 mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
                 rate = max(rate, abs(fl - fu) / (2 * p[o + el.Q_VEPS]) * mi)
             k = max(k, 0.0)
+            if elem.kind == el.ENVELOPE:  # between the envelopes it is locked
+                k = max(k, p[o + el.E_KLOCK])
         else:
             continue
         for i in (elem.a, elem.b):

@@ -17,7 +17,10 @@ from . import elements as el
 
 
 BLOCK_SIZES = {el.SPRING: el.SPRING_SIZE, el.CONTACT: el.CONTACT_SIZE, el.EQ8: el.EQ8_SIZE,
-               el.HARMONIC: el.HARMONIC_SIZE}
+               el.HARMONIC: el.HARMONIC_SIZE, el.ENVELOPE: el.ENVELOPE_SIZE}
+
+
+STATEFUL = (el.ENVELOPE,)
 
 
 @dataclass(frozen=True)
@@ -49,6 +52,12 @@ class Packed:
     def args(self):
         return self.minv, self.kind, self.a, self.b, self.off, self.p
 
+    @property
+    def has_state(self) -> bool:
+        """True if an element keeps a state in ``p`` between steps (the envelope gear):
+        such chains run in the generic kernels, which commit it after every step."""
+        return bool(np.isin(self.kind, STATEFUL).any())
+
 
 @dataclass(frozen=True)
 class Chain:
@@ -68,6 +77,11 @@ class Chain:
             if e.name == name:
                 return i
         raise KeyError(name)
+
+    @property
+    def has_state(self) -> bool:
+        """True if an element carries a state between steps (the envelope gear)."""
+        return any(e.kind in STATEFUL for e in self.elements)
 
     def pack(self) -> Packed:
         offs, flat = [], []
@@ -104,17 +118,33 @@ def contact_block(P) -> tuple[float, ...]:
     )
 
 
-def eq8_block(P) -> tuple[float, ...]:
-    """Packed parameters of the Eq. 8 draft gear from parameters ``P``."""
+def eq8_block(P, sharp: bool = False) -> tuple[float, ...]:
+    """Packed parameters of the Eq. 8 draft gear from parameters ``P``.
+
+    ``gear_model = "eq8"`` packs no stroke limit (travel infinite), as printed;
+    the other models the solid stop at ``buffer.travel``. ``sharp`` forces the
+    sharp branch switch (the quasi-static characteristic).
+    """
     out = []
     for branch in ("loading", "unloading"):
         for key in ("F0", "F1", "F2", "F3", "F4", "g1", "g2", "xmax", "p"):
             out.append(float(P[f"buffer.{branch}.{key}"]))
+    switch = P["branch_switch"] == "sharp" or sharp
+    stop = P["gear_model"] != "eq8"
     out += [P["g3"], P["vmax"], P["r"],
-            float(el.SWITCH_SHARP if P["branch_switch"] == "sharp" else el.SWITCH_SMOOTH),
-            P["v_eps"]]
+            float(el.SWITCH_SHARP if switch else el.SWITCH_SMOOTH), P["v_eps"],
+            P["buffer.travel"] if stop else math.inf, P["buffer.K_solid"] if stop else 0.0]
     assert len(out) == el.EQ8_SIZE
     return tuple(out)
+
+
+def gear_element(P, sharp: bool = False) -> tuple[int, tuple[float, ...]]:
+    """Kind and packed block of the draft gear that ``P["gear_model"]`` selects:
+    ``eq8`` (printed), ``eq8_solid`` (with stroke limit) or ``envelope``."""
+    block = eq8_block(P, sharp)
+    if P["gear_model"] == "envelope":
+        return el.ENVELOPE, block + (P["buffer.K_lock"], math.nan, math.nan)
+    return el.EQ8, block
 
 
 def harmonic_block(P) -> tuple[float, ...]:
@@ -129,13 +159,13 @@ def build_chain(P) -> Chain:
     ``twocar``: [ground]-train-body_L-buffer_L-M_L-contact-M_R-buffer_R-body_R,
     F_p on body_R (and body_L with ``drive = "both"``), section 8.
     """
-    gear, contact, drive = eq8_block(P), contact_block(P), harmonic_block(P)
+    (gk, gear), contact, drive = gear_element(P), contact_block(P), harmonic_block(P)
     name = P.preset.name
     if name == "paper":
         elements = [
-            Element("buffer_L", el.EQ8, 0, -1, gear),
+            Element("buffer_L", gk, 0, -1, gear),
             Element("contact", el.CONTACT, 0, 1, contact),
-            Element("buffer_R", el.EQ8, 1, -1, gear),
+            Element("buffer_R", gk, 1, -1, gear),
             Element("drive", el.HARMONIC, -1, 1, drive),
         ]
         if P["drive"] == "both":
@@ -146,9 +176,9 @@ def build_chain(P) -> Chain:
         if P["K_train"] > 0 or P["C_train"] > 0:
             elements.append(Element("train", el.SPRING, 0, -1, (P["K_train"], P["C_train"], 0.0)))
         elements += [
-            Element("buffer_L", el.EQ8, 1, 0, gear),
+            Element("buffer_L", gk, 1, 0, gear),
             Element("contact", el.CONTACT, 1, 2, contact),
-            Element("buffer_R", el.EQ8, 2, 3, gear),
+            Element("buffer_R", gk, 2, 3, gear),
             Element("drive", el.HARMONIC, -1, 3, drive),
         ]
         if P["drive"] == "both":

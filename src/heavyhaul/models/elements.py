@@ -28,8 +28,10 @@ SPRING = 0  # spring-damper, optionally cubic (Duffing): [k, c, k3]
 CONTACT = 1  # coupler slack contact, paper Eqs. 4-7
 EQ8 = 2  # draft gear, paper Eq. 8
 HARMONIC = 3  # excitation Ft*sin(omega*t + phi), paper Eq. 3
+ENVELOPE = 4  # draft gear: force state clipped between Eq. 8 envelopes
 
-KIND_NAMES = {SPRING: "spring", CONTACT: "contact", EQ8: "eq8", HARMONIC: "harmonic"}
+KIND_NAMES = {SPRING: "spring", CONTACT: "contact", EQ8: "eq8", HARMONIC: "harmonic",
+              ENVELOPE: "envelope"}
 SPRING_SIZE = 3
 HARMONIC_SIZE = 3
 
@@ -44,8 +46,13 @@ B_F0, B_F1, B_F2, B_F3, B_F4, B_G1, B_G2, B_XMAX, B_P = range(9)
 BRANCH_SIZE = 9
 Q_LOAD = 0
 Q_UNLOAD = BRANCH_SIZE
-Q_G3, Q_VMAX, Q_R, Q_SWITCH, Q_VEPS = range(2 * BRANCH_SIZE, 2 * BRANCH_SIZE + 5)
-EQ8_SIZE = 2 * BRANCH_SIZE + 5
+Q_G3, Q_VMAX, Q_R, Q_SWITCH, Q_VEPS, Q_TRAVEL, Q_KSOLID = range(2 * BRANCH_SIZE,
+                                                              2 * BRANCH_SIZE + 7)
+EQ8_SIZE = 2 * BRANCH_SIZE + 7
+# Envelope block: an Eq. 8 block (its two brackets are the envelopes), the locked
+# stiffness, then the element's state: the force and elongation after the last step.
+E_KLOCK, E_F, E_U = range(EQ8_SIZE, EQ8_SIZE + 3)
+ENVELOPE_SIZE = EQ8_SIZE + 3
 SWITCH_SHARP, SWITCH_SMOOTH = 0, 1
 # Eq. 8 modes: bit 1 set when X >= 0, bit 0 set when V >= 0.
 
@@ -74,12 +81,21 @@ def _branch(p, q, s, dyn):
 
 
 @njit(inline="always")
+def _solid(p, o, s):
+    """The solid gear beyond its travel: ``K_solid (s - travel)`` (0 before it)."""
+    over = s - p[o + Q_TRAVEL]
+    return p[o + Q_KSOLID] * over if over > 0.0 else 0.0
+
+
+@njit(inline="always")
 def eq8_force(p, o, u, w, mode):
     """Draft-gear force of paper Eq. 8 on the branch ``mode``.
 
     ``F = sgn(X) [F0 + F1 e^(g1 s) + F2 e^(g2 s) + F3 + F4 (s/xmax)^p e^(-g3 |V/vmax|^r)]``
     with ``s = |X|``; loading when ``X V >= 0`` (sharp switch) or the tanh
-    blend of model-spec.md section 3 (smooth switch).
+    blend of model-spec.md section 3 (smooth switch). Beyond ``travel`` the
+    solid stiffness ``K_solid (s - travel)`` adds to both branches (``travel``
+    infinite: Eq. 8 as printed).
     """
     return _eq8(p, o, u, w, 1.0 if mode & 2 else -1.0, 1.0 if mode & 1 else -1.0)
 
@@ -89,13 +105,70 @@ def _eq8(p, o, u, w, sx, sv):
     """Eq. 8 with the signs of X and V of the branch given as +-1."""
     s = sx * u
     dyn = math.exp(-p[o + Q_G3] * _spow(sv * w / p[o + Q_VMAX], p[o + Q_R]))
+    solid = _solid(p, o, s)
     if p[o + Q_SWITCH] == SWITCH_SHARP:
         q = Q_LOAD if sx == sv else Q_UNLOAD
-        return sx * _branch(p, o + q, s, dyn)
+        return sx * (_branch(p, o + q, s, dyn) + solid)
     bl = _branch(p, o + Q_LOAD, s, dyn)
     bu = _branch(p, o + Q_UNLOAD, s, dyn)
     wgt = 0.5 * (1.0 + math.tanh(sx * w / p[o + Q_VEPS]))
-    return sx * (bu + (bl - bu) * wgt)
+    return sx * (bu + (bl - bu) * wgt + solid)
+
+
+@njit(inline="always")
+def envelope_bounds(p, o, u, w):
+    """(lower, upper) envelope of the gear at elongation u and rate w.
+
+    For compression ``u >= 0`` the unloading and loading brackets of Eq. 8 (with
+    its rate factor and the solid stop); mirrored for ``u < 0``.
+    """
+    s = abs(u)
+    dyn = math.exp(-p[o + Q_G3] * (abs(w) / p[o + Q_VMAX]) ** p[o + Q_R])
+    solid = _solid(p, o, s)
+    bl = _branch(p, o + Q_LOAD, s, dyn) + solid
+    bu = _branch(p, o + Q_UNLOAD, s, dyn) + solid
+    if u >= 0.0:
+        return bu, bl
+    return -bl, -bu
+
+
+@njit(inline="always")
+def envelope_force(p, o, u, w):
+    """Envelope gear: the force state moved by the locked stiffness from its last
+    value, clipped between the envelopes (``F_unload <= F <= F_load`` in buff).
+
+    ``F = clip(F_prev + K_lock (u - u_prev), lower(u), upper(u))``: continuous
+    in the state within a step, so it switches branches without chatter; the
+    kernels commit ``(F, u)`` as the new state after every step.
+    """
+    lo, hi = envelope_bounds(p, o, u, w)
+    f = p[o + E_F] + p[o + E_KLOCK] * (u - p[o + E_U])
+    if f > hi:
+        return hi
+    if f < lo:
+        return lo
+    return f
+
+
+@njit(inline="always")
+def init_state(kind, p, o, u, w):
+    """Give a stateful element its initial state if it has none (nan): the
+    envelope gear starts as if locked from zero force at u = 0."""
+    if kind == ENVELOPE and not (p[o + E_U] == p[o + E_U]):
+        p[o + E_F] = 0.0
+        p[o + E_U] = 0.0
+        f = envelope_force(p, o, u, w)
+        p[o + E_F] = f
+        p[o + E_U] = u
+
+
+@njit(inline="always")
+def commit_state(kind, p, o, u, w):
+    """After an accepted step at (u, w): the element's new state."""
+    if kind == ENVELOPE:
+        f = envelope_force(p, o, u, w)
+        p[o + E_F] = f
+        p[o + E_U] = u
 
 
 @njit(inline="always")
@@ -185,6 +258,8 @@ def force(kind, p, o, u, w, t, mode):
         return contact_force(p, o, u, w, mode)
     if kind == SPRING:
         return spring_force(p, o, u, w)
+    if kind == ENVELOPE:
+        return envelope_force(p, o, u, w)
     return harmonic_force(p, o, t)
 
 

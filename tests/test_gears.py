@@ -1,0 +1,107 @@
+"""Draft-gear presets (MT-2, MT-3) and the three gear models."""
+
+import numpy as np
+import pytest
+from numba import njit
+
+import heavyhaul as hh
+from heavyhaul.gears import RATED, characteristics
+from heavyhaul.integrate.reference import reference
+from heavyhaul.models import elements as el
+from heavyhaul.models.chain import gear_element
+
+
+@njit
+def _bounds(b, u, w):
+    return el.envelope_bounds(b, 0, u, w)
+
+
+@pytest.mark.parametrize("gear", ["mt2", "mt3"])
+def test_mt_gears_closed_to_rated_travel_meet_their_published_figures(gear):
+    P = hh.preset("paper", gear=gear)
+    assert P["gear_model"] == "eq8_solid" and P["buffer.travel"] == 0.083
+    c = characteristics(P)  # closed quasi-statically to 83 mm and back
+    r = RATED[gear]
+    assert c.travel == pytest.approx(r["travel"])
+    assert 0.8 * r["force"] < c.force <= r["force"]
+    assert c.capacity >= r["capacity"]
+    assert c.ratio >= r["ratio"]
+    # beyond the travel the gear is solid: the slope jumps by K_solid
+    x = np.array([0.082, 0.0829, 0.0831, 0.084])
+    kind, block = gear_element(P, sharp=True)
+    f = np.array([hh_force(kind, block, u) for u in x])
+    before, after = (f[1] - f[0]) / 0.0009, (f[3] - f[2]) / 0.0009
+    assert after - before == pytest.approx(P["buffer.K_solid"], rel=0.05)
+
+
+def hh_force(kind, block, u, w=1e-9):
+    from heavyhaul.integrate.kernels import drive_element
+
+    f = np.empty(1)
+    drive_element(kind, np.array(block), np.array([u]), np.array([w]), f)
+    return f[0]
+
+
+def test_printed_gear_has_no_stop_and_the_gear_preset_yields_to_explicit_values():
+    P = hh.preset("paper")
+    assert P["gear"] == "printed" and P["gear_model"] == "eq8"
+    assert P["buffer.loading.F0"] == -3.6e4
+    Q = hh.preset("paper", gear="mt2", **{"buffer.loading.F4": 2e5})
+    assert Q["buffer.loading.F4"] == 2e5 and Q["buffer.loading.F1"] == 1.9e5
+    # a copy keeps following the gear preset for what was not given
+    R = Q.replace(gear="mt3")
+    assert R["buffer.loading.F1"] == 1.7e5 and R["buffer.loading.F4"] == 2e5
+    with pytest.raises(hh.ParameterError, match="gear_model"):
+        hh.preset("paper", gear_model="wedge")
+
+
+@pytest.mark.parametrize("k_lock", [1e12, 1e9])
+def test_envelope_dissipates_the_area_between_its_envelopes(k_lock):
+    P = hh.preset("paper", gear="mt2", gear_model="envelope", **{"buffer.K_lock": k_lock})
+    c = characteristics(P, n=20001)
+    between = np.trapezoid(c.f_load, c.x) - np.trapezoid(_lower(P, c.x), c.x)
+    # at the reversal the force state falls along the locked stiffness: a corner of
+    # area about (F_load - F_unload)^2 / (2 K_lock) is cut from the loop
+    jump = c.f_load[-1] - _lower(P, c.x[-1:])[0]
+    corner = jump**2 / (2 * k_lock)
+    assert c.absorbed == pytest.approx(between - corner, rel=2e-3)
+    assert (c.absorbed < between) and (between - c.absorbed) < 0.05 * between
+
+
+def _lower(P, x):
+    kind, block = gear_element(P.replace(gear_model="eq8_solid"), sharp=True)
+    return np.array([hh_force(kind, block, u, -1e-9) for u in x])
+
+
+def test_envelope_force_state_stays_between_its_envelopes_and_converges(quiet):
+    P = hh.preset("paper", gear="mt2", gear_model="envelope", Ft=2e6, omega=3.0)
+    runs = [hh.simulate(P, t_end=4.0, dt=h, save_every=int(round(2e-4 / h)))
+            for h in (1e-5, 5e-6)]
+    ds = runs[1]
+    kind, block = gear_element(P)
+    b = np.array(block)
+    lo, hi = np.array([_bounds(b, u, w) for u, w in zip(ds.X1.values, ds.V1.values)]).T
+    F = ds.F_DGL.values
+    assert np.isfinite(F).all() and np.abs(F).max() > 5e5
+    assert np.all(F >= lo - 1e-6 * np.abs(lo).max()) and np.all(F <= hi + 1e-6 * np.abs(hi).max())
+    assert np.any(F < hi - 1e4) and np.any(F > lo + 1e4)  # it does leave the envelopes
+    assert ds.attrs["n_chatter_steps"] == 0
+    err = np.abs(runs[0].X1.values - runs[1].X1.values).max()
+    assert err < 1e-4 * np.abs(ds.X1.values).max()  # measured 3.6e-7 m against 0.05 m
+
+
+@pytest.mark.parametrize("model", ["eq8", "eq8_solid", "envelope"])
+def test_every_gear_model_runs_every_analysis(model, quiet):
+    from heavyhaul.analysis.orbit import orbit_diagram
+
+    P = hh.preset("paper", gear="mt2", gear_model=model)
+    ds = hh.simulate(P, t_end=1.0)
+    assert np.isfinite(ds.F_DGL.values).all()
+    od = orbit_diagram(P, "omega", [5.0, 5.5], transient=5, record=4)
+    assert set(od.label.values) <= {"1P", "2P", "4P", "unresolved", "quasi-periodic", "chaotic"}
+    assert np.isfinite(od.lyapunov.values).all()
+
+
+def test_reference_refuses_the_envelope_gear():
+    with pytest.raises(hh.ParameterError, match="envelope"):
+        reference(hh.preset("paper", gear_model="envelope"), np.array([0.0, 0.1]))
