@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 
@@ -216,5 +217,39 @@ def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path, coord: str
     ax.set_ylabel(param2)
     ax.set_zlabel(f"{coord} ({section})")
     fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
+def impact_loops(ds: xr.Dataset, path: str | Path) -> Path:
+    """Force-displacement loops of an impact test, one per speed (paper Fig. 5)."""
+    fig, ax = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True,
+                           gridspec_kw={"width_ratios": [3, 2]})
+    travel = ds.attrs.get("param_buffer.travel")
+    for i in np.argsort(ds["v0"].values)[::-1]:  # the fastest first, the slower loops on top
+        ax[0].plot(ds["x"][i] * 1e3, ds["F"][i] / 1e6, lw=1.2, color=f"C{i}",
+                   label=f"{ds['v0'].values[i]:g} km/h")
+    if travel is not None and ds.attrs.get("param_gear_model") != "eq8":
+        ax[0].axvline(travel * 1e3, color="0.5", ls=":", lw=1, label="rated travel")
+    ax[0].set_xlabel("gear travel (mm)")
+    ax[0].set_ylabel("gear force (MN)")
+    ax[0].legend(loc="upper left")
+    ax[0].grid(alpha=0.3)
+    v = ds["v0"].values
+    ax[1].bar(v - 0.3, ds["energy_in"] / 1e3, width=0.6, label="energy in", color="0.75")
+    ax[1].bar(v + 0.3, ds["absorbed"] / 1e3, width=0.6, label="absorbed", color="C3")
+    for x, r in zip(v, ds["ratio"].values):
+        ax[1].annotate(f"{100 * r:.0f} %", (x + 0.3, 0), xytext=(0, 3),
+                       textcoords="offset points", ha="center", fontsize=8, color="w")
+    ax[1].set_xlabel("impact speed (km/h)")
+    ax[1].set_ylabel("energy (kJ)")
+    ax[1].set_xticks(v)
+    ax[1].legend(loc="upper left")
+    a = ds.attrs
+    fig.suptitle(f"impact test: gear {a.get('param_gear')} ({a.get('param_gear_model')}), "
+                 f"wagon {a.get('param_Mv', float('nan')) / 1e3:.0f} t into "
+                 f"{'a rigid barrier' if a.get('target') == 'barrier' else 'a standing wagon of %.0f t' % (a.get('target_mass', 0) / 1e3)}",
+                 fontsize=10)
+    fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)

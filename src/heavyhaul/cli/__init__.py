@@ -12,6 +12,7 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
                   help="Nonlinear longitudinal dynamics of heavy-haul train couplers (SI units).")
 
 from . import analyse as _analyse  # noqa: E402,F401
+from . import gears as _gears  # noqa: E402,F401
 from . import orbit as _orbit  # noqa: E402,F401
 from . import params as _params  # noqa: E402,F401
 from . import plot as _plot  # noqa: E402,F401

@@ -1,0 +1,157 @@
+"""The draft-gear impact test: a wagon runs into a barrier or a standing wagon.
+
+A loaded wagon (mass ``Mv``) at ``v0`` strikes, through the draft gear of the
+parameters (any ``gear_model``), either a rigid barrier or a standing wagon of
+mass ``target_mass``. The run follows the buff stroke from first contact until
+the gear has come back to zero stroke (the wagons part) and returns, for each
+speed, the force-displacement loop (the paper's Fig. 5), the peak force, the
+maximum travel, the energy brought in (kinetic energy of the relative motion,
+``mu v0^2 / 2`` with ``mu`` the reduced mass), the energy absorbed (the loop
+area) and the absorption ratio (absorbed over the work of the loading stroke).
+Each speed is also run at half the step and the change of the peak force is
+reported, so a too-coarse step shows.
+
+Units: speeds in the call and the table in km/h (the field's habit), all else SI.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from ..errors import DivergenceError, ParameterError
+from ..integrate import kernels as K
+from ..models.chain import Chain, Element, gear_element
+from ..simulation import as_params
+
+TARGETS = ("barrier", "wagon")
+CHUNK = 20_000  # steps per kernel call while waiting for the wagons to part
+
+
+def _chain(P, target, target_mass):
+    kind, block = gear_element(P)
+    if target == "barrier":
+        return Chain((P["Mv"],), ("wagon",), (Element("gear", kind, 0, -1, block),))
+    return Chain((P["Mv"], target_mass), ("wagon", "target"),
+                 (Element("gear", kind, 0, 1, block),))
+
+
+def _run(chain, v0, dt, t_max):
+    """Integrate the impact until the gear is back at zero stroke; (t, u, w, F, status)."""
+    pk = chain.pack()
+    n = chain.n
+    m = 2 * n + (2 if pk.has_state else 0)
+    y = np.zeros(2 * n)
+    y[n] = v0
+    rows = [np.concatenate([y, np.zeros(m - 2 * n)])[None]]  # at rest: zero force, zero stroke
+    ylast = np.empty(2 * n)
+    stat = np.zeros(5, dtype=np.int64)
+    steps = 0
+    status = "ok"
+    while True:
+        out = np.empty((CHUNK, m))
+        K.integrate(y, steps, dt, 1, CHUNK, 1, 0, K.RK4_EVENT, 10.0, *pk.args(), out, ylast,
+                    stat)
+        good = out[:int(stat[K.S_NSAVED])]
+        if stat[K.S_STATUS] != K.OK:
+            raise DivergenceError(f"impact at v0 = {v0:.4g} m/s diverged at t = "
+                                  f"{(steps + stat[K.S_STEP]) * dt:.4g} s (gear stroke beyond "
+                                  "10 m or non-finite state); use a smaller --dt",
+                                  (steps + stat[K.S_STEP]) * dt, ylast.copy())
+        u = good[:, 0] - (good[:, 1] if n == 2 else 0.0)
+        back = np.nonzero(u <= 0.0)[0]
+        if back.size:
+            rows.append(good[:back[0] + 1])
+            break
+        rows.append(good)
+        steps += CHUNK
+        y = ylast.copy()
+        if steps * dt >= t_max:
+            status = f"the gear had not come back to zero stroke after {t_max:.3g} s"
+            break
+    ys = np.concatenate(rows)
+    t = dt * np.arange(len(ys))
+    u = ys[:, 0] - (ys[:, 1] if n == 2 else 0.0)
+    w = ys[:, n] - (ys[:, n + 1] if n == 2 else 0.0)
+    U, W, F = (np.empty((len(ys), 1)) for _ in range(3))
+    K.element_outputs(ys, t, *pk.args(), U, W, F)
+    return t, u, w, F[:, 0], status
+
+
+def _figures(u, F):
+    """Peak force, max travel, loading work, absorbed (loop area) of one stroke."""
+    i = int(np.argmax(u))
+    work_in = float(np.trapezoid(F[:i + 1], u[:i + 1]))
+    absorbed = float(np.trapezoid(F, u))  # loading work minus the work given back
+    return float(np.max(F)), float(u[i]), work_in, absorbed
+
+
+def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
+                target: str = "barrier", target_mass: float | None = None,
+                dt: float = 1e-5, t_max: float = 5.0, check_step: bool = True) -> xr.Dataset:
+    """Run the impact test at the speeds ``v0`` (km/h); one Dataset over ``v0``.
+
+    ``target``: ``"barrier"`` (rigid) or ``"wagon"`` (standing, mass
+    ``target_mass``, default ``Mv``). ``dt``: RK4 step (s), event-aware.
+    """
+    P = as_params(params)
+    if target not in TARGETS:
+        raise ParameterError("target", f"must be one of {', '.join(TARGETS)}", target,
+                             "use --target barrier or --target wagon")
+    speeds = np.asarray(list(v0), dtype=float)
+    if speeds.size == 0 or not np.all(np.isfinite(speeds) & (speeds > 0)):
+        raise ParameterError("v0", "must be one or more impact speeds > 0 (km/h)", list(v0),
+                             "e.g. --v0 3,5,7,9")
+    for name, val in (("dt", dt), ("t_max", t_max)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise ParameterError(name, "must be a finite number > 0 (s)", val,
+                                 "e.g. --dt 1e-5")
+    mt = P["Mv"] if target_mass is None else target_mass
+    if not (isinstance(mt, (int, float)) and math.isfinite(mt) and mt > 0):
+        raise ParameterError("target_mass", "must be a finite mass > 0 (kg)", mt,
+                             "e.g. --target-mass 1e5")
+    chain = _chain(P, target, mt)
+    mu = P["Mv"] if target == "barrier" else P["Mv"] * mt / (P["Mv"] + mt)
+    loops, rows = [], []
+    for v in speeds:
+        vs = v / 3.6
+        t, u, w, F, status = _run(chain, vs, dt, t_max)
+        peak, travel, work_in, absorbed = _figures(u, F)
+        change = math.nan
+        if check_step:
+            peak2 = _figures(*_run(chain, vs, dt / 2, t_max)[1:4:2])[0]
+            change = abs(peak2 - peak) / peak
+        loops.append((t, u, F))
+        rows.append(dict(peak_force=peak, max_travel=travel, energy_in=0.5 * mu * vs**2,
+                         work_loading=work_in, absorbed=absorbed,
+                         ratio=absorbed / work_in if work_in > 0 else math.nan,
+                         solid=bool(P["gear_model"] != "eq8" and travel > P["buffer.travel"]),
+                         peak_change_half_step=change, status=status))
+    n = max(len(lp[0]) for lp in loops)
+    pad = lambda k: np.array([np.pad(lp[k], (0, n - len(lp[k])), constant_values=np.nan)
+                              for lp in loops])
+    units = dict(peak_force="N", max_travel="m", energy_in="J", work_loading="J",
+                 absorbed="J", ratio="1", solid="", peak_change_half_step="1", status="")
+    docs = dict(peak_force="peak gear force", max_travel="maximum gear travel",
+                energy_in="kinetic energy of the relative motion at impact",
+                work_loading="work of the loading stroke (to maximum travel)",
+                absorbed="energy absorbed: area of the force-displacement loop",
+                ratio="absorption ratio absorbed / work_loading",
+                solid="the gear went solid (travel beyond buffer.travel)",
+                peak_change_half_step="relative change of the peak force at dt/2",
+                status="ok, or why the record ends early")
+    data = {k: ("v0", np.array([r[k] for r in rows]), {"units": units[k], "long_name": docs[k]})
+            for k in units}
+    data["x"] = (("v0", "sample"), pad(1), {"units": "m", "long_name": "gear stroke"})
+    data["F"] = (("v0", "sample"), pad(2), {"units": "N", "long_name": "gear force"})
+    data["t"] = (("v0", "sample"), pad(0), {"units": "s", "long_name": "time from contact"})
+    ds = xr.Dataset(data, coords={"v0": ("v0", speeds, {"units": "km/h",
+                                                        "long_name": "impact speed"})})
+    ds.attrs.update(kind="impact_test", target=target, target_mass=float(mt), dt=float(dt),
+                    integrator="rk4_event", preset=P.preset.name, heavyhaul_version=__version__,
+                    **{f"param_{k}": v for k, v in P.as_attrs().items()})
+    return ds

@@ -1,0 +1,94 @@
+"""``heavyhaul impact-test`` and ``heavyhaul gear-info``: the draft gear on its own."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .. import plot as PL
+from ..analysis.impact import impact_test
+from ..errors import ParameterError
+from ..gears import RATED, characteristics
+from ..results import save
+from . import app
+from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+
+GearOpt = typer.Option(None, "--gear", help="gear preset: printed, mt2, mt3 (= --set gear=...)")
+ModelOpt = typer.Option(None, "--model",
+                        help="gear element: eq8, eq8_solid, envelope (= --set gear_model=...)")
+
+
+def _params(preset, config, set_, gear, model):
+    sets = list(set_ or [])
+    if gear is not None:
+        sets.append(f"gear={gear}")
+    if model is not None:
+        sets.append(f"gear_model={model}")
+    return resolve(preset, config, sets)[0]
+
+
+def _floats(text: str, name: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise ParameterError(name, "must be comma-separated numbers", text,
+                             "e.g. --v0 3,5,7,9") from None
+
+
+@app.command("impact-test")
+def impact_cmd(
+    gear: str = GearOpt, model: str = ModelOpt,
+    v0: str = typer.Option("3,5,7,9", "--v0", help="impact speeds, km/h, comma-separated"),
+    target: str = typer.Option("wagon", "--target", help="wagon (standing) or barrier (rigid)"),
+    target_mass: float = typer.Option(None, "--target-mass", help="standing wagon, kg [default: Mv]"),
+    dt: float = typer.Option(1e-5, "--dt", help="RK4 step, s"),
+    out: Path = typer.Option(Path("impact.nc"), "--out", help="result file (.nc)"),
+    plot: Path = typer.Option(None, "--plot", help="figure file [default: beside --out]"),
+    preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
+):
+    """Wagon of mass Mv into a standing wagon or a barrier through the gear: loops and energies."""
+    P = _params(preset, config, set_, gear, model)
+    ds = impact_test(P, _floats(v0, "--v0"), target=target, target_mass=target_mass, dt=dt)
+    save(ds, out)
+    fig = PL.impact_loops(ds, plot or out.with_suffix(".png"))
+    table = Table(title=f"impact test: gear {P['gear']} ({P['gear_model']}), Mv = "
+                        f"{P['Mv']:.4g} kg into a {target}")
+    for col in ("v0 km/h", "F max MN", "x max mm", "E in kJ", "E abs kJ", "ratio %", "solid",
+                "dF/F dt/2"):
+        table.add_column(col, justify="right")
+    for i, v in enumerate(ds["v0"].values):
+        r = {k: ds[k].values[i] for k in ds.data_vars if ds[k].dims == ("v0",)}
+        table.add_row(f"{v:g}", f"{r['peak_force'] / 1e6:.3f}", f"{r['max_travel'] * 1e3:.1f}",
+                      f"{r['energy_in'] / 1e3:.1f}", f"{r['absorbed'] / 1e3:.1f}",
+                      f"{100 * r['ratio']:.1f}", "yes" if r["solid"] else "no",
+                      f"{r['peak_change_half_step']:.1e}")
+    Console().print(table)
+    for r in ds["status"].values:
+        if r != "ok":
+            typer.echo(f"warning: {r}", err=True)
+    typer.echo(f"wrote {out}\nwrote {fig}")
+
+
+@app.command("gear-info")
+def gear_info_cmd(
+    gear: str = GearOpt, model: str = ModelOpt,
+    travel: float = typer.Option(None, "--travel", help="close to this stroke, m [default: buffer.travel]"),
+    preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
+):
+    """Close the gear quasi-statically to its travel and back: force, capacity, absorption."""
+    P = _params(preset, config, set_, gear, model)
+    c = characteristics(P, travel)
+    rated = RATED.get(P["gear"])
+    table = Table(title=f"gear {P['gear']} ({P['gear_model']}) closed to {c.travel * 1e3:.1f} mm")
+    for col in ("figure", "this gear", "published (TB/T 2915)"):
+        table.add_column(col, justify="right")
+    table.add_row("force at travel (MN)", f"{c.force / 1e6:.3f}",
+                  f"<= {rated['force'] / 1e6:.2f}" if rated else "-")
+    table.add_row("capacity (kJ)", f"{c.capacity / 1e3:.1f}",
+                  f">= {rated['capacity'] / 1e3:.0f}" if rated else "-")
+    table.add_row("absorption ratio (%)", f"{100 * c.ratio:.1f}",
+                  f">= {100 * rated['ratio']:.0f}" if rated else "-")
+    Console().print(table)
