@@ -253,3 +253,27 @@ def impact_loops(ds: xr.Dataset, path: str | Path) -> Path:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return Path(path)
+
+
+def gear_fit(fit, path: str | Path) -> Path:
+    """A fitted gear model against its record: loops, and residuals along the stroke."""
+    rec = fit.record
+    fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True, constrained_layout=True,
+                           gridspec_kw={"height_ratios": [3, 1]})
+    ax[0].plot(rec.x * 1e3, rec.F / 1e6, ".", ms=2, color="0.55", label="record")
+    ax[0].plot(rec.x * 1e3, fit.predicted / 1e6, lw=1.2, color="C3", label=f"{fit.model} fit")
+    ax[0].set_ylabel("gear force (MN)")
+    ax[0].legend(loc="upper left")
+    ax[0].grid(alpha=0.3)
+    ax[1].plot(rec.x * 1e3, fit.residuals / 1e3, ".", ms=2, color="C0")
+    ax[1].axhline(0, color="0.3", lw=0.8)
+    ax[1].set_ylabel("fit - record (kN)")
+    ax[1].set_xlabel("gear travel (mm)")
+    f = fit.figures
+    fig.suptitle(f"{fit.model} fit to {Path(rec.path).name}: rms {fit.rms / 1e3:.3g} kN, "
+                 f"capacity {f['capacity_J'][0] / 1e3:.4g} ± {f['capacity_J'][1] / 1e3:.1g} kJ, "
+                 f"absorption {100 * f['absorption_ratio'][0]:.4g} ± "
+                 f"{100 * f['absorption_ratio'][1]:.1g} %", fontsize=10)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return Path(path)

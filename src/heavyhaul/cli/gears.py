@@ -92,3 +92,44 @@ def gear_info_cmd(
     table.add_row("absorption ratio (%)", f"{100 * c.ratio:.1f}",
                   f">= {100 * rated['ratio']:.0f}" if rated else "-")
     Console().print(table)
+
+
+@app.command("fit-gear")
+def fit_cmd(
+    data: Path = typer.Argument(..., help="CSV record: columns x (m), F (N), optional v (m/s) "
+                                          "or branch (load/unload), in the order measured"),
+    model: str = typer.Option("eq8", "--model", help="eq8 or envelope"),
+    loss: str = typer.Option("soft_l1", "--loss", help="soft_l1 (robust), linear, huber, cauchy, arctan"),
+    weight: str = typer.Option("uniform", "--weight", help="uniform or relative"),
+    f_scale: float = typer.Option(None, "--f-scale", help="robust loss scale, N [default: 1 % of the peak force]"),
+    fix: list[str] = typer.Option(None, "--fix", help="hold a free parameter, KEY=VALUE (repeatable)"),
+    out: Path = typer.Option(None, "--out", help="preset file to write [default: <data>_fit.toml]"),
+    plot: Path = typer.Option(None, "--plot", help="figure [default: beside --out]"),
+    preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
+):
+    """Fit a gear model to a measured force-displacement record; write a preset file."""
+    from ..analysis.fit import fit_gear
+    from ..params import parse_assignments
+
+    P = resolve(preset, config, set_)[0]
+    held = {}
+    for k, v in parse_assignments(fix or []).items():
+        try:
+            held[k] = float(v)
+        except ValueError:
+            raise ParameterError("--fix", "takes KEY=NUMBER", f"{k}={v}",
+                                 "e.g. --fix buffer.loading.p=1") from None
+    fit = fit_gear(data, model, P, loss=loss, weight=weight, f_scale=f_scale, fix=held)
+    out = out or data.with_name(data.stem + "_fit.toml")
+    out.write_text(fit.preset_toml())
+    fig = PL.gear_fit(fit, plot or out.with_suffix(".png"))
+    table = Table(title=f"{model} fit: {len(fit.record.x)} points, residual rms "
+                        f"{fit.rms:.4g} N")
+    for col in ("parameter", "value", "± 1 sigma (local)"):
+        table.add_column(col, justify="right")
+    for name, v, s in fit.table():
+        table.add_row(name, f"{v:.5g}", f"{s:.2g}")
+    for name, (v, s) in fit.figures.items():
+        table.add_row(name, f"{v:.5g}", f"{s:.2g}", style="bold")
+    Console().print(table)
+    typer.echo(f"wrote {out} (use it with --config {out})\nwrote {fig}")

@@ -1,0 +1,92 @@
+"""Fitting a gear model to a force-displacement record."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+import heavyhaul as hh
+from heavyhaul.results import load
+from heavyhaul.analysis.fit import _gear_figures, fit_gear, read_record, synthetic_record, write_record
+
+EXAMPLE = Path(__file__).parents[1] / "examples" / "gear_mt2_synthetic.csv"
+
+
+@pytest.mark.parametrize("model", ["eq8", "envelope"])
+def test_known_parameters_are_recovered_within_the_stated_uncertainty(model):
+    P = hh.preset("paper", gear="mt2", gear_model="eq8_solid" if model == "eq8" else "envelope",
+                  **{"buffer.K_lock": 3e8})
+    fit = fit_gear(synthetic_record(P, noise=0.01, seed=7), model)
+    truth = np.array([P[n] for n in fit.names])
+    # the true parameters lie in the fit's 99 % joint confidence region ...
+    assert fit.delta_chi2(truth) < chi2.ppf(0.99, len(truth))
+    # ... and the rated figures of the true gear within 3 sigma of the fitted ones
+    true_figures = _gear_figures(P, 0.083)
+    for k, (v, s) in fit.figures.items():
+        assert 0 < s < 0.02 * abs(v) and abs(v - true_figures[k]) < 3 * s, k
+    assert fit.rms == pytest.approx(0.01 * 2.2e6, rel=0.1)  # down to the noise
+    if model == "envelope":
+        i = fit.names.index("buffer.K_lock")
+        assert abs(fit.values[i] - 3e8) < 3 * fit.sigma[i] < 0.05 * 3e8
+    # the test can fail: a gear 5 % stiffer is far outside the region
+    assert fit.delta_chi2(truth * np.where(np.char.endswith(fit.names, "F1"), 1.05, 1.0)) > 100
+
+
+def _write(tmp_path, x, F, extra=""):
+    p = tmp_path / f"rec{len(list(tmp_path.iterdir()))}.csv"
+    p.write_text("x,F\n" + "".join(f"{a},{b}\n" for a, b in zip(x, F)) + extra)
+    return p
+
+
+def test_bad_records_get_clear_errors(tmp_path):
+    s = np.linspace(0, 0.08, 100)
+    up, down = 1e6 * s / 0.08, 1e5 * s / 0.08
+    loop_x, loop_F = np.r_[s, s[::-1]], np.r_[up, down[::-1]]
+    cases = [
+        (_write(tmp_path, loop_x[:10], loop_F[:10]), "at least"),
+        (_write(tmp_path, s, up), "unloading branch"),
+        (_write(tmp_path, loop_x, np.r_[up[::-1], down[::-1]]), "monotone"),
+        (_write(tmp_path, loop_x, np.r_[up[:-1], np.nan, down[::-1]]), "finite"),
+        (tmp_path / "missing.csv", "existing"),
+    ]
+    for path, needle in cases:
+        with pytest.raises(hh.ParameterError, match=needle) as err:
+            fit_gear(read_record(path) if path.exists() else path)
+        assert "data" in str(err.value)
+        path.unlink(missing_ok=True)
+    bad = tmp_path / "cols.csv"
+    bad.write_text("stroke,force\n0,0\n")
+    with pytest.raises(hh.ParameterError, match="columns named x"):
+        read_record(bad)
+    with pytest.raises(hh.ParameterError, match="--model"):
+        fit_gear(EXAMPLE, "bilinear")
+
+
+def test_example_record_is_labelled_synthetic_and_round_trips(tmp_path):
+    assert "SYNTHETIC" in EXAMPLE.read_text().splitlines()[0]
+    rec = read_record(EXAMPLE)
+    back = read_record(write_record(rec, tmp_path / "r.csv"))
+    np.testing.assert_allclose(back.F, rec.F, rtol=1e-6)
+    np.testing.assert_array_equal(back.w * back.x >= 0, rec.w * rec.x >= 0)
+
+
+def test_fit_gear_command_writes_a_preset_the_other_commands_accept(tmp_path):
+    exe = [sys.executable, "-m", "heavyhaul"]
+    out = tmp_path / "fitted.toml"
+    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--model", "envelope", "--out", str(out)],
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "buffer.K_lock" in r.stdout and "+-" in out.read_text()
+    assert (tmp_path / "fitted.png").stat().st_size > 10_000
+    r = subprocess.run(exe + ["simulate", "--config", str(out), "--t-end", "0.2", "--out",
+                              str(tmp_path / "run.nc")], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    ds = load(tmp_path / "run.nc")
+    assert ds.attrs["param_gear_model"] == "envelope"
+    assert ds.attrs["param_buffer.K_lock"] == pytest.approx(3e8, rel=0.02)
+    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--fix", "buffer.loading.q=1"],
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and "--fix" in r.stderr and "Traceback" not in r.stderr
