@@ -93,7 +93,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   check_step: bool = False,
                   progress: Callable[[int, int], None] | None = None,
                   checkpoint: Callable[[xr.Dataset], None] | None = None,
-                  resume: xr.Dataset | None = None) -> xr.Dataset:
+                  resume: xr.Dataset | None = None, client=None) -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
     Parameters
@@ -121,6 +121,9 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         to ``--out``, so that a killed sweep keeps its finished points).
     resume : a partial result of the same sweep: its finished points are kept, the
         rest computed.
+    client : a ``distributed.Client``: with ``seed = "fixed"`` the points run as tasks
+        on its workers (a few per task, one Numba thread per worker) instead of
+        Numba threads here; results identical. Default: local, no server.
     check_step : rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
         periodicity at a coarse step; this says where.
@@ -155,9 +158,10 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
               max_period=max_period, lyap_tol=lyap_tol,
               max_impacts_per_period=max_impacts_per_period, u_bound=u_bound)
     ds = _orbit(params, param, values, steps_per_period, progress, checkpoint=checkpoint,
-                resume=resume, **kw)
+                resume=resume, client=client, **kw)
     if check_step and ds.attrs["complete"]:
-        fine = _orbit(params, param, values, 2 * ds["steps_per_period"].values, progress, **kw)
+        fine = _orbit(params, param, values, 2 * ds["steps_per_period"].values, progress,
+                      client=client, **kw)
         ds["label_half_step"] = fine["label"]
         ds["period_half_step"] = fine["period"]
         ds["label_changed"] = (param, (fine["period"].values != ds["period"].values),
@@ -168,7 +172,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
 
 def _orbit(params, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
-           max_impacts_per_period, u_bound, fast=True, checkpoint=None, resume=None):
+           max_impacts_per_period, u_bound, fast=True, checkpoint=None, resume=None,
+           client=None):
     P0 = as_params(params)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("--transient", transient, 0, "e.g. --transient 300")
@@ -231,25 +236,21 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     dd = d0 if lyapunov else 0.0
     fast = fast and not ref.has_state  # the envelope gear runs in the generic kernels
 
-    def run(idx, starts):
-        idx = np.asarray(idx)
-        bufs = {k: v[idx].copy() for k, v in out.items()}
-        outs = (bufs["strobe"], bufs["rt"], bufs["ry"], bufs["rs"], bufs["res"], bufs["lam"],
-                bufs["yend"])
-        if method == K.RK4 and fast:
-            plain_sweep(ref)(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient,
-                             record, u_bound, minv[idx], PS[idx], dd, *outs)
-        elif fast:
-            event_sweep(ref)(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient,
-                             record, u_bound, minv[idx], ref.kind, ref.a, ref.b, ref.off, PS[idx],
-                             contact_e, dd, *outs)
-        else:
-            S.sweep(starts, H[idx], nper[idx].astype(np.int64), npre[idx], transient, record,
-                    method, u_bound, minv[idx], ref.kind, ref.a, ref.b, ref.off, PS[idx],
-                    contact_e, dd, *outs)
+    job = dict(ref=ref, method=method, fast=fast, transient=transient, record=record,
+               u_bound=u_bound, contact_e=contact_e, d0=dd)
+
+    def take(idx):
+        return dict(H=H[idx], nper=nper[idx].astype(np.int64), npre=npre[idx], minv=minv[idx],
+                    PS=PS[idx], bufs={k: v[idx].copy() for k, v in out.items()})
+
+    def store(idx, bufs):
         for k, v in bufs.items():
             out[k][idx] = v
         done[idx] = True
+
+    def run(idx, starts):
+        idx = np.asarray(idx)
+        store(idx, sweep_batch(job, take(idx), starts))
 
     def partial():
         return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
@@ -260,7 +261,10 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
                 direction, lyapunov)
     interrupted = False
     try:
-        if seed == "fixed":
+        if seed == "fixed" and client is not None:
+            _dask_sweep(client, job, take, store, order[~done[order]], y0, checkpoint, partial,
+                        progress, done)
+        elif seed == "fixed":
             # batches of a multiple of the threads: about ten progress updates, few barriers
             threads = max(1, numba.get_num_threads())
             batch = threads * max(2, math.ceil(nv / (10 * threads)))
@@ -287,6 +291,55 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
         interrupted = True
     return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
                     seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted)
+
+
+def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None = None) -> dict:
+    """Run the points of one batch: ``job`` the sweep's shared inputs, ``part`` the
+    batch's own (step, steps per period, masses, parameters, output buffers).
+
+    Module-level so that a Dask worker can run it; ``threads`` limits Numba's
+    threads there (one per worker process). Returns the filled buffers.
+    """
+    if threads is not None:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    ref, b = job["ref"], part["bufs"]
+    outs = (b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
+    common = (starts, part["H"], part["nper"], part["npre"], job["transient"], job["record"])
+    if job["method"] == K.RK4 and job["fast"]:
+        plain_sweep(ref)(*common, job["u_bound"], part["minv"], part["PS"], job["d0"], *outs)
+    elif job["fast"]:
+        event_sweep(ref)(*common, job["u_bound"], part["minv"], ref.kind, ref.a, ref.b, ref.off,
+                         part["PS"], job["contact_e"], job["d0"], *outs)
+    else:
+        S.sweep(*common, job["method"], job["u_bound"], part["minv"], ref.kind, ref.a, ref.b,
+                ref.off, part["PS"], job["contact_e"], job["d0"], *outs)
+    return b
+
+
+def _dask_sweep(client, job, take, store, todo, y0, checkpoint, partial, progress, done):
+    """The points as tasks on a Dask cluster, a few per task; each finished task is
+    stored (and checkpointed) as it comes back, so an interrupted sweep keeps it."""
+    from distributed import as_completed
+
+    workers = max(1, sum(client.nthreads().values()))
+    size = max(1, math.ceil(len(todo) / (4 * workers)))
+    shared = client.scatter(job, broadcast=True)
+    futures = {}
+    for i in range(0, len(todo), size):
+        idx = todo[i:i + size]
+        fut = client.submit(sweep_batch, shared, take(idx), np.repeat(y0[None], len(idx), 0),
+                            1, pure=False)
+        futures[fut] = idx
+    try:
+        for fut in as_completed(futures):
+            store(futures[fut], fut.result())
+            if checkpoint:
+                checkpoint(partial())
+            if progress:
+                progress(int(done.sum()), len(done))
+    except BaseException:
+        client.cancel(list(futures))
+        raise
 
 
 def _resume(old, out, done, param, values, nper, transient, record, integrator, seed,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+import os
 import sys
 from pathlib import Path
 
@@ -81,11 +83,14 @@ def orbit_cmd(
                              "every batch, so a killed sweep keeps its finished points"),
     plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
     resume: bool = typer.Option(False, "--resume", help="continue the partial sweep in --out"),
+    dask: str = typer.Option(None, "--dask", help="run the points on a Dask cluster: its "
+                             "scheduler address (tcp://host:8786), or 'local' for processes "
+                             "on this machine [default: Numba threads here, no server]"),
 ):
     """Orbit diagram: section points, labels and Lyapunov exponents over a parameter.
 
     Labels: nP, quasi-periodic, chaotic, unresolved, aperiodic, diverged. The points
-    run in parallel on all cores."""
+    run in parallel on all cores (or on a Dask cluster with --dask)."""
     if section not in ("strobe", "impact"):
         raise ParameterError("--section", "must be strobe or impact", section, "use strobe")
     if coord not in ("X1", "X2", "V1", "V2", "Y", "Ydot"):
@@ -106,7 +111,7 @@ def orbit_cmd(
         from ..results import load
         previous = load(out)
     results = []
-    with _progress() as bar:
+    with _dask_client(dask, seed) as client, _progress() as bar:
         for v2 in outer:
             Pv = P if v2 is None else P.replace(**{param2: v2})
             label = f"{param} sweep" + ("" if v2 is None else f", {param2} = {v2:g}")
@@ -123,7 +128,7 @@ def orbit_cmd(
                                steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap, tol=tol,
                                max_period=max_period, check_step=check_step, progress=prog,
                                checkpoint=None if param2 else (lambda d: save(d, out)),
-                               resume=previous)
+                               resume=previous, client=client)
             results.append(ds)
             if not ds.attrs["complete"]:
                 break
@@ -152,6 +157,38 @@ def orbit_cmd(
         typer.echo("interrupted: the points computed so far are saved; the rest are "
                    "labelled 'not computed'", err=True)
         sys.exit(130)
+
+
+@contextlib.contextmanager
+def _dask_client(address, seed):
+    """A distributed.Client for --dask (closed afterwards), or None."""
+    if address is None:
+        yield None
+        return
+    if seed != "fixed":
+        raise ParameterError("--dask", "needs --seed fixed (continuation is serial)", address,
+                             "drop --dask or use --seed fixed")
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ParameterError("--dask", "needs the distributed package", address,
+                             "pip install 'heavyhaul[dask]'") from None
+    if address == "local":
+        cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    else:
+        try:
+            client, cluster = Client(address, timeout="10s"), None
+        except OSError as exc:
+            raise ParameterError("--dask", "must be a reachable scheduler address or 'local'",
+                                 address, f"start one with `dask scheduler` ({exc})") from None
+    try:
+        yield client
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
 
 
 @app.command("poincare")
