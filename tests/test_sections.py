@@ -221,3 +221,29 @@ def test_a_twin_that_merges_to_rounding_is_strong_contraction_not_divergence(met
         else:
             gen(*args, pk.kind, pk.a, pk.b, pk.off, pk.p[None], -1, 1e-8, *out)
         assert out[4][0, 0] == 0 and out[5][0, 0] < -10 and out[4][0, S.P_MERGED] == 10
+
+
+def test_every_contact_entry_is_recorded_even_inside_chattering_steps(quiet):
+    # the sharp switch chatters (many steps end in the plain remainder); an entry
+    # seen on the step grid must still be in the impact section, within its step
+    P = hh.preset("paper", branch_switch="sharp", omega=5.0)
+    from heavyhaul.models.chain import build_chain
+
+    chain = build_chain(P)
+    T = 2 * math.pi / 5.0
+    nper, nrec = 2000, 30
+    h = T / nper
+    contact = [e.name for e in chain.elements].index("contact")
+    _, rt, _, _, res, _ = run_point(chain, P.preset.x0, h, nper, 0, nrec, contact_e=contact,
+                                    cap=4000)
+    assert res[S.P_CHATTER] > 1000 and res[S.P_LOST] == 0
+    pk = chain.pack()
+    out = np.empty((nper * nrec + 1, 4))
+    stat = np.zeros(5, dtype=np.int64)
+    K.integrate(np.array(P.preset.x0), 0, h, 0, nper * nrec + 1, 1, 0, K.RK4_EVENT, 10.0,
+                *pk.args(), out, np.empty(4), stat)
+    Y, d = out[:, 0] - out[:, 1], P["d"]
+    steps = np.nonzero(((Y[:-1] < d) & (Y[1:] >= d)) | ((Y[:-1] > -d) & (Y[1:] <= -d)))[0]
+    assert len(steps) > 100
+    for k in steps:
+        assert np.any((rt >= k * h - 1e-12) & (rt <= (k + 1) * h + 1e-12)), k * h

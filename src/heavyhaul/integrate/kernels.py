@@ -31,7 +31,7 @@ from numba import njit
 
 from ._cache import guard
 from ..models.elements import (
-    CONTACT, E_F, E_U, ENVELOPE, EQ8, HARMONIC, FREE, BUFF, BUFF_CLIPPED, DRAFT,
+    C_D, CONTACT, E_F, E_U, ENVELOPE, EQ8, HARMONIC, FREE,
     commit_state, force, init_state, natural_mode, switching, transition,
 )
 from ..models.elements import inside as _inside
@@ -150,6 +150,36 @@ def _uw_hermite(th, h, y0, f0, y1, f1, n, ai, bi):
 
 
 @njit(cache=True)
+def plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes, ri, rt, ry, rs, tmp):
+    """Locate contact entries of a plain RK4 step on its Hermite interpolant."""
+    e = ri[R_E]
+    u0, w0 = _uw(y, n, a[e], b[e])
+    u1, w1 = _uw(y1, n, a[e], b[e])
+    d = p[off[e] + C_D]
+    for side in (1.0, -1.0):
+        g0 = side * u0 - d
+        g1 = side * u1 - d
+        if g0 < 0.0 <= g1:
+            rhs(t + h, y1, n, minv, kind, a, b, off, p, modes, False, f1)
+            lo = 0.0
+            hi = 1.0
+            for _ in range(52):
+                mid = 0.5 * (lo + hi)
+                um = 0.0
+                if a[e] >= 0:
+                    um += _hermite(a[e], mid, h, y, k1, y1, f1)
+                if b[e] >= 0:
+                    um -= _hermite(b[e], mid, h, y, k1, y1, f1)
+                if side * um - d < 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            for i in range(y.shape[0]):
+                tmp[i] = _hermite(i, hi, h, y, k1, y1, f1)
+            rec_add(ri, rt, ry, rs, t + hi * h, tmp, side)
+
+
+@njit(cache=True)
 def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1, stat,
                ri, rt, ry, rs):
     """One event-aware RK4 step of size h from (t, y), in place; updates ``modes``.
@@ -211,9 +241,13 @@ def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp,
         rem -= hc
         if rem <= 1e-12 * h:
             return
-    # Too many crossings in one step: finish with the plain method, resync branches.
+    # Too many crossings in one step: finish with the plain method, resync branches;
+    # a contact entry in that remainder is still located (on its Hermite interpolant).
     stat[S_CHATTER] += 1
     rk4_step(tc, rem, y, y1, n, minv, kind, a, b, off, p, modes, False, k1, k2, k3, k4, tmp)
+    if ri[R_E] >= 0 and ri[R_ON] == 1:
+        plain_impacts(tc, rem, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes, ri, rt, ry,
+                      rs, k2)
     for i in range(m):
         y[i] = y1[i]
     for e in range(kind.shape[0]):

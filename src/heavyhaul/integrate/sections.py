@@ -32,45 +32,15 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..models.elements import C_D, ENVELOPE, natural_mode
+from ..models.elements import ENVELOPE, natural_mode
 from ._cache import guard
-from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _hermite, _uw,
-                      commit_all, event_step, init_all, rec_add, rhs, rk4_step)
+from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _uw, commit_all,
+                      event_step, init_all, plain_impacts, rk4_step)
 
 guard(__file__)
 
 P_STATUS, P_STEP, P_NIMP, P_LOST, P_CHATTER, P_MERGED = range(6)
 RES_SIZE = 6
-
-
-@njit(cache=True)
-def _plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes, ri, rt, ry, rs, tmp):
-    """Locate contact entries of a plain RK4 step on its Hermite interpolant."""
-    e = ri[R_E]
-    u0, w0 = _uw(y, n, a[e], b[e])
-    u1, w1 = _uw(y1, n, a[e], b[e])
-    d = p[off[e] + C_D]
-    for side in (1.0, -1.0):
-        g0 = side * u0 - d
-        g1 = side * u1 - d
-        if g0 < 0.0 <= g1:
-            rhs(t + h, y1, n, minv, kind, a, b, off, p, modes, False, f1)
-            lo = 0.0
-            hi = 1.0
-            for _ in range(52):
-                mid = 0.5 * (lo + hi)
-                um = 0.0
-                if a[e] >= 0:
-                    um += _hermite(a[e], mid, h, y, k1, y1, f1)
-                if b[e] >= 0:
-                    um -= _hermite(b[e], mid, h, y, k1, y1, f1)
-                if side * um - d < 0.0:
-                    lo = mid
-                else:
-                    hi = mid
-            for i in range(y.shape[0]):
-                tmp[i] = _hermite(i, hi, h, y, k1, y1, f1)
-            rec_add(ri, rt, ry, rs, t + hi * h, tmp, side)
 
 
 MERGED = 1e-14  # twin closer than this times the state's size: merged to rounding
@@ -147,7 +117,7 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
         if method == RK4:
             rk4_step(t, h, y, y1, n, minv, kind, a, b, off, p, modes, False, k1, k2, k3, k4, tmp)
             if ri[R_ON] == 1:
-                _plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes,
+                plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes,
                                ri, rt, ry, rs, tmp)
             for i in range(m):
                 y[i] = y1[i]
