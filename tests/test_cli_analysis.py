@@ -60,6 +60,14 @@ def test_poincare_and_analyse_cli(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "impacts per period" in r.stdout
     assert (tmp_path / "p.png").exists()
+    r = run(["poincare", "--set", "omega=5.18", "--transient", "3", "--record", "4",
+             "--section", "impact", "--out", "pi.nc", "--plot", "pi.png"], tmp_path)
+    assert r.returncode == 0 and (tmp_path / "pi.png").exists(), r.stderr
+    # a slack so wide that the contact is never reached: the impact section is never crossed
+    r = run(["poincare", "--set", "d=0.5", "--transient", "2", "--record", "3",
+             "--section", "impact", "--out", "pn.nc", "--plot", "pn.png"], tmp_path)
+    assert r.returncode == 2 and "--section impact needs contact entries" in r.stderr
+    assert "Traceback" not in r.stderr
     r = run(["analyse", "--set", "omega=5.18", "--transient", "3", "--record", "3",
              "--out-dir", "an"], tmp_path)
     assert r.returncode == 0, r.stderr

@@ -111,6 +111,8 @@ def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "s
 
     param = ds.attrs["swept"]
     x = ds[param].values
+    if section == "impact":
+        _require_impacts(ds)
     var = ds[f"{section}_{coord}"]
     pts = var.values.reshape(len(x), -1)
     xs = np.repeat(x, pts.shape[1])
@@ -166,37 +168,79 @@ def _min_span(ax, x, y):
         setter(mid - half, mid + half)
 
 
-def poincare(ds: xr.Dataset, path: str | Path, j: int = 0) -> Path:
+def _require_impacts(ds):
+    import numpy as np
+
+    from .errors import ParameterError
+
+    if not np.isfinite(ds["impact_t"].values).any():
+        raise ParameterError("--section", "impact needs contact entries (Y = +-d crossed), and "
+                             "this record has none", "0 crossings",
+                             "use --section strobe, or a larger Ft or smaller d")
+
+
+def poincare(ds: xr.Dataset, path: str | Path, j: int = 0, section: str = "both") -> Path:
     """Poincare maps of point ``j`` of an orbit-diagram result (paper Figs. 7, 9, 11):
-    the stroboscopic section in (X1, V1) and the impact section in (phase, Ydot)."""
+    the stroboscopic section in (X1, V1) and/or the impact section in (phase, Ydot)
+    (``section`` = ``both``, ``strobe`` or ``impact``)."""
     import numpy as np
 
     param = ds.attrs["swept"]
     pt = ds.isel({param: j})
+    if section == "impact":
+        _require_impacts(pt)
+    if section != "both":
+        return _one_section(pt, param, path, section)
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.6), constrained_layout=True)
-    ax[0].plot(pt["strobe_X1"] * 1e3, pt["strobe_V1"], "o", ms=3)
-    ax[0].set_xlabel("X1 (mm)")
-    ax[0].set_ylabel("V1 (m/s)")
-    ax[0].set_title("stroboscopic section (once per forcing period)", fontsize=10)
-    _min_span(ax[0], pt["strobe_X1"].values * 1e3, pt["strobe_V1"].values)
-    side = pt["impact_side"].values
-    for s, name, c in ((1, "buff  Y = d, dY/dt > 0", "C0"), (-1, "draft Y = -d, dY/dt < 0", "C3")):
-        hit = side == s
-        ax[1].plot(pt["impact_phase"].values[hit], pt["impact_Ydot"].values[hit], "o", ms=3,
-                   color=c, label=name)
-    ax[1].set_xlim(0, 2 * np.pi)
-    ax[1].set_xlabel("forcing phase tau = omega t mod 2 pi (rad)")
-    ax[1].set_ylabel("dY/dt at impact (m/s)")
-    ax[1].set_title("impact section (paper Eq. 10)", fontsize=10)
-    ax[1].legend(fontsize=8)
-    for a_ in ax:
-        a_.grid(alpha=0.3)
-    fig.suptitle(f"{param} = {float(pt[param]):.6g}: {str(pt['label'].values)}, "
-                 f"lambda = {float(pt['lyapunov']):.3g} 1/s, "
-                 f"{float(pt['impacts_per_period']):.3g} impacts per period", fontsize=10)
+    _strobe_panel(ax[0], pt)
+    _impact_panel(ax[1], pt)
+    _poincare_title(fig, pt, param)
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return Path(path)
+
+
+def _one_section(pt, param, path, section):
+    fig, ax = plt.subplots(1, 1, figsize=(6.5, 4.6), constrained_layout=True)
+    (_strobe_panel if section == "strobe" else _impact_panel)(ax, pt)
+    _poincare_title(fig, pt, param)
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return Path(path)
+
+
+def _strobe_panel(ax, pt):
+    ax.plot(pt["strobe_X1"] * 1e3, pt["strobe_V1"], "o", ms=3)
+    ax.set_xlabel("X1 (mm)")
+    ax.set_ylabel("V1 (m/s)")
+    ax.set_title("stroboscopic section (once per forcing period)", fontsize=10)
+    _min_span(ax, pt["strobe_X1"].values * 1e3, pt["strobe_V1"].values)
+    ax.grid(alpha=0.3)
+
+
+def _impact_panel(ax, pt):
+    import numpy as np
+
+    side = pt["impact_side"].values
+    for s, name, c in ((1, "buff  Y = d, dY/dt > 0", "C0"), (-1, "draft Y = -d, dY/dt < 0", "C3")):
+        hit = side == s
+        ax.plot(pt["impact_phase"].values[hit], pt["impact_Ydot"].values[hit], "o", ms=3,
+                color=c, label=name)
+    if not np.isfinite(pt["impact_t"].values).any():
+        ax.text(0.5, 0.5, "never crossed: no contact entries", transform=ax.transAxes,
+                ha="center", color="0.4")
+    ax.set_xlim(0, 2 * np.pi)
+    ax.set_xlabel("forcing phase tau = omega t mod 2 pi (rad)")
+    ax.set_ylabel("dY/dt at impact (m/s)")
+    ax.set_title("impact section (paper Eq. 10)", fontsize=10)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+
+
+def _poincare_title(fig, pt, param):
+    fig.suptitle(f"{param} = {float(pt[param]):.6g}: {str(pt['label'].values)}, "
+                 f"lambda = {float(pt['lyapunov']):.3g} 1/s, "
+                 f"{float(pt['impacts_per_period']):.3g} impacts per period", fontsize=10)
 
 
 def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path, coord: str = "X1",

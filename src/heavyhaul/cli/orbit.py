@@ -200,8 +200,12 @@ def poincare_cmd(
     max_period: int = Common["max_period"],
     out: Path = typer.Option(Path("poincare.nc"), "--out", help="result, NetCDF"),
     plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
+    section: str = typer.Option("both", "--section", help="strobe, impact or both (the figure)"),
 ):
     """Stroboscopic and impact Poincare sections of one parameter set, with its label."""
+    if section not in ("strobe", "impact", "both"):
+        raise ParameterError("--section", "must be strobe, impact or both", section,
+                             "use --section both")
     P, _ = resolve(preset, config, set_)
     ds = orbit_diagram(P, "omega", [P["omega"]], transient=transient, record=record,
                        integrator=integrator, steps_per_period=steps, phi0=phi0,
@@ -211,4 +215,4 @@ def poincare_cmd(
                f"{ds['lyapunov'].values[0]:.4g} 1/s, {ds['impacts_per_period'].values[0]:.3g} "
                f"impacts per period -> {out}")
     if plot:
-        typer.echo(f"wrote {PL.poincare(ds, plot)}")
+        typer.echo(f"wrote {PL.poincare(ds, plot, section=section)}")
