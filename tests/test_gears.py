@@ -97,6 +97,8 @@ def test_every_gear_model_runs_every_analysis(model, quiet):
     P = hh.preset("paper", gear="mt2", gear_model=model)
     ds = hh.simulate(P, t_end=1.0)
     assert np.isfinite(ds.F_DGL.values).all()
+    two = hh.simulate(hh.preset("twocar", gear="mt2", gear_model=model), t_end=0.5)
+    assert np.isfinite(two.F_DGR.values).all() and np.abs(two.F_DGR.values).max() > 1e4
     od = orbit_diagram(P, "omega", [5.0, 5.5], transient=5, record=4)
     assert set(od.label.values) <= {"1P", "2P", "4P", "unresolved", "quasi-periodic", "chaotic"}
     assert np.isfinite(od.lyapunov.values).all()

@@ -12,11 +12,20 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 
+def _gear(a) -> str:
+    """The gear in a title: preset and element, and the switch where it matters."""
+    model = a.get("param_gear_model", "eq8")
+    text = f"gear {a.get('param_gear', 'printed')} ({model}"
+    if model != "envelope":
+        text += f", switch {a.get('param_branch_switch')}"
+    return text + ")"
+
+
 def _title(ds: xr.Dataset) -> str:
     a = ds.attrs
     return (f"preset {a.get('preset')}: omega = {a.get('param_omega', float('nan')):.4g} rad/s, "
             f"Ft = {a.get('param_Ft', float('nan')):.3g} N, {a.get('integrator')} "
-            f"dt = {a.get('dt', float('nan')):.3g} s, switch {a.get('param_branch_switch')}")
+            f"dt = {a.get('dt', float('nan')):.3g} s, {_gear(a)}")
 
 
 def _limits(ax, ds, names, scale, t_from):
@@ -146,7 +155,7 @@ def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "s
     a = ds.attrs
     fig.suptitle(f"orbit diagram, preset {a['preset']}: {a['integrator']}, "
                  f"{a['transient_periods']} + {a['record_periods']} periods, "
-                 f"seed {a['seed']} ({a['direction']}), switch {a.get('param_branch_switch')}",
+                 f"seed {a['seed']} ({a['direction']}), {_gear(a)}",
                  fontsize=10)
     fig.savefig(path, dpi=130)
     plt.close(fig)
