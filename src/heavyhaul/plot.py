@@ -134,10 +134,19 @@ def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "s
     edges = np.r_[x[0], 0.5 * (x[1:] + x[:-1]), x[-1]] if len(x) > 1 else np.r_[x[0] - .5, x[0] + .5]
     for j, lb in enumerate(labels):
         ax[1].axvspan(edges[j], edges[j + 1], color=_label_colour(lb, periods), lw=0)
+    changed = ds["label_changed"].values.astype(bool) if "label_changed" in ds else None
+    if changed is not None:  # labels that do not survive halving the step
+        for j in np.nonzero(changed)[0]:
+            ax[1].axvspan(edges[j], edges[j + 1], facecolor="none", edgecolor="k", hatch="////",
+                          lw=0)
     ax[1].set_yticks([])
     ax[1].set_ylabel("motion", rotation=0, ha="right", va="center")
     seen = list(dict.fromkeys(periods + [lb for lb in labels if not lb.endswith("P")]))
-    ax[1].legend(handles=[Patch(color=_label_colour(lb, periods), label=lb) for lb in seen],
+    handles = [Patch(color=_label_colour(lb, periods), label=lb) for lb in seen]
+    if changed is not None and changed.any():
+        handles.append(Patch(facecolor="none", edgecolor="k", hatch="////",
+                             label="changes at dt/2"))
+    ax[1].legend(handles=handles,
                  loc="upper center", bbox_to_anchor=(0.5, -0.4), ncol=min(8, len(seen)),
                  fontsize=8, frameon=False)
     lam = ds["lyapunov"].values
