@@ -71,12 +71,30 @@ def orbit_bench():
     all_threads = numba.config.NUMBA_NUM_THREADS
     tc = min(float(subprocess.run(args, capture_output=True, text=True, check=True).stdout.split()[0])
              for _ in range(3))
+    # the machine's own scaling: the same C work split over all cores as processes
+    vals_c = np.linspace(OD["lo"], OD["hi"], OD["n"])
+    parts = np.array_split(vals_c, numba.config.NUMBA_NUM_THREADS)
+    step = (OD["hi"] - OD["lo"]) / (OD["n"] - 1)
+
+    def c_parallel():
+        t = time.perf_counter()
+        procs = [subprocess.Popen([str(exe), "0", repr(float(q[0])),
+                                   repr(float(q[-1] if len(q) > 1 else q[0] + step)), str(len(q)),
+                                   str(OD["nper"]), str(OD["trans"]), str(OD["rec"])],
+                                  stdout=subprocess.DEVNULL) for q in parts]
+        for pr in procs:
+            pr.wait()
+        return time.perf_counter() - t
+
+    tcn = min(c_parallel() for _ in range(3))
     t1 = min(ours(1)[0] for _ in range(3))
     tn, ds = min((ours(all_threads) for _ in range(3)), key=lambda r: r[0])
     numba.set_num_threads(all_threads)
     print(f"\norbit diagram: {OD['n']} omega in [{OD['lo']}, {OD['hi']}], {OD['nper']} steps per "
           f"period, {OD['trans']} + {OD['rec']} periods, sharp switch, plain RK4, best of 3")
     print(f"{'plain C -O3 -march=native, one core':48s} {tc:8.3f} s   1.00x")
+    print(f"{f'plain C, {len(parts)} processes on parts of the range':48s} {tcn:8.3f} s   "
+          f"{tc / tcn:.2f}x (the machine's own scaling)")
     print(f"{'heavyhaul orbit_diagram, 1 thread':48s} {t1:8.3f} s   {tc / t1:.2f}x C")
     print(f"{f'heavyhaul orbit_diagram, {all_threads} threads':48s} {tn:8.3f} s   {tc / tn:.2f}x C, "
           f"{t1 / tn:.2f}x one thread")
