@@ -81,6 +81,8 @@ def test_fit_gear_command_writes_a_preset_the_other_commands_accept(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "buffer.K_lock" in r.stdout and "+-" in out.read_text()
     assert (tmp_path / "fitted.png").stat().st_size > 10_000
+    table = np.loadtxt(tmp_path / "fitted_residuals.csv", delimiter=",", skiprows=1)
+    np.testing.assert_allclose(table[:, 3], table[:, 2] - table[:, 1], rtol=1e-5, atol=1.0)
     r = subprocess.run(exe + ["simulate", "--config", str(out), "--t-end", "0.2", "--out",
                               str(tmp_path / "run.nc")], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -122,6 +123,10 @@ def fit_cmd(
     fit = fit_gear(data, model, P, loss=loss, weight=weight, f_scale=f_scale, fix=held)
     out = out or data.with_name(data.stem + "_fit.toml")
     out.write_text(fit.preset_toml())
+    resid = out.with_name(out.stem + "_residuals.csv")
+    rec = fit.record
+    np.savetxt(resid, np.c_[rec.x, rec.F, fit.predicted, fit.residuals], delimiter=",",
+               header="x [m],F [N],F_fit [N],F_fit - F [N]", comments="", fmt="%.6e")
     fig = PL.gear_fit(fit, plot or out.with_suffix(".png"))
     table = Table(title=f"{model} fit: {len(fit.record.x)} points, residual rms "
                         f"{fit.rms:.4g} N")
@@ -132,4 +137,4 @@ def fit_cmd(
     for name, (v, s) in fit.figures.items():
         table.add_row(name, f"{v:.5g}", f"{s:.2g}", style="bold")
     Console().print(table)
-    typer.echo(f"wrote {out} (use it with --config {out})\nwrote {fig}")
+    typer.echo(f"wrote {out} (use it with --config {out})\nwrote {resid}\nwrote {fig}")

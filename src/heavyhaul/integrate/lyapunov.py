@@ -11,7 +11,9 @@ and take the same fixed RK4 steps. Every ``every`` steps their separations are
 re-orthonormalised (modified Gram-Schmidt) and rescaled to ``d0``; the mean log
 stretch of the j-th direction over the record is the j-th exponent (1/s),
 largest first. ``f(t, y, args, dy)`` is a Numba-compiled function that writes
-``dy``; ``args`` is a float array of its parameters.
+``dy``; ``args`` is a float array of its parameters. A function passed as an
+argument is compiled into :func:`spectrum` once per process (Numba cannot cache
+it across processes); the chain's own estimator has no such cost.
 """
 
 import math
