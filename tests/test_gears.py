@@ -107,3 +107,23 @@ def test_every_gear_model_runs_every_analysis(model, quiet):
 def test_reference_refuses_the_envelope_gear():
     with pytest.raises(hh.ParameterError, match="envelope"):
         reference(hh.preset("paper", gear_model="envelope"), np.array([0.0, 0.1]))
+
+
+def test_envelope_exponent_does_not_depend_on_the_strobe_phase(quiet):
+    # the twin carries its own force state, rescaled with the rest of its separation:
+    # on a 1P orbit the exponent is a property of the orbit, not of the phase it is read at
+    from heavyhaul.analysis.orbit import orbit_diagram
+
+    P = hh.preset("paper", gear="mt2", gear_model="envelope", omega=5.9)
+    lam = [float(orbit_diagram(P, "omega", [5.9], transient=30, record=30, phi0=phi)
+                 ["lyapunov"][0]) for phi in (0.0, 2.09)]
+    assert lam[0] < -1 and lam[1] == pytest.approx(lam[0], rel=0.01)
+
+
+def test_a_saved_run_restores_parameters_that_follow_their_gear_preset():
+    from heavyhaul.simulation import params_of
+
+    ds = hh.simulate(hh.preset("paper", gear="mt2", omega=5.0), t_end=0.05)
+    P = params_of(ds)
+    assert P["omega"] == 5.0 and P["buffer.loading.F1"] == 1.9e5
+    assert P.replace(gear="mt3")["buffer.loading.F1"] == 1.7e5

@@ -101,10 +101,10 @@ def characteristics(params, travel: float | None = None, n: int = 2001) -> Chara
     x = np.linspace(0.0, travel, n)
     kind, block = gear_element(params, sharp=True)
     p = np.asarray(block, dtype=np.float64)
-    path = np.concatenate([x, x[-2::-1]])
-    v = np.concatenate([np.full(n, 1e-6), np.full(n - 1, -1e-6)])
+    path = np.concatenate([x, x[::-1]])  # the top twice: on loading, then on unloading
+    v = np.concatenate([np.full(n, 1e-6), np.full(n, -1e-6)])
     f = np.empty_like(path)
     drive_element(kind, p, path, v, f)
-    f_load, f_unload = f[:n], f[n - 1:][::-1]
+    f_load, f_unload = f[:n], f[n:][::-1]
     return Characteristics(x, f_load, f_unload, travel, float(f_load[-1]),
                            float(np.trapezoid(f_load, x)), float(np.trapezoid(f_unload, x)))

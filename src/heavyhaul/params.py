@@ -253,6 +253,14 @@ class Params(Mapping[str, Any]):
         """Values as NetCDF-safe attributes (bools as 0/1)."""
         return {k: int(v) if isinstance(v, bool) else v for k, v in self._values.items()}
 
+    def to_attrs(self) -> dict[str, float | str | int]:
+        """Every value as ``param_<name>`` attributes, and ``explicit_params``: the names
+        that were given (so that :func:`heavyhaul.simulation.params_of` restores a
+        Params that still follows its gear preset)."""
+        out = {f"param_{k}": v for k, v in self.as_attrs().items()}
+        out["explicit_params"] = ",".join(self._explicit)
+        return out
+
     @property
     def explicit(self) -> Mapping[str, Any]:
         """The values that were given, not taken from defaults or the gear preset."""

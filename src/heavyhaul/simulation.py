@@ -126,7 +126,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
                                             and save_every >= 1):
         raise ParameterError("save_every", "must be an integer >= 1", save_every,
                              "e.g. --save-every 10")
-    if P["branch_switch"] == "sharp":
+    if P["branch_switch"] == "sharp" and P["gear_model"] != "envelope":
         msg = ("branch_switch = 'sharp' is a Filippov system: where the gear should stick, "
                "fixed-step RK4 chatters across V = 0 and the result depends on the step "
                "(model-spec.md section 3); use branch_switch = 'smooth' for converged results")
@@ -163,7 +163,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
         x0=y0, x_end=ylast.copy(), t_last=float(stat[K.S_STEP] * dt), status=status, n_events=int(stat[K.S_EVENTS]),
         n_chatter_steps=int(stat[K.S_CHATTER]), notes="\n".join(notes),
         heavyhaul_version=__version__,
-        **{f"param_{k}": v for k, v in P.as_attrs().items()},
+        **P.to_attrs(),
     )
     return ds
 
@@ -267,4 +267,7 @@ def params_of(ds: xr.Dataset) -> Params:
     for k, v in vals.items():
         if isinstance(v, np.generic):
             vals[k] = v.item()
+    if "explicit_params" in ds.attrs:  # older files: every value counts as given
+        given = set(filter(None, str(ds.attrs["explicit_params"]).split(",")))
+        vals = {k: v for k, v in vals.items() if k in given}
     return Params(ds.attrs.get("preset", "paper"), vals)

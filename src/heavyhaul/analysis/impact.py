@@ -153,5 +153,5 @@ def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
                                                         "long_name": "impact speed"})})
     ds.attrs.update(kind="impact_test", target=target, target_mass=float(mt), dt=float(dt),
                     integrator="rk4_event", preset=P.preset.name, heavyhaul_version=__version__,
-                    **{f"param_{k}": v for k, v in P.as_attrs().items()})
+                    **P.to_attrs())
     return ds

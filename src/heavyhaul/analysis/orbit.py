@@ -213,7 +213,7 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
         step_check(T[j] / nper[j], chains[j], pts[j])
     check_count(int(nper.max()) * (transient + record), float((T / nper).min()),
                 f"{transient + record} periods")
-    if P0["branch_switch"] == "sharp":
+    if P0["branch_switch"] == "sharp" and P0["gear_model"] != "envelope":
         warnings.warn("branch_switch = 'sharp' is a Filippov system: where the gear should "
                       "stick, fixed-step RK4 chatters across V = 0 and the labels depend on the "
                       "step (model-spec.md section 3); check them with check_step=True",
@@ -303,11 +303,12 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     if threads is not None:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     ref, b = job["ref"], part["bufs"]
+    fast = job["fast"] and not ref.has_state  # generated kernels do not carry element state
     outs = (b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
     common = (starts, part["H"], part["nper"], part["npre"], job["transient"], job["record"])
-    if job["method"] == K.RK4 and job["fast"]:
+    if job["method"] == K.RK4 and fast:
         plain_sweep(ref)(*common, job["u_bound"], part["minv"], part["PS"], job["d0"], *outs)
-    elif job["fast"]:
+    elif fast:
         event_sweep(ref)(*common, job["u_bound"], part["minv"], ref.kind, ref.a, ref.b, ref.off,
                          part["PS"], job["contact_e"], job["d0"], *outs)
     else:
@@ -437,7 +438,7 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
         record_periods=record, seed=seed, direction=direction, phi0=phi0, period_tol=tol,
         max_period=max_period, lyap_tol=lyap_tol, lyapunov=int(lyapunov), d0=d0,
         complete=int(not interrupted and bool(done.all())), heavyhaul_version=__version__,
-        **{f"param_{k}": v for k, v in P0.as_attrs().items()})
+        **P0.to_attrs())
     return ds
 
 

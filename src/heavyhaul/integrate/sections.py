@@ -21,8 +21,9 @@ arrays) in parallel with ``prange``; each point is independent, so the result
 equals the serial run.
 
 Stateful elements (the envelope gear) keep their state in a private copy of
-the parameter block, one for the trajectory and one for its twin; the twin
-takes the trajectory's state at every renormalisation. A point starts with
+the parameter block, one for the trajectory and one for its twin; the force
+state is part of the separation (over the locked stiffness, in m) and is
+rescaled with it at every renormalisation. A point starts with
 the state set from its initial state (so continuation carries the mechanical
 state only).
 """
@@ -32,7 +33,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from ..models.elements import ENVELOPE, natural_mode
+from ..models.elements import E_F, E_KLOCK, E_U, ENVELOPE, natural_mode
 from ._cache import guard
 from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _uw, commit_all,
                       event_step, init_all, plain_impacts, rk4_step)
@@ -60,6 +61,29 @@ def _norm(y1, y2):
     for i in range(y1.shape[0]):
         s += (y2[i] - y1[i]) ** 2
     return math.sqrt(s)
+
+
+@njit(cache=True)
+def _state_gap2(kind, off, p, pz):
+    """Squared distance of the twin's element states, force over the locked stiffness (m)."""
+    s = 0.0
+    for e in range(kind.shape[0]):
+        if kind[e] == ENVELOPE:
+            s += ((pz[off[e] + E_F] - p[off[e] + E_F]) / p[off[e] + E_KLOCK]) ** 2
+    return s
+
+
+@njit(cache=True)
+def _rescale_state(z, n, kind, a, b, off, p, pz, factor):
+    """The twin's element states after renormalisation: their offsets from the
+    trajectory's scaled by ``factor`` like the rest of the state, at the twin's new
+    elongations."""
+    for e in range(kind.shape[0]):
+        if kind[e] == ENVELOPE:
+            o = off[e]
+            pz[o + E_F] = p[o + E_F] + (pz[o + E_F] - p[o + E_F]) * factor
+            u, w = _uw(z, n, a[e], b[e])
+            pz[o + E_U] = u
 
 
 @njit(cache=True)
@@ -150,6 +174,8 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
                     strobe[kk - n_trans, i] = y[i]
             if d0 > 0:
                 dist = _norm(y, z)
+                if stateful:
+                    dist = math.sqrt(dist * dist + _state_gap2(kind, off, p, pz))
                 if not (dist < 1e300):
                     res[P_STATUS] = 1
                     res[P_STEP] = step
@@ -164,13 +190,15 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
                     for i in range(m):
                         z[i] = y[i]
                     z[0] += d0
+                    if stateful:
+                        _rescale_state(z, n, kind, a, b, off, p, pz, 0.0)
                 else:
                     if kk >= n_trans:
                         acc += math.log(dist / d0)
                     for i in range(m):
                         z[i] = y[i] + (z[i] - y[i]) * (d0 / dist)
-                if stateful:
-                    pz[:] = p[:]
+                    if stateful:
+                        _rescale_state(z, n, kind, a, b, off, p, pz, d0 / dist)
                 for e in range(ne):
                     u, w = _uw(z, n, a[e], b[e])
                     zmodes[e] = natural_mode(kind[e], p, off[e], u, w)
