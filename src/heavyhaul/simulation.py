@@ -93,6 +93,10 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
         computed before it with ``attrs["status"] = "diverged"``.
     progress : called with the fraction done, between chunks of a long run.
 
+    An envelope gear's force state starts as if locked from zero force at zero
+    stroke; ``x_end`` holds the mechanical state only, so a run restarted from it
+    starts the gear afresh.
+
     Returns
     -------
     xarray.Dataset over ``t`` (s) with ``X1 X2 V1 V2 Y Ydot F_eq F_DGL F_DGR F_p a_car``,
