@@ -12,6 +12,13 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 
+def _finish(fig, path, dpi: int = 130) -> Path:
+    """Write the figure and free it."""
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)
+    return Path(path)
+
+
 def _gear(a) -> str:
     """The gear in a title: preset and element, and the switch where it matters."""
     model = a.get("param_gear_model", "eq8")
@@ -66,9 +73,7 @@ def time_history(ds: xr.Dataset, path: str | Path) -> Path:
     ax[2].set_ylabel("a_car (m/s$^2$)")
     ax[2].set_xlabel("t (s)")
     fig.suptitle(_title(ds), fontsize=10)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 120)
 
 
 def phase_planes(ds: xr.Dataset, path: str | Path, t_from: float | None = None) -> Path:
@@ -95,9 +100,7 @@ def phase_planes(ds: xr.Dataset, path: str | Path, t_from: float | None = None) 
     for a in ax:
         a.grid(alpha=0.3)
     fig.suptitle(_title(ds) + f"\nt >= {t_from:.4g} s", fontsize=10)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 120)
 
 
 _LABEL_COLOURS = {"quasi-periodic": "#7fb3d5", "chaotic": "#e74c3c", "diverged": "#2c2c2c",
@@ -166,9 +169,7 @@ def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "s
                  f"{a['transient_periods']} + {a['record_periods']} periods, "
                  f"seed {a['seed']} ({a['direction']}), {_gear(a)}",
                  fontsize=10)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 130)
 
 
 def _min_span(ax, x, y):
@@ -201,8 +202,6 @@ def poincare(ds: xr.Dataset, path: str | Path, j: int = 0, section: str = "both"
     """Poincare maps of point ``j`` of an orbit-diagram result (paper Figs. 7, 9, 11):
     the stroboscopic section in (X1, V1) and/or the impact section in (phase, Ydot)
     (``section`` = ``both``, ``strobe`` or ``impact``)."""
-    import numpy as np
-
     param = ds.attrs["swept"]
     pt = ds.isel({param: j})
     if section == "impact":
@@ -213,18 +212,14 @@ def poincare(ds: xr.Dataset, path: str | Path, j: int = 0, section: str = "both"
     _strobe_panel(ax[0], pt)
     _impact_panel(ax[1], pt)
     _poincare_title(fig, pt, param)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 130)
 
 
 def _one_section(pt, param, path, section):
     fig, ax = plt.subplots(1, 1, figsize=(6.5, 4.6), constrained_layout=True)
     (_strobe_panel if section == "strobe" else _impact_panel)(ax, pt)
     _poincare_title(fig, pt, param)
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 130)
 
 
 def _strobe_panel(ax, pt):
@@ -278,9 +273,7 @@ def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path, coord: str
     ax.set_xlabel(dss[0].attrs["swept"])
     ax.set_ylabel(param2)
     ax.set_zlabel(f"{coord} ({section})")
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 130)
 
 
 def impact_loops(ds: xr.Dataset, path: str | Path) -> Path:
@@ -308,13 +301,11 @@ def impact_loops(ds: xr.Dataset, path: str | Path) -> Path:
     ax[1].set_xticks(v)
     ax[1].legend(loc="upper left")
     a = ds.attrs
-    fig.suptitle(f"impact test: gear {a.get('param_gear')} ({a.get('param_gear_model')}), "
+    fig.suptitle(f"impact test: {_gear(a)}, "
                  f"wagon {a.get('param_Mv', float('nan')) / 1e3:.0f} t into "
                  f"{'a rigid barrier' if a.get('target') == 'barrier' else 'a standing wagon of %.0f t' % (a.get('target_mass', 0) / 1e3)}",
                  fontsize=10)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 120)
 
 
 def gear_fit(fit, path: str | Path) -> Path:
@@ -336,6 +327,4 @@ def gear_fit(fit, path: str | Path) -> Path:
                  f"capacity {f['capacity_J'][0] / 1e3:.4g} ± {f['capacity_J'][1] / 1e3:.1g} kJ, "
                  f"absorption {100 * f['absorption_ratio'][0]:.4g} ± "
                  f"{100 * f['absorption_ratio'][1]:.1g} %", fontsize=10)
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return Path(path)
+    return _finish(fig, path, 120)
