@@ -135,6 +135,23 @@ def test_continuation_seeds_from_previous_point_and_diverged_points_are_labelled
     assert ds.attrs["seed"] == "continue" and ds.attrs["complete"] == 1
 
 
+def test_continuation_carries_the_envelope_gears_force_state(quiet):
+    """A continued point starts where the previous one ended, gear force included:
+    two continued runs of R periods equal one run of 2R periods (to rounding of the
+    restarted clock); restarting from the mechanical state alone does not."""
+    P = hh.preset("paper").replace(gear_model="envelope", **{"buffer.travel": 1.0})
+    R = 3
+    kw = dict(transient=0, record=R, lyapunov=False, steps_per_period=4000)
+    two = orbit_diagram(P, "omega", [5.0, 5.0 + 1e-15], seed="continue", **kw)
+    one = orbit_diagram(P, "omega", [5.0], **{**kw, "record": 2 * R})
+    ref = one["strobe"].values[0, R:]
+    scale = np.abs(ref).max()
+    assert two["element_state_end"].shape == (2, 4)  # (F, u) of each of the two gears
+    assert np.abs(two["strobe"].values[1] - ref).max() < 1e-9 * scale
+    mech = orbit_diagram(P, "omega", [5.0], x0=two["state_end"].values[0], **kw)
+    assert np.abs(mech["strobe"].values[0] - ref).max() > 1e-3 * scale
+
+
 @pytest.mark.parametrize("kw,needle", [
     (dict(param="omgea", values=[1.0]), "--param must be a parameter"),
     (dict(param="drive", values=[1.0]), "--param must be a numeric parameter"),

@@ -25,7 +25,7 @@ from ..integrate import sections as S
 from ..integrate.codegen import event_sweep, plain_sweep
 from ..integrate.step import check_count, check_step as step_check, default_step
 from ..models.chain import build_chain
-from ..simulation import _x0, as_params, to_dataset
+from ..simulation import _x0, as_params, n_state_columns, to_dataset
 
 SECTIONS = ("strobe", "impact")
 SEEDS = ("fixed", "continue")
@@ -204,6 +204,9 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
                                  "removes an element)", param, "sweep over non-zero values")
     y0 = _x0(P0, chains[0], x0)
     m = y0.size
+    # element states (the envelope gear's force and elongation) ride after the
+    # mechanical state: nan at the first point (set from it), then carried on
+    y0 = np.concatenate([y0, np.full(n_state_columns(chains[0]), np.nan)])
     T = np.array([2 * math.pi / P["omega"] for P in pts])
     if steps_per_period is None:
         nper = np.array([round(t / default_step(c, P)) for t, c, P in zip(T, chains, pts)])
@@ -228,7 +231,7 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
         strobe=np.full((nv, record, m), np.nan), rt=np.full((nv, cap), np.nan),
         ry=np.full((nv, cap, m), np.nan), rs=np.zeros((nv, cap)),
         res=np.zeros((nv, S.RES_SIZE), dtype=np.int64), lam=np.full((nv, 1), np.nan),
-        yend=np.full((nv, m), np.nan))
+        yend=np.full((nv, y0.size), np.nan))
     done = np.zeros(nv, dtype=bool)
     minv = np.stack([pk.minv for pk in packs])
     PS = np.stack([pk.p for pk in packs])
@@ -360,6 +363,7 @@ def _resume(old, out, done, param, values, nper, transient, record, integrator, 
                              "rerun without --resume or with the original options")
     keep = old["status"].values.astype(str) != "not computed"
     cap = out["rt"].shape[1]
+    m = out["strobe"].shape[2]
     for j in np.flatnonzero(keep):
         out["strobe"][j] = old["strobe"].values[j]
         out["rt"][j] = old["impact_t"].values[j][:cap]
@@ -367,7 +371,9 @@ def _resume(old, out, done, param, values, nper, transient, record, integrator, 
         out["rs"][j] = old["impact_side"].values[j][:cap]
         out["res"][j] = old["kernel_result"].values[j]
         out["lam"][j, 0] = old["lyapunov"].values[j]
-        out["yend"][j] = old["state_end"].values[j]
+        out["yend"][j, :m] = old["state_end"].values[j]
+        if "element_state_end" in old:
+            out["yend"][j, m:] = old["element_state_end"].values[j]
         done[j] = True
 
 
@@ -419,7 +425,7 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
             "dt": (param, H, {"units": "s", "long_name": "RK4 step"}),
             "kernel_result": ((param, "field"), out["res"],
                               {"long_name": "status, step, impacts, lost, chatter, merged"}),
-            "state_end": ((param, "state"), out["yend"], {"long_name": "final state"}),
+            "state_end": ((param, "state"), out["yend"][:, :n * 2], {"long_name": "final state"}),
             "lyapunov_is_bound": (param, out["res"][:, S.P_MERGED] > 0,
                                   {"long_name": "the twin merged with the trajectory to rounding "
                                                 "in some periods: lyapunov is an upper bound "
@@ -432,6 +438,10 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
         },
         coords={**coord, "state": ("state", state_names)},
     )
+    if out["yend"].shape[1] > 2 * n:
+        ds["element_state_end"] = ((param, "element_state"), out["yend"][:, 2 * n:],
+                                   {"long_name": "final force (N) and elongation (m) of each "
+                                                 "envelope gear, in chain order"})
     _named_coordinates(ds, P0)
     ds.attrs.update(
         preset=P0.preset.name, swept=param, integrator=integrator, transient_periods=transient,

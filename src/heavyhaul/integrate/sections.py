@@ -23,9 +23,10 @@ equals the serial run.
 Stateful elements (the envelope gear) keep their state in a private copy of
 the parameter block, one for the trajectory and one for its twin; the force
 state is part of the separation (over the locked stiffness, in m) and is
-rescaled with it at every renormalisation. A point starts with
-the state set from its initial state (so continuation carries the mechanical
-state only).
+rescaled with it at every renormalisation. A start row longer than the
+mechanical state carries the element states after it (the layout of
+``kernels.save_state``; nan: set from the mechanical state), and ``yend``
+returns them the same way, so continuation carries the gear's force state too.
 """
 
 import math
@@ -36,7 +37,7 @@ from numba import njit, prange
 from ..models.elements import E_F, E_KLOCK, E_U, ENVELOPE, natural_mode
 from ._cache import guard
 from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _uw, commit_all,
-                      event_step, init_all, plain_impacts, rk4_step)
+                      event_step, init_all, load_state, plain_impacts, rk4_step, save_state)
 
 guard(__file__)
 
@@ -99,9 +100,10 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
     """
     n = minv.shape[0]
     m = 2 * n
-    y = y0.copy()
-    z = y0.copy()
+    y = y0[:m].copy()
+    z = y0[:m].copy()
     p = p.copy()
+    load_state(y0, m, kind, off, p)
     init_all(y, n, kind, a, b, off, p)
     pz = p.copy()
     stateful = False
@@ -209,6 +211,7 @@ def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind
         lam[0] = acc / (n_rec * n_per * h)
     for i in range(m):
         yend[i] = y[i]
+    save_state(yend, m, kind, off, p)
 
 
 @njit(cache=True, parallel=True)
