@@ -152,6 +152,23 @@ def test_continuation_carries_the_envelope_gears_force_state(quiet):
     assert np.abs(mech["strobe"].values[0] - ref).max() > 1e-3 * scale
 
 
+def test_a_resumed_continuation_takes_the_saved_gear_state(quiet, tmp_path):
+    from heavyhaul.results import load, save
+    P = hh.preset("paper").replace(gear_model="envelope", **{"buffer.travel": 1.0})
+    kw = dict(transient=0, record=3, lyapunov=False, steps_per_period=4000, seed="continue")
+    vals = [5.0, 5.1]
+    ref = orbit_diagram(P, "omega", vals, **kw)
+    part = load(save(ref, tmp_path / "part.nc"))
+    part["status"].values[1] = "not computed"  # as if killed after the first point
+    done = orbit_diagram(P, "omega", vals, resume=part, **kw)
+    np.testing.assert_array_equal(done["strobe"].values, ref["strobe"].values)
+    old = part.drop_vars("element_state_end")  # a file from before the states were saved
+    with pytest.warns(hh.ModelWarning, match="no element_state_end"):
+        orbit_diagram(P, "omega", vals, resume=old, **kw)
+    assert "element_state_end" not in orbit_diagram("paper", "omega", [5.0], transient=0,
+                                                    record=2, lyapunov=False)
+
+
 @pytest.mark.parametrize("kw,needle", [
     (dict(param="omgea", values=[1.0]), "--param must be a parameter"),
     (dict(param="drive", values=[1.0]), "--param must be a numeric parameter"),

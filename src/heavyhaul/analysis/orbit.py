@@ -364,6 +364,10 @@ def _resume(old, out, done, param, values, nper, transient, record, integrator, 
     keep = old["status"].values.astype(str) != "not computed"
     cap = out["rt"].shape[1]
     m = out["strobe"].shape[2]
+    if seed == "continue" and out["yend"].shape[1] > m and "element_state_end" not in old:
+        warnings.warn("--resume: the partial result has no element_state_end (written before "
+                      "gear force states were saved), so the next continued point starts the "
+                      "gears' force from its mechanical state", ModelWarning, stacklevel=4)
     for j in np.flatnonzero(keep):
         out["strobe"][j] = old["strobe"].values[j]
         out["rt"][j] = old["impact_t"].values[j][:cap]
@@ -441,7 +445,8 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
     if out["yend"].shape[1] > 2 * n:
         ds["element_state_end"] = ((param, "element_state"), out["yend"][:, 2 * n:],
                                    {"long_name": "final force (N) and elongation (m) of each "
-                                                 "envelope gear, in chain order"})
+                                                 "envelope gear, in chain order (nan: not "
+                                                 "computed)"})
     _named_coordinates(ds, P0)
     ds.attrs.update(
         preset=P0.preset.name, swept=param, integrator=integrator, transient_periods=transient,
