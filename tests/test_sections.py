@@ -1,6 +1,7 @@
 """Sections, Lyapunov exponents and labels against known answers."""
 
 import math
+import warnings
 
 import numba
 import numpy as np
@@ -167,6 +168,21 @@ def test_a_resumed_continuation_takes_the_saved_gear_state(quiet, tmp_path):
         orbit_diagram(P, "omega", vals, resume=old, **kw)
     assert "element_state_end" not in orbit_diagram("paper", "omega", [5.0], transient=0,
                                                     record=2, lyapunov=False)
+
+
+def test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged():
+    """drive = both at omega = 6 reaches 0.217 m, where the blend's rate makes the
+    default step unstable (its labels there are chaos at this step, 1P at half of it:
+    docs/phenomena.md); the default drive at omega = 5 stays within the bound."""
+    kw = dict(transient=20, record=5, lyapunov=False)
+    with pytest.warns(hh.CoarseStepWarning, match="beyond RK4's stability for the smooth blend"):
+        ds = orbit_diagram(hh.preset("paper", drive="both"), "omega", [6.0], **kw)
+    assert ds["step_stiffness"].values[0] > 2.78
+    assert "step beyond RK4 stability at the reached stroke 0.21" in ds["status"].values[0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", hh.CoarseStepWarning)
+        ok = orbit_diagram("paper", "omega", [5.0], **kw)
+    assert ok["step_stiffness"].values[0] < 2.78 and ok["status"].values[0] == "ok"
 
 
 @pytest.mark.parametrize("kw,needle", [

@@ -19,11 +19,12 @@ import numpy as np
 import xarray as xr
 
 from .. import __version__
-from ..errors import ModelWarning, ParameterError
+from ..errors import CoarseStepWarning, ModelWarning, ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
 from ..integrate.codegen import event_sweep, plain_sweep
-from ..integrate.step import check_count, check_step as step_check, default_step
+from ..integrate.step import (RK4_STABILITY, blend_rate_at, check_count, check_step as step_check,
+                              default_step)
 from ..models.chain import build_chain
 from ..simulation import _x0, as_params, n_state_columns, to_dataset
 
@@ -292,8 +293,30 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
                     progress(int(done.sum()), nv)
     except KeyboardInterrupt:
         interrupted = True
+    hl = _reached_stiffness(chains, pts, out, done, H)
     return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
-                    seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted)
+                    seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted,
+                    hl)
+
+
+def _reached_stiffness(chains, pts, out, done, H):
+    """Per point (h*lambda, stroke): the smooth blend's rate at the deepest stroke of the
+    recorded section points, times the step; warns where it is beyond RK4's stability
+    (the default step assumes the stroke at which the loading branch carries Ft)."""
+    hl = np.zeros((len(pts), 2))
+    for j in np.flatnonzero(done):
+        states = np.concatenate([out["strobe"][j], out["ry"][j]])
+        rate, reach = blend_rate_at(chains[j], pts[j], states)
+        hl[j] = H[j] * rate, reach
+    bad = np.flatnonzero(hl[:, 0] > RK4_STABILITY)
+    if bad.size:
+        j = bad[int(np.argmax(hl[bad, 0]))]
+        warnings.warn(f"{bad.size} point(s) reach a gear stroke where the step is beyond RK4's "
+                      f"stability for the smooth blend (worst: stroke {hl[j, 1]:.3g} m, h*lambda "
+                      f"= {hl[j, 0]:.2f} > {RK4_STABILITY}); their labels may be artefacts of "
+                      "the step: rerun with --check-step or more --steps-per-period",
+                      CoarseStepWarning, stacklevel=4)
+    return hl
 
 
 def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None = None) -> dict:
@@ -382,7 +405,7 @@ def _resume(old, out, done, param, values, nper, transient, record, integrator, 
 
 
 def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record, seed,
-             direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted):
+             direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted, hl=None):
     nv = len(values)
     period = np.zeros(nv, dtype=np.int64)
     per_period = np.full(nv, np.nan)
@@ -399,6 +422,9 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
             continue
         status[j] = "ok" if out["res"][j, S.P_LOST] == 0 else \
             f"ok; {out['res'][j, S.P_LOST]} impacts beyond capacity not recorded"
+        if hl is not None and hl[j, 0] > RK4_STABILITY:
+            status[j] += (f"; step beyond RK4 stability at the reached stroke {hl[j, 1]:.3g} m "
+                          f"(h*lambda = {hl[j, 0]:.2f})")
         period[j] = classify(out["strobe"][j], lam[j] if lyapunov else math.nan, T[j], tol,
                              max_period, lyap_tol)
         per_period[j] = out["res"][j, S.P_NIMP] / record
@@ -439,6 +465,9 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
                                             "(sharp switch sticking)"}),
             "steps_per_period": (param, nper.astype(np.int64)),
             "status": (param, status),
+            **({} if hl is None else {"step_stiffness": (param, hl[:, 0], {
+                "long_name": "h * the smooth blend's rate at the deepest recorded gear stroke; "
+                             "above 2.78 (RK4's stability) the label may be an artefact"})}),
         },
         coords={**coord, "state": ("state", state_names)},
     )

@@ -117,6 +117,36 @@ def scales(chain, P) -> StepScales:
     return StepScales(2 * math.pi / wmax, rate, stroke)
 
 
+def blend_rate_at(chain, P, states) -> tuple[float, float]:
+    """The smooth blend's stiff rate (1/s) at the largest stroke the ``states``
+    (rows of the chain's state) reach, and that stroke (m); (0, 0) without a blend.
+
+    The default step takes the rate where the loading branch carries ``Ft``; a
+    motion that goes deeper meets a larger force jump, so a run checks its own
+    strokes against the step after the fact.
+    """
+    pk = chain.pack()
+    n = chain.n
+    rate, reach = 0.0, 0.0
+    for e, elem in enumerate(chain.elements):
+        o, p = pk.off[e], pk.p
+        if elem.kind != el.EQ8 or p[o + el.Q_SWITCH] != el.SWITCH_SMOOTH:
+            continue
+        u = (states[:, elem.a] if elem.a >= 0 else 0.0) - (states[:, elem.b] if elem.b >= 0 else 0.0)
+        u = np.abs(np.asarray(u, dtype=float))
+        u = u[np.isfinite(u)]
+        if u.size == 0:
+            continue
+        s = float(u.max())
+        fl, _ = _gear(p, o, s, 0)
+        fu, _ = _gear(p, o, s, 1)
+        mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
+        r = abs(fl - fu) / (2 * p[o + el.Q_VEPS]) * mi
+        if r > rate:
+            rate, reach = r, s
+    return rate, reach
+
+
 def default_step(chain, P) -> float:
     """The default RK4 step (s): resolves every stiff scale, integer steps per period."""
     T = 2 * math.pi / P["omega"]
