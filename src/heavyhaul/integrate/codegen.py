@@ -60,8 +60,8 @@ def _source(struct) -> str:
     acc = {i: [] for i in range(n)}
     checks = []
     # Elements whose force needs no library call (contact with the printed friction,
-    # spring) are evaluated first: measured 3-4 % faster per step on the paper chain (benchmarks/bench.py)
-    # than index order. The sums below keep index order, so results do not change.
+    # spring) are evaluated first: 3-4 % faster per step on the paper chain than index
+    # order (benchmarks/bench.py). The sums keep index order: results do not change.
     cheap_first = sorted(range(len(elems)), key=lambda e: elems[e][0] in (el.EQ8, el.HARMONIC))
     for e in cheap_first:
         k, a, b, o = elems[e]

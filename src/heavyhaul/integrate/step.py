@@ -70,6 +70,16 @@ def _gear(p, o, s, branch):
     return force, slope
 
 
+def _blend_rate(pk, e, elem, s):
+    """The smooth blend's stiff rate (1/s) of gear element ``e`` at stroke ``s``: the
+    jump between its branches over ``2 v_eps``, per unit of the lighter mass."""
+    o = pk.off[e]
+    fl, _ = _gear(pk.p, o, s, 0)
+    fu, _ = _gear(pk.p, o, s, 1)
+    mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
+    return abs(fl - fu) / (2 * pk.p[o + el.Q_VEPS]) * mi
+
+
 def scales(chain, P) -> StepScales:
     """Estimate the stiff time scales of ``chain`` with parameters ``P``."""
     pk = chain.pack()
@@ -96,11 +106,9 @@ def scales(chain, P) -> StepScales:
                     lo, hi = (mid, hi) if _gear(p, o, mid, 0)[0] < fmax else (lo, mid)
             s = hi
             stroke = max(stroke, s)
-            fl, k = _gear(p, o, s, 0)
+            _, k = _gear(p, o, s, 0)
             if elem.kind == el.EQ8 and p[o + el.Q_SWITCH] == el.SWITCH_SMOOTH:
-                fu, _ = _gear(p, o, s, 1)
-                mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
-                rate = max(rate, abs(fl - fu) / (2 * p[o + el.Q_VEPS]) * mi)
+                rate = max(rate, _blend_rate(pk, e, elem, s))
             k = max(k, 0.0)
             if elem.kind == el.ENVELOPE:  # between the envelopes it is locked
                 k = max(k, p[o + el.E_KLOCK])
@@ -117,7 +125,7 @@ def scales(chain, P) -> StepScales:
     return StepScales(2 * math.pi / wmax, rate, stroke)
 
 
-def blend_rate_at(chain, P, states) -> tuple[float, float]:
+def blend_rate_at(chain, states) -> tuple[float, float]:
     """The smooth blend's stiff rate (1/s) at the largest stroke the ``states``
     (rows of the chain's state) reach, and that stroke (m); (0, 0) without a blend.
 
@@ -126,22 +134,17 @@ def blend_rate_at(chain, P, states) -> tuple[float, float]:
     strokes against the step after the fact.
     """
     pk = chain.pack()
-    n = chain.n
     rate, reach = 0.0, 0.0
     for e, elem in enumerate(chain.elements):
-        o, p = pk.off[e], pk.p
-        if elem.kind != el.EQ8 or p[o + el.Q_SWITCH] != el.SWITCH_SMOOTH:
+        if elem.kind != el.EQ8 or pk.p[pk.off[e] + el.Q_SWITCH] != el.SWITCH_SMOOTH:
             continue
-        u = (states[:, elem.a] if elem.a >= 0 else 0.0) - (states[:, elem.b] if elem.b >= 0 else 0.0)
-        u = np.abs(np.asarray(u, dtype=float))
+        u = np.abs((states[:, elem.a] if elem.a >= 0 else 0.0)
+                   - (states[:, elem.b] if elem.b >= 0 else 0.0))
         u = u[np.isfinite(u)]
         if u.size == 0:
             continue
         s = float(u.max())
-        fl, _ = _gear(p, o, s, 0)
-        fu, _ = _gear(p, o, s, 1)
-        mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
-        r = abs(fl - fu) / (2 * p[o + el.Q_VEPS]) * mi
+        r = _blend_rate(pk, e, elem, s)
         if r > rate:
             rate, reach = r, s
     return rate, reach
