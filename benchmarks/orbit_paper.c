@@ -18,10 +18,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: %s SWITCH LO HI NOMEGA NPER TRANS REC\n", argv[0]);
         return 2;
     }
-    Model m = {415, 415, 0, 2.0e4, 0.010, 0.9775, 0,
-               {-3.6e4, 3.6e4, 0.0103, 0, 1.5e4, 16.0, 0, 0.20, 1.12},
-               {-2.699e4, 2.699e4, -0.2033, 0, 1.2e4, 0.03279, 0, 0.20, 1.45},
-               1.0, 7 / 3.6, 1.0, 0.01, 0, 5.0e5, 5.0, 0.0};
+    Model m = paper_defaults;
     m.smooth = atoi(argv[1]);
     double lo = atof(argv[2]), hi = atof(argv[3]);
     int nom = atoi(argv[4]), nper = atoi(argv[5]), trans = atoi(argv[6]), rec = atoi(argv[7]);

@@ -2,8 +2,9 @@
  *
  * Same model as src/heavyhaul (model-spec.md sections 2-4): printed contact law,
  * Eq. 8 draft gear with the sharp or smooth branch switch, F_p on the right
- * coupler. Parameters are read at run time (argv), as heavyhaul reads them, so
- * the compiler cannot fold them. Output: only the final state and the time.
+ * coupler. Parameters are read at run time (paper_defaults in paper_model.h; the
+ * switch, omega and step from argv), as heavyhaul reads them, so the compiler cannot
+ * fold them. Output: only the final state and the time.
  *
  * usage: rk4_paper SWITCH(0 sharp|1 smooth) OMEGA DT NSTEPS [NSTRIDE]
  */
@@ -19,10 +20,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: %s SWITCH OMEGA DT NSTEPS\n", argv[0]);
         return 2;
     }
-    Model m = {415, 415, 0, 2.0e4, 0.010, 0.9775, 0,
-               {-3.6e4, 3.6e4, 0.0103, 0, 1.5e4, 16.0, 0, 0.20, 1.12},
-               {-2.699e4, 2.699e4, -0.2033, 0, 1.2e4, 0.03279, 0, 0.20, 1.45},
-               1.0, 7 / 3.6, 1.0, 0.01, 0, 5.0e5, 5.0, 0.0};
+    Model m = paper_defaults;
     m.smooth = atoi(argv[1]);
     m.om = atof(argv[2]);
     double h = atof(argv[3]);

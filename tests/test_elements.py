@@ -129,3 +129,12 @@ def test_contact_is_odd_and_zero_in_the_slack(Y, Yd, kw):
         assert F == 0.0
     if abs(Y) != 0.010:
         assert element_force(el.CONTACT, p, -Y, -Yd, 0.0) == pytest.approx(-F, rel=1e-12, abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(x=st.floats(-1e3, 1e3, allow_nan=False), e=st.sampled_from([1.0, 1.12, 1.45]))
+def test_power_of_one_shortcut_is_exact(x, e):
+    # _spow skips the pow call for e = 1 (the paper's rate exponent): the result must be
+    # the library's, bit for bit, so that the shortcut changes no trajectory.
+    expected = math.copysign(abs(x) ** e, x) if x != 0.0 else 0.0
+    assert el._spow(x, e) == expected

@@ -62,7 +62,13 @@ MAX_SWITCHES = 2
 
 @njit(inline="always")
 def _spow(x, e):
-    """Sign-preserving power: the smooth extension of x**e below zero."""
+    """Sign-preserving power: the smooth extension of x**e below zero.
+
+    ``e = 1`` (the rate exponent r of the paper) skips the library call; pow(x, 1)
+    is x exactly, so results do not change and a paper-default step makes 8 of its
+    16 pow calls (benchmarks/bench.py)."""
+    if e == 1.0:
+        return x
     if x >= 0.0:
         return x**e
     return -((-x) ** e)
@@ -123,7 +129,7 @@ def envelope_bounds(p, o, u, w):
     its rate factor and the solid stop); mirrored for ``u < 0``.
     """
     s = abs(u)
-    dyn = math.exp(-p[o + Q_G3] * (abs(w) / p[o + Q_VMAX]) ** p[o + Q_R])
+    dyn = math.exp(-p[o + Q_G3] * _spow(abs(w) / p[o + Q_VMAX], p[o + Q_R]))
     solid = _solid(p, o, s)
     bl = _branch(p, o + Q_LOAD, s, dyn) + solid
     bu = _branch(p, o + Q_UNLOAD, s, dyn) + solid
