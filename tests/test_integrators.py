@@ -142,6 +142,22 @@ def test_coarse_step_warns():
     assert any("beyond RK4's stability" in str(w.message) for w in rec)
 
 
+def test_run_checks_the_reached_stroke_against_the_step():
+    # drive = both pushes the gears to 0.22 m, deeper than the stroke the default step
+    # assumes (docs/phenomena.md): the run says so, with the time; the default drive
+    # stays within RK4's stability and says nothing.
+    P = hh.preset("paper", drive="both", omega=5.9)
+    with pytest.warns(hh.CoarseStepWarning, match=r"reaches a stroke of 0\.2\d* m at t = ") as rec:
+        ds = hh.simulate(P, t_end=4.0, integrator="rk4")
+    assert ds.attrs["step_stiffness"] > 2.78 and "h*lambda" in ds.attrs["notes"]
+    t = float(str(rec[0].message).split(" at t = ")[1].split(" s")[0])
+    assert 0 < t <= 4.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", hh.CoarseStepWarning)
+        ok = hh.simulate("paper", t_end=4.0, integrator="rk4")
+    assert 0 < ok.attrs["step_stiffness"] < 2.78
+
+
 def test_chunked_run_equals_single_call(monkeypatch):
     import heavyhaul.simulation as S
     a = hh.simulate("paper", t_end=0.4, dt=2e-5, save_every=7)

@@ -10,10 +10,11 @@ import numpy as np
 import xarray as xr
 
 from . import __version__
-from .errors import DivergenceError, ModelWarning, ParameterError
+from .errors import CoarseStepWarning, DivergenceError, ModelWarning, ParameterError
 from .integrate import kernels as K
 from .integrate.codegen import event_kernel, plain_kernel
-from .integrate.step import check_count, check_step, default_step
+from .integrate.step import (RK4_STABILITY, STIFF_FACTOR, blend_rate_at, check_count, check_step,
+                             default_step)
 from .models.chain import STATEFUL, build_chain
 from .params import Params
 
@@ -101,7 +102,9 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
     -------
     xarray.Dataset over ``t`` (s) with ``X1 X2 V1 V2 Y Ydot F_eq F_DGL F_DGR F_p a_car``,
     the chain state ``q``, ``qdot`` per mass, and the parameters (``param_*``), step,
-    integrator, event counts and software version in ``attrs``.
+    integrator, event counts and software version in ``attrs``; ``step_stiffness``
+    is the smooth blend's ``h*lambda`` at the deepest gear stroke of the saved rows
+    (beyond RK4's 2.78 the run warns, with the time).
     """
     P = as_params(params)
     if integrator not in K.METHODS:
@@ -160,12 +163,24 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
         status = "diverged"
         notes.append(msg)
     t = (n_skip + np.arange(n_ok) * save_every) * dt
+    # The default step takes the blend's stiffness where the loading branch carries Ft;
+    # a motion that goes deeper can leave RK4's stability: say so, with where.
+    rate, reach, row = blend_rate_at(chain, out[:n_ok, :2 * chain.n])
+    if rate * dt > RK4_STABILITY:
+        msg = (f"the gear reaches a stroke of {reach:.3g} m at t = {t[row]:.6g} s, where the "
+               f"smooth blend's rate is {rate:.3g} 1/s and the step is beyond RK4's stability "
+               f"(h*lambda = {rate * dt:.2f} > {RK4_STABILITY}; saved rows only, so at least "
+               f"this): the result may be an artefact of the step; use dt <= "
+               f"{STIFF_FACTOR / rate:.3g} s or a larger v_eps")
+        warnings.warn(msg, CoarseStepWarning, stacklevel=2)
+        notes.append(msg)
     ds = to_dataset(chain, P, t, out[:n_ok])
     ds.attrs.update(
         preset=P.preset.name, integrator=integrator, dt=float(dt), t_end=float(t_end),
         save_every=int(save_every), t_save_from=float(t_save_from), u_bound=float(u_bound),
         x0=y0, x_end=ylast.copy(), t_last=float(stat[K.S_STEP] * dt), status=status, n_events=int(stat[K.S_EVENTS]),
-        n_chatter_steps=int(stat[K.S_CHATTER]), notes="\n".join(notes),
+        n_chatter_steps=int(stat[K.S_CHATTER]), step_stiffness=float(rate * dt),
+        notes="\n".join(notes),
         heavyhaul_version=__version__,
         **P.to_attrs(),
     )

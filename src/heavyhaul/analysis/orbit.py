@@ -306,7 +306,7 @@ def _reached_stiffness(chains, pts, out, done, H):
     hl = np.zeros((len(pts), 2))
     for j in np.flatnonzero(done):
         states = np.concatenate([out["strobe"][j], out["ry"][j]])
-        rate, reach = blend_rate_at(chains[j], states)
+        rate, reach, _ = blend_rate_at(chains[j], states)
         hl[j] = H[j] * rate, reach
     bad = np.flatnonzero(hl[:, 0] > RK4_STABILITY)
     if bad.size:

@@ -125,29 +125,30 @@ def scales(chain, P) -> StepScales:
     return StepScales(2 * math.pi / wmax, rate, stroke)
 
 
-def blend_rate_at(chain, states) -> tuple[float, float]:
+def blend_rate_at(chain, states) -> tuple[float, float, int]:
     """The smooth blend's stiff rate (1/s) at the largest stroke the ``states``
-    (rows of the chain's state) reach, and that stroke (m); (0, 0) without a blend.
+    (rows of the chain's state) reach, that stroke (m) and its row; (0, 0, -1)
+    without a blend.
 
     The default step takes the rate where the loading branch carries ``Ft``; a
     motion that goes deeper meets a larger force jump, so a run checks its own
     strokes against the step after the fact.
     """
     pk = chain.pack()
-    rate, reach = 0.0, 0.0
+    rate, reach, row = 0.0, 0.0, -1
     for e, elem in enumerate(chain.elements):
         if elem.kind != el.EQ8 or pk.p[pk.off[e] + el.Q_SWITCH] != el.SWITCH_SMOOTH:
             continue
         u = np.abs((states[:, elem.a] if elem.a >= 0 else 0.0)
                    - (states[:, elem.b] if elem.b >= 0 else 0.0))
-        u = u[np.isfinite(u)]
-        if u.size == 0:
+        u = np.where(np.isfinite(u), u, -1.0)
+        if u.size == 0 or u.max() < 0:
             continue
-        s = float(u.max())
-        r = _blend_rate(pk, e, elem, s)
+        i = int(np.argmax(u))
+        r = _blend_rate(pk, e, elem, float(u[i]))
         if r > rate:
-            rate, reach = r, s
-    return rate, reach
+            rate, reach, row = r, float(u[i]), i
+    return rate, reach, row
 
 
 def default_step(chain, P) -> float:
