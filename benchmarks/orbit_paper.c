@@ -18,7 +18,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: %s SWITCH LO HI NOMEGA NPER TRANS REC\n", argv[0]);
         return 2;
     }
-    Model m = paper_defaults;
+    PAPER_MODEL(m);
     m.smooth = atoi(argv[1]);
     double lo = atof(argv[2]), hi = atof(argv[3]);
     int nom = atoi(argv[4]), nper = atoi(argv[5]), trans = atoi(argv[6]), rec = atoi(argv[7]);

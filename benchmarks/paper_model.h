@@ -20,13 +20,15 @@ typedef struct {
     double Ft, om, phi;
 } Model;
 
-/* The paper preset's parameters (heavyhaul's defaults). A global, not a literal in main:
- * any external call may change it, so the compiler must read every field at run time and
- * can fold none (r = 1 into pow(x, 1) = x, say), as heavyhaul reads its parameter array. */
-Model paper_defaults = {415, 415, 0, 2.0e4, 0.010, 0.9775, 0,
-                        {-3.6e4, 3.6e4, 0.0103, 0, 1.5e4, 16.0, 0, 0.20, 1.12},
-                        {-2.699e4, 2.699e4, -0.2033, 0, 1.2e4, 0.03279, 0, 0.20, 1.45},
-                        1.0, 7 / 3.6, 1.0, 0.01, 0, 5.0e5, 5.0, 0.0};
+/* The paper preset's parameters (heavyhaul's defaults). Each program copies them into a
+ * local and hides that copy from the optimiser (PAPER_MODEL below), so the compiler must
+ * read every field at run time and can fold none (r = 1 into pow(x, 1) = x, say), as
+ * heavyhaul reads its parameter array. */
+#define PAPER_MODEL(m) Model m = paper_defaults; __asm__ volatile("" : "+m"(m))
+static const Model paper_defaults = {415, 415, 0, 2.0e4, 0.010, 0.9775, 0,
+                                     {-3.6e4, 3.6e4, 0.0103, 0, 1.5e4, 16.0, 0, 0.20, 1.12},
+                                     {-2.699e4, 2.699e4, -0.2033, 0, 1.2e4, 0.03279, 0, 0.20, 1.45},
+                                     1.0, 7 / 3.6, 1.0, 0.01, 0, 5.0e5, 5.0, 0.0};
 
 /* as heavyhaul's _spow: e = 1 (the rate exponent r) skips the call, pow(x, 1) = x */
 HOT double spow(double x, double e) {

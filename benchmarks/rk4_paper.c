@@ -20,7 +20,7 @@ int main(int argc, char **argv) {
         fprintf(stderr, "usage: %s SWITCH OMEGA DT NSTEPS\n", argv[0]);
         return 2;
     }
-    Model m = paper_defaults;
+    PAPER_MODEL(m);
     m.smooth = atoi(argv[1]);
     m.om = atof(argv[2]);
     double h = atof(argv[3]);

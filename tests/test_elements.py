@@ -102,7 +102,7 @@ def test_harmonic_and_spring():
         -0.5 + 0.125 - 0.3)
 
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import example, given, settings, strategies as st  # noqa: E402
 
 _X = st.floats(-0.3, 0.3, allow_nan=False)
 _V = st.floats(-5.0, 5.0, allow_nan=False)
@@ -131,10 +131,18 @@ def test_contact_is_odd_and_zero_in_the_slack(Y, Yd, kw):
         assert element_force(el.CONTACT, p, -Y, -Yd, 0.0) == pytest.approx(-F, rel=1e-12, abs=1e-9)
 
 
+def _spow_by_pow(x, e):
+    return x**e if x >= 0.0 else -((-x) ** e)  # _spow without its shortcut
+
+
 @settings(max_examples=200, deadline=None)
 @given(x=st.floats(-1e3, 1e3, allow_nan=False), e=st.sampled_from([1.0, 1.12, 1.45]))
+@example(x=-0.0, e=1.0)
+@example(x=0.0, e=1.0)
+@example(x=-0.0, e=1.12)
 def test_power_of_one_shortcut_is_exact(x, e):
     # _spow skips the pow call for e = 1 (the paper's rate exponent): the result must be
-    # the library's, bit for bit, so that the shortcut changes no trajectory.
-    expected = math.copysign(abs(x) ** e, x) if x != 0.0 else 0.0
-    assert el._spow(x, e) == expected
+    # the library's, bit for bit (the sign of zero included), so that the shortcut
+    # changes no trajectory.
+    got, ref = np.float64(el._spow(x, e)), np.float64(_spow_by_pow(x, e))
+    assert got.tobytes() == ref.tobytes()

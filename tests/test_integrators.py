@@ -150,12 +150,28 @@ def test_run_checks_the_reached_stroke_against_the_step():
     with pytest.warns(hh.CoarseStepWarning, match=r"reaches a stroke of 0\.2\d* m at t = ") as rec:
         ds = hh.simulate(P, t_end=4.0, integrator="rk4")
     assert ds.attrs["step_stiffness"] > 2.78 and "h*lambda" in ds.attrs["notes"]
-    t = float(str(rec[0].message).split(" at t = ")[1].split(" s")[0])
-    assert 0 < t <= 4.0
+    msg = str(next(w.message for w in rec if "reaches a stroke" in str(w.message)))
+    t = float(msg.split(" at t = ")[1].split(" s")[0])
+    stroke = np.maximum(abs(ds["X1"]), abs(ds["X2"]))
+    assert t == pytest.approx(float(ds.t[int(stroke.argmax())]), abs=1e-5)
+    assert f"stroke of {float(stroke.max()):.3g} m" in msg
     with warnings.catch_warnings():
         warnings.simplefilter("error", hh.CoarseStepWarning)
         ok = hh.simulate("paper", t_end=4.0, integrator="rk4")
     assert 0 < ok.attrs["step_stiffness"] < 2.78
+
+
+def test_blend_rate_at_edge_cases():
+    from heavyhaul.integrate.step import blend_rate_at
+    from heavyhaul.models.chain import build_chain
+    chain = build_chain(hh.preset("paper"))
+    assert blend_rate_at(chain, np.empty((0, 4))) == (0.0, 0.0, -1)
+    assert blend_rate_at(chain, np.full((3, 4), np.nan)) == (0.0, 0.0, -1)
+    sharp = build_chain(hh.preset("paper", branch_switch="sharp"))
+    assert blend_rate_at(sharp, np.array([[0.2, -0.1, 0.0, 0.0]])) == (0.0, 0.0, -1)
+    rows = np.array([[0.05, 0.0, 0, 0], [np.nan] * 4, [0.1, -0.2, 0, 0], [0.0, 0.1, 0, 0]])
+    rate, reach, row = blend_rate_at(chain, rows)  # the NaN row keeps the indices
+    assert (reach, row) == (0.2, 2) and rate > blend_rate_at(chain, rows[:2])[0] > 0
 
 
 def test_chunked_run_equals_single_call(monkeypatch):

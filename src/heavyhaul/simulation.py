@@ -104,7 +104,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
     the chain state ``q``, ``qdot`` per mass, and the parameters (``param_*``), step,
     integrator, event counts and software version in ``attrs``; ``step_stiffness``
     is the smooth blend's ``h*lambda`` at the deepest gear stroke of the saved rows
-    (beyond RK4's 2.78 the run warns, with the time).
+    (0 without a smooth-blend gear; beyond RK4's 2.78 the run warns, with the time).
     """
     P = as_params(params)
     if integrator not in K.METHODS:
@@ -166,7 +166,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
     # The default step takes the blend's stiffness where the loading branch carries Ft;
     # a motion that goes deeper can leave RK4's stability: say so, with where.
     rate, reach, row = blend_rate_at(chain, out[:n_ok, :2 * chain.n])
-    if rate * dt > RK4_STABILITY:
+    if rate * dt > RK4_STABILITY and status == "ok":  # a divergence is reported already
         msg = (f"the gear reaches a stroke of {reach:.3g} m at t = {t[row]:.6g} s, where the "
                f"smooth blend's rate is {rate:.3g} 1/s and the step is beyond RK4's stability "
                f"(h*lambda = {rate * dt:.2f} > {RK4_STABILITY}; saved rows only, so at least "

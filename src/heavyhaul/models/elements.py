@@ -64,9 +64,10 @@ MAX_SWITCHES = 2
 def _spow(x, e):
     """Sign-preserving power: the smooth extension of x**e below zero.
 
-    ``e = 1`` (the rate exponent r of the paper) skips the library call; pow(x, 1)
-    is x exactly, so results do not change and a paper-default step makes 8 of its
-    16 pow calls (benchmarks/bench.py)."""
+    ``e = 1`` (the rate exponent r of the paper preset) skips the library call;
+    pow(x, 1) is x exactly, so results do not change, and an RK4 step of the paper
+    preset makes 8 pow calls instead of 16 (sharp switch) or 16 instead of 24
+    (smooth) (benchmarks/bench.py)."""
     if e == 1.0:
         return x
     if x >= 0.0:
