@@ -5,7 +5,7 @@
 
 /* Everything the step calls is inlined into it and the pointers do not alias, as
  * heavyhaul's generated kernel inlines its force laws into scalar locals; without
- * this GCC keeps gear() and branch() as calls and the baseline is 1.3x slower. */
+ * this GCC keeps gear() and branch() as calls and the baseline is 1.3-1.5x slower. */
 #define HOT static inline __attribute__((always_inline))
 
 typedef struct {
