@@ -21,14 +21,21 @@ def test_orbit_diagram_cli_with_check_step_and_plot(tmp_path):
              "--transient", "3", "--record", "4", "--check-step", "--out", "od.nc",
              "--plot", "od.png"], tmp_path)
     assert r.returncode == 0, r.stderr
-    assert "label changed at half the step" in r.stdout
     ds = load(tmp_path / "od.nc")
     assert ds.sizes["omega"] == 3 and ds.attrs["check_step"] == 1
-    assert set(ds["label"].values) <= {"1P", "2P", "quasi-periodic", "chaotic", "unresolved"}
     # the half-step labels are those of an independent run at twice the steps
     fine = orbit_diagram("paper", "omega", ds["omega"].values, transient=3, record=4,
                          steps_per_period=2 * ds["steps_per_period"].values)
     assert (fine["period"].values == ds["period_half_step"].values).all()
+    changed = ds["omega"].values[ds["period"].values != fine["period"].values]
+    line = next(ln for ln in r.stdout.splitlines() if "label changed at half the step" in ln)
+    listed = line.split("omega = ")[1]
+    assert listed == (", ".join(f"{c:.6g}" for c in changed) or "none")
+    # the labels the command prints are the file's
+    counts = {}
+    for lb in ds["label"].values:
+        counts[str(lb)] = counts.get(str(lb), 0) + 1
+    assert ", ".join(f"{k}: {v}" for k, v in counts.items()) in r.stdout
     assert (tmp_path / "od.png").stat().st_size > 20000
 
 
@@ -92,9 +99,14 @@ def test_interrupted_sweep_keeps_what_was_computed():
     assert (ds["label"].values[~computed] == "not computed").all()
 
 
-def test_a_killed_sweep_resumes_from_its_file(tmp_path):
+KILL_KW = dict(transient=1, record=2, lyapunov=False, steps_per_period=40000)
+
+
+@pytest.fixture(scope="module")
+def killed_sweep(tmp_path_factory):
+    """A sweep killed after its first checkpoint, as read back from its file, and the
+    uninterrupted sweep."""
     vals = np.linspace(4.0, 6.0, 6)
-    kw = dict(transient=1, record=2, lyapunov=False, steps_per_period=40000)
     saved = []
 
     def stop_after_first(ds):
@@ -102,17 +114,71 @@ def test_a_killed_sweep_resumes_from_its_file(tmp_path):
         if len(saved) == 1:
             raise KeyboardInterrupt  # as if killed after the first checkpoint
 
-    part = orbit_diagram("paper", "omega", vals, checkpoint=stop_after_first, **kw)
+    orbit_diagram("paper", "omega", vals, checkpoint=stop_after_first, **KILL_KW)
     first = saved[0]
     n_first = int((first["status"].values != "not computed").sum())
     assert 0 < n_first < len(vals) and first.attrs["complete"] == 0
     from heavyhaul.results import save
-    back = load(save(first, tmp_path / "part.nc"))
-    full = orbit_diagram("paper", "omega", vals, resume=back, **kw)
+    path = save(first, tmp_path_factory.mktemp("killed") / "part.nc")
+    ref = orbit_diagram("paper", "omega", vals, **KILL_KW)
+    return vals, path, ref
+
+
+def test_a_killed_sweep_resumes_from_its_file(killed_sweep):
+    vals, path, ref = killed_sweep
+    back = load(path)
+    kept = back["status"].values != "not computed"
+    # mark a finished point: a resume that recomputed it would lose the mark
+    j = int(np.flatnonzero(kept)[0])
+    back["strobe"].values[j, 0, 0] += 1e-3
+    full = orbit_diagram("paper", "omega", vals, resume=back, **KILL_KW)
     assert full.attrs["complete"] == 1
-    ref = orbit_diagram("paper", "omega", vals, **kw)
-    np.testing.assert_array_equal(full["strobe"].values, ref["strobe"].values)
+    assert full["strobe"].values[j, 0, 0] == ref["strobe"].values[j, 0, 0] + 1e-3
+    np.testing.assert_array_equal(full["strobe"].values[~kept], ref["strobe"].values[~kept])
     assert list(full["label"].values) == list(ref["label"].values)
+
+
+@pytest.mark.parametrize("change", [
+    dict(values=np.linspace(4.0, 6.0, 3)), dict(values=np.linspace(4.0, 6.5, 6)),
+    dict(transient=2), dict(record=3), dict(integrator="rk4"), dict(lyapunov=True),
+    dict(seed="continue"), dict(direction="down"), dict(steps_per_period=30000)])
+def test_resume_refuses_a_different_sweep(killed_sweep, change):
+    vals, path, ref = killed_sweep
+    kw = {**KILL_KW, "values": vals, **change}
     with pytest.raises(Exception, match="--resume needs a partial result of the same sweep"):
-        orbit_diagram("paper", "omega", vals[:3], resume=back, **kw)
-    del part
+        orbit_diagram("paper", "omega", resume=load(path), **kw)
+
+
+def _mark_not_computed(ds, idx):
+    status = ds["status"].values.astype(object)
+    status[idx] = "not computed"
+    ds["status"] = (ds["status"].dims, status)
+    return ds
+
+
+def test_resume_and_dask_from_the_command_line(tmp_path):
+    args = ["orbit-diagram", "--range", "4.5:5.5", "--n", "4", "--transient", "1", "--record",
+            "2", "--no-lyapunov", "--steps-per-period", "40000"]
+    r = run(args + ["--out", "full.nc"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    full = load(tmp_path / "full.nc")
+    # a partial file of the same sweep: two points missing, a kept one marked
+    part = _mark_not_computed(load(tmp_path / "full.nc"), [1, 3])
+    part.attrs["complete"] = 0
+    part["strobe"].values[0, 0, 0] += 1e-3
+    from heavyhaul.results import save
+    save(part, tmp_path / "part.nc")
+    r = run(args + ["--out", "part.nc", "--resume"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    res = load(tmp_path / "part.nc")
+    assert res.attrs["complete"] == 1
+    assert res["strobe"].values[0, 0, 0] == full["strobe"].values[0, 0, 0] + 1e-3
+    np.testing.assert_array_equal(res["strobe"].values[[1, 2, 3]], full["strobe"].values[[1, 2, 3]])
+    r = run(args + ["--transient", "2", "--out", "part.nc", "--resume"], tmp_path)
+    assert r.returncode == 2 and "--resume needs a partial result" in r.stderr
+    # the same sweep on local Dask worker processes
+    r = run(args + ["--dask", "local", "--out", "dask.nc"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    dk = load(tmp_path / "dask.nc")
+    np.testing.assert_array_equal(dk["strobe"].values, full["strobe"].values)
+    assert list(dk["label"].values) == list(full["label"].values)

@@ -1,19 +1,16 @@
 """Draft-gear presets (MT-2, MT-3) and the three gear models."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
-from numba import njit
 
 import heavyhaul as hh
+import laws
 from heavyhaul.gears import RATED, characteristics
 from heavyhaul.integrate.reference import reference
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import gear_element
-
-
-@njit
-def _bounds(b, u, w):
-    return el.envelope_bounds(b, 0, u, w)
 
 
 @pytest.mark.parametrize("gear", ["mt2", "mt3"])
@@ -59,18 +56,14 @@ def test_printed_gear_has_no_stop_and_the_gear_preset_yields_to_explicit_values(
 def test_envelope_dissipates_the_area_between_its_envelopes(k_lock):
     P = hh.preset("paper", gear="mt2", gear_model="envelope", **{"buffer.K_lock": k_lock})
     c = characteristics(P, n=20001)
-    between = np.trapezoid(c.f_load, c.x) - np.trapezoid(_lower(P, c.x), c.x)
+    x = P["buffer.travel"]
+    between = laws.branch_work(P, "loading", x) - laws.branch_work(P, "unloading", x)
     # at the reversal the force state falls along the locked stiffness: a corner of
     # area about (F_load - F_unload)^2 / (2 K_lock) is cut from the loop
-    jump = c.f_load[-1] - _lower(P, c.x[-1:])[0]
+    jump = float(laws.bracket(P, "loading", x, 0.0) - laws.bracket(P, "unloading", x, 0.0))
     corner = jump**2 / (2 * k_lock)
     assert c.absorbed == pytest.approx(between - corner, rel=2e-3)
     assert (c.absorbed < between) and (between - c.absorbed) < 0.05 * between
-
-
-def _lower(P, x):
-    kind, block = gear_element(P.replace(gear_model="eq8_solid"), sharp=True)
-    return np.array([hh_force(kind, block, u, -1e-9) for u in x])
 
 
 def test_envelope_force_state_stays_between_its_envelopes_and_converges(quiet):
@@ -78,16 +71,14 @@ def test_envelope_force_state_stays_between_its_envelopes_and_converges(quiet):
     runs = [hh.simulate(P, t_end=4.0, dt=h, save_every=int(round(2e-4 / h)))
             for h in (1e-5, 5e-6)]
     ds = runs[1]
-    kind, block = gear_element(P)
-    b = np.array(block)
-    lo, hi = np.array([_bounds(b, u, w) for u, w in zip(ds.X1.values, ds.V1.values)]).T
+    lo, hi = laws.envelope_bounds(P, ds.X1.values, ds.V1.values)  # Eq. 8, written apart
     F = ds.F_DGL.values
     assert np.isfinite(F).all() and np.abs(F).max() > 5e5
     assert np.all(F >= lo - 1e-6 * np.abs(lo).max()) and np.all(F <= hi + 1e-6 * np.abs(hi).max())
     assert np.any(F < hi - 1e4) and np.any(F > lo + 1e4)  # it does leave the envelopes
     assert ds.attrs["n_chatter_steps"] == 0
     err = np.abs(runs[0].X1.values - runs[1].X1.values).max()
-    assert err < 1e-4 * np.abs(ds.X1.values).max()  # measured 3.6e-7 m against 0.05 m
+    assert err < 1e-6  # m; measured 3.6e-7 m against a stroke of 0.05 m
 
 
 @pytest.mark.parametrize("model", ["eq8", "eq8_solid", "envelope"])
@@ -100,8 +91,9 @@ def test_every_gear_model_runs_every_analysis(model, quiet):
     two = hh.simulate(hh.preset("twocar", gear="mt2", gear_model=model), t_end=0.5)
     assert np.isfinite(two.F_DGR.values).all() and np.abs(two.F_DGR.values).max() > 1e4
     od = orbit_diagram(P, "omega", [5.0, 5.5], transient=5, record=4)
-    assert set(od.label.values) <= {"1P", "2P", "4P", "unresolved", "quasi-periodic", "chaotic"}
-    assert np.isfinite(od.lyapunov.values).all()
+    # mt2 at Ft = 5e5 stays inside its travel: the three models give the same 1P motion
+    assert list(od.label.values) == ["1P", "1P"]
+    assert np.all(od.lyapunov.values < -0.5)
 
 
 def test_reference_refuses_the_envelope_gear():
@@ -127,3 +119,54 @@ def test_a_saved_run_restores_parameters_that_follow_their_gear_preset():
     P = params_of(ds)
     assert P["omega"] == 5.0 and P["buffer.loading.F1"] == 1.9e5
     assert P.replace(gear="mt3")["buffer.loading.F1"] == 1.7e5
+
+
+# The README's gear table (gear-info), each figure from the closed-form integral of Eq. 8
+# (tests/laws.py), not from the compiled element: force at 83 mm (MN), capacity (kJ),
+# absorption ratio (%).
+README_GEARS = [("mt2", "eq8_solid", "2.202", "58.4", "85.0"),
+                ("mt3", "eq8_solid", "1.970", "52.3", "85.0"),
+                ("mt2", "envelope", "2.202", "58.4", "82.0")]
+
+
+def _closed_form_figures(P, x=0.083):
+    from scipy.integrate import quad
+    from scipy.optimize import brentq
+    force = float(laws.bracket(P, "loading", x, 0.0))
+    capacity = laws.branch_work(P, "loading", x)
+    released = laws.branch_work(P, "unloading", x)
+    absorbed = capacity - released
+    if P["gear_model"] == "envelope":
+        # at the reversal the force falls along K_lock until it meets the unloading branch:
+        # that corner is cut from the loop
+        k = P["buffer.K_lock"]
+        line = lambda u: force - k * (x - u)  # noqa: E731
+        gap = lambda u: line(u) - float(laws.bracket(P, "unloading", u, 0.0))  # noqa: E731
+        u_meet = brentq(gap, x - 0.01, x)
+        absorbed -= quad(gap, u_meet, x, epsabs=1e-9)[0]
+    return force, capacity, absorbed / capacity
+
+
+@pytest.mark.parametrize("gear,model,force,capacity,ratio", README_GEARS)
+def test_gear_table_from_closed_forms(gear, model, force, capacity, ratio):
+    P = hh.preset("paper", gear=gear, gear_model=model)
+    f, w, r = _closed_form_figures(P)
+    assert (f"{f / 1e6:.3f}", f"{w / 1e3:.1f}", f"{100 * r:.1f}") == (force, capacity, ratio)
+    c = characteristics(P, n=20001)
+    assert c.force == pytest.approx(f, rel=1e-9)
+    assert c.capacity == pytest.approx(w, rel=1e-6)
+    assert c.ratio == pytest.approx(r, rel=2e-4)  # measured: trapezoid rule on the corner
+    readme = (Path(__file__).parents[1] / "README.md").read_text()
+    assert f"{force} MN | {capacity} kJ | {ratio} %" in readme
+
+
+def test_gear_info_prints_the_closed_form_figures():
+    import subprocess
+    import sys
+    P = hh.preset("paper", gear="mt2")
+    f, w, r = _closed_form_figures(P)
+    out = subprocess.run([sys.executable, "-m", "heavyhaul", "gear-info", "--gear", "mt2"],
+                         capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    for text in (f"{f / 1e6:.3f}", f"{w / 1e3:.1f}", f"{100 * r:.1f}", "<= 2.27", ">= 50"):
+        assert text in out.stdout, text

@@ -1,5 +1,6 @@
 """Integrator orders, the adaptive reference, compile-once, faults."""
 
+import math
 import warnings
 
 import numpy as np
@@ -11,7 +12,7 @@ from heavyhaul.integrate import kernels as K
 from heavyhaul.integrate.reference import reference
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import Chain, Element
-from conftest import run_chain
+from conftest import PATHS, run_chain
 
 LINEAR = Chain(
     (415.0, 300.0),
@@ -35,11 +36,13 @@ def slope(hs, errs):
     return np.polyfit(np.log(hs), np.log(errs), 1)[0]
 
 
+@pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("method", ["rk4", "rk4_event"])
-def test_rk4_order_on_linear_chain(method):
+def test_rk4_order_on_linear_chain(method, path):
     T = 0.05
     ns = [100, 200, 400, 800]
-    errs = [np.abs(run_chain(LINEAR, Y0, T / n, n, method) - exact_linear(T)).max() for n in ns]
+    errs = [np.abs(run_chain(LINEAR, Y0, T / n, n, method, path) - exact_linear(T)).max()
+            for n in ns]
     assert 3.7 <= slope([T / n for n in ns], errs) <= 4.3
     assert errs[-1] < 1e-8
 
@@ -72,7 +75,39 @@ def test_default_step_agrees_with_reference():
     T = 0.3
     ref = reference(P, np.array([0.0, T]))[-1]
     ds = hh.simulate(P, t_end=T, save_every=10**9)
-    assert np.abs(ds.attrs["x_end"] - ref).max() < 1e-4
+    assert np.abs(ds.attrs["x_end"] - ref).max() < 8e-6  # m and m/s; measured 2.5e-6
+
+
+def test_default_step_by_hand():
+    # model-spec.md section 5 and heavyhaul.integrate.step: 50 steps per period of the
+    # stiffest mode, h*lambda <= 2 for the smooth blend, an integer number of steps per
+    # forcing period. By hand for the paper preset at omega = 5.654 rad/s:
+    from scipy.optimize import brentq
+    from heavyhaul.integrate.step import default_step, scales
+    from heavyhaul.models.chain import build_chain
+    import laws
+    P = hh.preset("paper")
+    s = brentq(lambda x: float(laws.bracket(P, "loading", x, 0.0)) - P["Ft"], 1e-6, 1.0,
+               xtol=1e-15)  # the stroke where the loading branch carries Ft
+    jump = float(laws.bracket(P, "loading", s, 0.0) - laws.bracket(P, "unloading", s, 0.0))
+    rate = jump / (2 * P["v_eps"]) / P["M_L"]
+    g = {k: P[f"buffer.loading.{k}"] for k in ("F1", "g1", "F4", "xmax", "p")}
+    k_gear = (g["F1"] * g["g1"] * math.exp(g["g1"] * s)
+              + g["F4"] * g["p"] * (s / g["xmax"]) ** (g["p"] - 1) / g["xmax"])
+    cos = P["cospsi"]
+    k_c = P["Kc"] / cos * (cos + P["mu"] * math.sqrt(1 - cos**2))
+    m = P["M_L"]  # M_L = M_R: the stiffest mode has the couplers in opposition
+    w_max = math.sqrt((k_gear + 2 * k_c) / m)
+    sc = scales(build_chain(P), P)
+    assert sc.stroke == pytest.approx(s, rel=1e-9)
+    assert sc.stiff_rate == pytest.approx(rate, rel=1e-9)
+    assert sc.mode_period == pytest.approx(2 * math.pi / w_max, rel=1e-9)
+    T = 2 * math.pi / P["omega"]
+    h = min(2 * math.pi / w_max / 50, 2.0 / rate)
+    assert default_step(build_chain(P), P) == pytest.approx(T / math.ceil(T / h), rel=1e-12)
+    # the README's numbers
+    assert f"{T / math.ceil(T / h):.3g}" == "3.38e-05"
+    assert f"{2 * math.pi / w_max * 1e3:.2g}" == "8.7"  # ms
 
 
 def test_reference_refuses_sliding():
@@ -155,10 +190,13 @@ def test_run_checks_the_reached_stroke_against_the_step():
     stroke = np.maximum(abs(ds["X1"]), abs(ds["X2"]))
     assert t == pytest.approx(float(ds.t[int(stroke.argmax())]), abs=1e-5)
     assert f"stroke of {float(stroke.max()):.3g} m" in msg
+    # docs/phenomena.md: "0.219 m at t = 3.27 s, with h*lambda = 4.76"
+    assert (f"{float(stroke.max()):.3g}", f"{t:.3g}", f"{ds.attrs['step_stiffness']:.2f}") == (
+        "0.219", "3.27", "4.76")
     with warnings.catch_warnings():
         warnings.simplefilter("error", hh.CoarseStepWarning)
         ok = hh.simulate("paper", t_end=4.0, integrator="rk4")
-    assert 0 < ok.attrs["step_stiffness"] < 2.78
+    assert f"{ok.attrs['step_stiffness']:.2f}" == "2.51"  # "the default preset gives 2.51"
 
 
 def test_blend_rate_at_edge_cases():

@@ -8,25 +8,39 @@ import numpy as np
 import pytest
 
 import heavyhaul as hh
-from heavyhaul.analysis.orbit import find_period, orbit_diagram
+from heavyhaul.analysis.orbit import classify, find_period, label_text, orbit_diagram
 from heavyhaul.integrate import kernels as K
 from heavyhaul.integrate import sections as S
+from heavyhaul.integrate.codegen import event_sweep, plain_sweep
 from heavyhaul.integrate.reference import reference
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import Chain, Element
+from conftest import PATHS
 
 
 def run_point(chain, y0, h, n_per, n_trans, n_rec, method="rk4_event", d0=0.0, contact_e=-1,
-              cap=64):
+              cap=64, path="generic"):
+    """One orbit point through the generic section kernel or the generated sweep of one row."""
     pk = chain.pack()
     m = 2 * chain.n
-    strobe = np.full((n_rec, m), np.nan)
-    rt, ry, rs = np.full(cap, np.nan), np.full((cap, m), np.nan), np.zeros(cap)
-    res = np.zeros(S.RES_SIZE, dtype=np.int64)
-    lam, yend = np.full(1, np.nan), np.empty(m)
-    S.orbit_point(np.asarray(y0, float), h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0,
-                  *pk.args(), contact_e, d0, strobe, rt, ry, rs, res, lam, yend)
-    return strobe, rt[:res[S.P_NIMP]], ry[:res[S.P_NIMP]], rs[:res[S.P_NIMP]], res, lam[0]
+    strobe = np.full((1, n_rec, m), np.nan)
+    rt, ry, rs = np.full((1, cap), np.nan), np.full((1, cap, m), np.nan), np.zeros((1, cap))
+    res = np.zeros((1, S.RES_SIZE), dtype=np.int64)
+    lam, yend = np.full((1, 1), np.nan), np.empty((1, m))
+    outs = (strobe, rt, ry, rs, res, lam, yend)
+    y = np.asarray(y0, float)[None]
+    if path == "generic":
+        S.orbit_point(y[0], h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0, *pk.args(),
+                      contact_e, d0, *(o[0] for o in outs))
+    elif method == "rk4":  # the generated plain sweep records the chain's contact, if any
+        plain_sweep(pk)(y, np.array([h]), np.array([n_per]), np.array([0]), n_trans, n_rec, 10.0,
+                        pk.minv[None], pk.p[None], d0, *outs)
+    else:
+        event_sweep(pk)(y, np.array([h]), np.array([n_per]), np.array([0]), n_trans, n_rec, 10.0,
+                        pk.minv[None], pk.kind, pk.a, pk.b, pk.off, pk.p[None], contact_e, d0,
+                        *outs)
+    n = res[0, S.P_NIMP]
+    return strobe[0], rt[0, :n], ry[0, :n], rs[0, :n], res[0], lam[0, 0]
 
 
 OMEGA = 7.0
@@ -34,17 +48,59 @@ FORCED = Chain((2.0,), ("m",), (Element("k", el.SPRING, 0, -1, (200.0, 4.0, 0.0)
                                 Element("f", el.HARMONIC, -1, 0, (3.0, OMEGA, 0.0))))
 
 
+@pytest.mark.parametrize("path", PATHS)
 @pytest.mark.parametrize("method", ["rk4", "rk4_event"])
-def test_linear_forced_oscillator_is_1P_with_its_decay_rate(method):
+def test_linear_forced_oscillator_is_1P_with_its_decay_rate(method, path):
     T = 2 * math.pi / OMEGA
-    strobe, *_, res, lam = run_point(FORCED, [0.1, 0.0], T / 400, 400, 40, 300, method, d0=1e-8)
+    strobe, *_, res, lam = run_point(FORCED, [0.1, 0.0], T / 400, 400, 40, 300, method, d0=1e-8,
+                                     path=path)
     assert res[S.P_STATUS] == 0
     assert find_period(strobe, 1e-6, 8) == 1
-    # exponents of x'' + (c/m) x' + (k/m) x = f(t): real part -c/(2m) (underdamped)
-    assert lam == pytest.approx(-4.0 / (2 * 2.0), rel=5e-3)
+    # the 1P orbit is the forced response X sin(omega t + phase) with
+    # X = Ft / sqrt((k - m omega^2)^2 + (c omega)^2)
+    amp = 3.0 / math.hypot(200.0 - 2.0 * OMEGA**2, 4.0 * OMEGA)
+    assert math.hypot(strobe[-1, 0], strobe[-1, 1] / OMEGA) == pytest.approx(amp, rel=1e-6)
+    # exponents of x'' + (c/m) x' + (k/m) x = f(t): real part -c/(2m) (underdamped);
+    # measured within 8.3e-4 of it (a finite record: the separation rotates, and its
+    # Euclidean norm is not the eigen-norm)
+    assert lam == pytest.approx(-4.0 / (2 * 2.0), rel=2e-3)
 
 
-def test_lyapunov_of_two_dof_linear_chain_is_its_slowest_rate():
+GOLDEN = (1 + math.sqrt(5)) / 2
+
+
+@pytest.mark.parametrize("path", PATHS)
+@pytest.mark.parametrize("method", ["rk4", "rk4_event"])
+def test_an_undamped_oscillator_at_an_irrational_frequency_ratio_is_quasi_periodic(method, path):
+    # x'' + x = f sin(omega t), 1/omega the golden ratio: the free oscillation never locks
+    # to the forcing, the strobe points fill an ellipse, and every exponent is 0 (w0 = 1
+    # makes the flow a pure rotation in (x, v), so even a finite record measures 0)
+    omega = 1 / GOLDEN
+    ch = Chain((1.0,), ("m",), (Element("k", el.SPRING, 0, -1, (1.0, 0.0, 0.0)),
+                                Element("f", el.HARMONIC, -1, 0, (0.3, omega, 0.0))))
+    T = 2 * math.pi / omega
+    strobe, *_, res, lam = run_point(ch, [0.1, 0.0], T / 400, 400, 0, 100, method, d0=1e-8,
+                                     path=path)
+    assert find_period(strobe, 1e-6, 32) == 0
+    assert abs(lam) < 1e-6
+    assert label_text(classify(strobe, lam, T, 1e-6, 32, 0.02)) == "quasi-periodic"
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_a_transient_that_has_not_decayed_is_unresolved(path):
+    # the damped oscillator of FORCED after 3 periods: the free part still decays at -1 1/s
+    # (lambda T = -0.9), so no period shows yet and the label says so
+    T = 2 * math.pi / OMEGA
+    strobe, *_, res, lam = run_point(FORCED, [0.1, 0.0], T / 400, 400, 3, 20, d0=1e-8, path=path)
+    assert lam == pytest.approx(-1.0, rel=1e-2)  # measured 3.4e-3 off over 20 periods
+    assert label_text(classify(strobe, lam, T, 1e-6, 8, 0.02)) == "unresolved"
+    # and with the transient gone (40 periods: e^-36) it is the 1P it converges to
+    strobe, *_, lam = run_point(FORCED, [0.1, 0.0], T / 400, 400, 40, 20, d0=1e-8, path=path)
+    assert label_text(classify(strobe, lam, T, 1e-6, 8, 0.02)) == "1P"
+
+
+@pytest.mark.parametrize("path", PATHS)
+def test_lyapunov_of_two_dof_linear_chain_is_its_slowest_rate(path):
     ch = Chain((1.0, 3.0), ("a", "b"),
                (Element("s0", el.SPRING, 0, -1, (50.0, 0.3, 0.0)),
                 Element("s1", el.SPRING, 0, 1, (20.0, 0.1, 0.0)),
@@ -56,7 +112,7 @@ def test_lyapunov_of_two_dof_linear_chain_is_its_slowest_rate():
     A = np.block([[np.zeros((2, 2)), np.eye(2)], [-np.linalg.solve(M, Kmat), -np.linalg.solve(M, C)]])
     expected = np.linalg.eigvals(A).real.max()
     T = 2 * math.pi / 3.0
-    *_, res, lam = run_point(ch, [0.1, 0.0, 0.0, 0.2], T / 500, 500, 30, 300, d0=1e-8)
+    *_, res, lam = run_point(ch, [0.1, 0.0, 0.0, 0.2], T / 500, 500, 30, 300, d0=1e-8, path=path)
     assert lam == pytest.approx(expected, rel=5e-3)
 
 
@@ -82,10 +138,52 @@ def test_impact_points_lie_on_their_surface(method):
     hit = side != 0
     assert hit.sum() >= 6
     d = P["d"]
+    # rk4_event ends a split step on the surface; rk4 interpolates to it (true by
+    # construction there: test_impact_section_matches_the_reference checks rk4's points)
     assert np.abs(Y[hit] - side[hit] * d).max() <= 1e-9 * d
     assert (Yd[hit] * side[hit] > 0).all()
     phase = ds["impact_phase"].values[0][hit]
     assert ((0 <= phase) & (phase < 2 * math.pi)).all()
+    np.testing.assert_allclose(phase, np.mod(ds["impact_t"].values[0][hit] * 5.0, 2 * math.pi))
+
+
+@pytest.fixture(scope="module")
+def reference_impacts():
+    """Contact entries of the first forcing period by DOP853 with events (v_eps = 0.1)."""
+    P = hh.preset("paper", omega=5.0, v_eps=0.1)
+    T = 2 * math.pi / 5.0
+    log = []
+    reference(P, np.array([0.0, T]), log=log)
+    hits = [(t, y, 1.0 if new == el.BUFF else -1.0) for t, name, old, new, y in log
+            if name == "contact" and old == el.FREE]
+    return P, T, hits
+
+
+# The first 6 entries (the strong impacts of the start transient; later ones graze and
+# amplify the trajectory's error), measured at 80000 steps per period (h = 1.6e-5 s):
+# rk4 times within 5.7e-6 s and states within 1.4e-3 of their scale (first order across
+# the switches); rk4_event within 4.8e-10 s and 3.6e-7.
+IMPACT_TOL = {"rk4": (1.5e-5, 3e-3), "rk4_event": (1.5e-9, 1e-6)}
+
+
+@pytest.mark.parametrize("path", PATHS)
+@pytest.mark.parametrize("method", ["rk4", "rk4_event"])
+def test_impact_section_matches_the_reference(method, path, reference_impacts):
+    from heavyhaul.models.chain import build_chain
+    P, T, hits = reference_impacts
+    chain = build_chain(P)
+    n = 80000
+    _, rt, ry, rs, res, _ = run_point(chain, P.preset.x0, T / n, n, 0, 1, method,
+                                      contact_e=chain.index("contact"), path=path)
+    assert res[S.P_LOST] == 0 and len(rt) == len(hits) >= 6
+    ref_t = np.array([h[0] for h in hits])
+    ref_y = np.array([h[1] for h in hits])
+    scale = np.abs(ref_y).max(axis=0)
+    err_t = np.abs(rt - ref_t)[:6].max()
+    err_y = (np.abs(ry - ref_y) / scale)[:6].max()
+    tol_t, tol_y = IMPACT_TOL[method]
+    assert err_t < tol_t and err_y < tol_y, (err_t, err_y)
+    np.testing.assert_array_equal(rs, [h[2] for h in hits])
 
 
 def test_impact_location_converges_at_the_integrators_order():
@@ -159,10 +257,21 @@ def test_a_resumed_continuation_takes_the_saved_gear_state(quiet, tmp_path):
     kw = dict(transient=0, record=3, lyapunov=False, steps_per_period=4000, seed="continue")
     vals = [5.0, 5.1]
     ref = orbit_diagram(P, "omega", vals, **kw)
-    part = load(save(ref, tmp_path / "part.nc"))
-    part["status"].values[1] = "not computed"  # as if killed after the first point
+    saved = []
+
+    def killed_after_first(ds):
+        saved.append(ds)
+        raise KeyboardInterrupt
+
+    orbit_diagram(P, "omega", vals, checkpoint=killed_after_first, **kw)
+    part = load(save(saved[0], tmp_path / "part.nc"))
+    assert list(part["status"].values) == ["ok", "not computed"]
+    # mark the finished point: a resume that recomputed it would lose the mark
+    part["strobe"].values[0, 0, 0] += 1e-3
     done = orbit_diagram(P, "omega", vals, resume=part, **kw)
-    np.testing.assert_array_equal(done["strobe"].values, ref["strobe"].values)
+    assert done["strobe"].values[0, 0, 0] == ref["strobe"].values[0, 0, 0] + 1e-3
+    # the second point starts from the first one's final state and gear force state
+    np.testing.assert_array_equal(done["strobe"].values[1], ref["strobe"].values[1])
     old = part.drop_vars("element_state_end")  # a file from before the states were saved
     with pytest.warns(hh.ModelWarning, match="no element_state_end"):
         orbit_diagram(P, "omega", vals, resume=old, **kw)
@@ -173,16 +282,19 @@ def test_a_resumed_continuation_takes_the_saved_gear_state(quiet, tmp_path):
 def test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged():
     """drive = both at omega = 6 reaches 0.217 m, where the blend's rate makes the
     default step unstable (its labels there are chaos at this step, 1P at half of it:
-    docs/phenomena.md); the default drive at omega = 5 stays within the bound."""
+    docs/phenomena.md); the default drive on [4, 6] stays within the bound."""
     kw = dict(transient=20, record=5, lyapunov=False)
     with pytest.warns(hh.CoarseStepWarning, match="beyond RK4's stability for the smooth blend"):
-        ds = orbit_diagram(hh.preset("paper", drive="both"), "omega", [6.0], **kw)
-    assert ds["step_stiffness"].values[0] > 2.78
-    assert "step beyond RK4 stability at the reached stroke 0.21" in ds["status"].values[0]
+        ds = orbit_diagram(hh.preset("paper", drive="both"), "omega", [5.0, 6.0], **kw)
+    # docs/phenomena.md: "this run flags 5.0 and 6.0 with h*lambda = 3.9 and 4.6"
+    assert [f"{v:.1f}" for v in ds["step_stiffness"].values] == ["3.9", "4.6"]
+    assert "step beyond RK4 stability at the reached stroke 0.21" in ds["status"].values[1]
     with warnings.catch_warnings():
         warnings.simplefilter("error", hh.CoarseStepWarning)
-        ok = orbit_diagram("paper", "omega", [5.0], **kw)
-    assert ok["step_stiffness"].values[0] < 2.78 and ok["status"].values[0] == "ok"
+        ok = orbit_diagram("paper", "omega", [4.0, 5.0, 6.0], **kw)
+    # "the default drive at 4-6 stays at 1.7-2.5"
+    hl = ok["step_stiffness"].values
+    assert 1.65 <= hl.min() and hl.max() < 2.55 and set(ok["status"].values) == {"ok"}
 
 
 @pytest.mark.parametrize("kw,needle", [
@@ -297,3 +409,25 @@ def test_every_contact_entry_is_recorded_even_inside_chattering_steps(quiet):
     assert len(steps) > 100
     for k in steps:
         assert np.any((rt >= k * h - 1e-12) & (rt <= (k + 1) * h + 1e-12)), k * h
+
+
+@pytest.mark.parametrize("omega", [4.5, 5.0])
+def test_exponent_across_impacts_is_the_decay_of_two_separate_runs(omega):
+    """The twin exponent of the paper preset (1P with 12 contact entries per period)
+    against an estimator that shares nothing with the twin code: two plain runs of
+    ``simulate``, 1e-5 m apart after the transient, whose separation decays at the
+    exponent (fitted over periods 1-5, before it reaches rounding). Measured: within
+    0.2 % (omega = 5) and 0.6 % (4.5)."""
+    P = hh.preset("paper", omega=omega)
+    T = 2 * math.pi / omega
+    od = orbit_diagram(P, "omega", [omega], transient=30, record=30)
+    assert od["label"].values[0] == "1P" and od["impacts_per_period"].values[0] >= 10
+    lam = float(od["lyapunov"].values[0])
+    nper, h = int(od["steps_per_period"].values[0]), float(od["dt"].values[0])
+    y = hh.simulate(P, t_end=30 * T, dt=h, save_every=nper).attrs["x_end"]
+    runs = [hh.simulate(P, x0=y + np.array([dx, 0, 0, 0]), t_end=5 * T, dt=h, save_every=nper)
+            for dx in (0.0, 1e-5)]
+    a, b = (np.hstack([r["q"].values, r["qdot"].values]) for r in runs)
+    sep = np.linalg.norm(b - a, axis=1)
+    decay = np.polyfit(T * np.arange(1, 6), np.log(sep[1:6]), 1)[0]
+    assert decay == pytest.approx(lam, rel=0.02)

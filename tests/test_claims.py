@@ -1,0 +1,195 @@
+"""Every sweep result the README and docs/phenomena.md quote, rerun and compared.
+
+Each claim is the command written next to it in the docs, as the Python call it
+makes, with the labels (and exponents) the docs state. The long ones are marked
+slow and run by ``make test-slow`` (minutes each on 2 cores: the docs give their
+times); a claim's id is cited beside it in the docs. Labels of a sweep are compared
+point by point: a change in the model, the step rule or the classifier that moves a
+documented result fails here, and the doc must then be brought up to date.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import heavyhaul as hh
+from heavyhaul.analysis.orbit import orbit_diagram
+
+E = {"gear_model": "envelope", "buffer.travel": 1.0, "Cc": 2e3}  # docs/phenomena.md's $E
+E2 = {"gear_model": "envelope", "buffer.travel": 1.0, "omega": 4.1}  # its $E2
+
+
+def grid(lo, hi, n):
+    return np.round(np.linspace(lo, hi, n), 10)
+
+
+def labels_at(ds, param):
+    return {round(float(v), 6): str(lb) for v, lb in zip(ds[param].values, ds["label"].values)}
+
+
+def expect_labels(ds, param, expected: dict, default: str | None = None):
+    """Labels at the given values; every other point ``default`` (if given)."""
+    got = labels_at(ds, param)
+    want = {round(float(v), 6): lb for v, lb in expected.items()}
+    wrong = {v: (got[v], want.get(v, default)) for v in got
+             if (v in want or default is not None) and got[v] != want.get(v, default)}
+    assert not wrong, f"value: (label found, label documented) {wrong}"
+
+
+def run(preset_kw=None, param="omega", values=(), preset="paper", quiet=True, **kw):
+    import warnings
+    P = hh.preset(preset, **(preset_kw or {}))
+    with warnings.catch_warnings():
+        if quiet:
+            warnings.simplefilter("ignore", hh.CoarseStepWarning)
+            warnings.simplefilter("ignore", hh.ModelWarning)
+        return orbit_diagram(P, param, np.asarray(values, float), **kw)
+
+
+# ----------------------------------------------------------------------------------------
+# Quick claims (seconds): part of `make test`.
+
+def test_readme_default_model_is_1P_over_4_to_6():
+    # README "Analysis": `heavyhaul orbit-diagram --range 4:6 --n 8 --transient 30 --record 30`
+    ds = run(values=np.linspace(4, 6, 8), transient=30, record=30)
+    assert list(ds["label"].values) == ["1P"] * 8
+    lam = ds["lyapunov"].values
+    assert (round(lam.max(), 1), round(lam.min(), 1)) == (-2.0, -3.1)  # "-2.0 to -3.1 1/s"
+
+
+def test_readme_sharp_switch_at_2000_steps_is_aperiodic_everywhere():
+    # README "Analysis" / make bench: 64 omega in [4, 6], 2000 steps per period, 100 + 50
+    # periods, sharp switch, plain RK4: aperiodic strobe points at every frequency
+    ds = run({"branch_switch": "sharp"}, values=np.linspace(4, 6, 64), transient=100, record=50,
+             integrator="rk4", steps_per_period=2000, lyapunov=False)
+    assert set(ds["label"].values) == {"aperiodic"}
+
+
+# ----------------------------------------------------------------------------------------
+# Long claims: `make test-slow`.
+
+slow = pytest.mark.slow
+
+CLAIMS = {
+    # docs/phenomena.md "The default model: 1P"
+    "smooth-Cc2e3-1P": dict(
+        call=dict(preset_kw={"Cc": 2e3}, values=[3.5, 3.65, 4.1, 4.5, 5.15], transient=100,
+                  record=60),
+        labels={}, default="1P"),
+    "smooth-Cc0-1P": dict(
+        call=dict(preset_kw={"Cc": 0.0}, values=[3.5, 4.1, 4.5, 5.15, 5.5], transient=100,
+                  record=60),
+        labels={}, default="1P"),
+    # "Contact damping: the envelope gear's chaos needs Cc of about 2e3"
+    "envelope-Cc2e3-omega-3-6": dict(
+        call=dict(preset_kw=E, values=grid(3, 6, 61), transient=150, record=60),
+        labels={3.50: "chaotic", 3.70: "chaotic", 4.05: "chaotic", 4.10: "chaotic",
+                4.15: "chaotic", 4.25: "chaotic", 4.35: "chaotic", 4.40: "chaotic",
+                4.55: "chaotic", 4.60: "chaotic", 4.75: "chaotic", 4.90: "chaotic",
+                5.05: "chaotic", 5.15: "chaotic", 3.45: "9P", 3.55: "6P", 3.65: "4P",
+                4.45: "3P", 4.70: "2P", 4.80: "2P", 5.50: "2P"},
+        default="1P"),
+    "envelope-Cc5e3-omega-3-6": dict(
+        call=dict(preset_kw={**E, "Cc": 5e3}, values=grid(3, 6, 61), transient=150, record=60),
+        labels={5.45: "chaotic", 5.70: "chaotic", 4.75: "quasi-periodic", 5.75: "2P"},
+        default="1P"),
+    # "Contact damping at omega = 4.1": the cascade on the 1 N s/m grid at the half step
+    "cascade-Cc-3785-3815": dict(
+        call=dict(preset_kw=E2, param="Cc", values=grid(3785, 3815, 31), seed="continue",
+                  direction="down", transient=150, record=100, steps_per_period=41624),
+        labels={**{c: "1P" for c in range(3800, 3816)}, **{c: "2P" for c in range(3785, 3800)}}),
+    "cascade-Cc-3755-3784": dict(
+        call=dict(preset_kw=E2, param="Cc", values=grid(3755, 3784, 30), seed="continue",
+                  direction="down", transient=150, record=100, steps_per_period=41624),
+        labels={**{c: "2P" for c in range(3776, 3785)},
+                **{c: "4P" for c in range(3765, 3774)}, 3775: "4P", 3764: "8P", 3762: "16P",
+                3774: "quasi-periodic", 3763: "quasi-periodic",  # right at a doubling
+                **{c: "chaotic" for c in range(3755, 3762)}}),
+    # "Below the cascade: hysteresis and a crisis-like jump"
+    "hysteresis-Cc-up": dict(
+        call=dict(preset_kw=E2, param="Cc", values=grid(3600, 3700, 21), seed="continue",
+                  direction="up", transient=150, record=100),
+        labels={**{c: "1P" for c in (3600, 3605, 3610, 3615, 3620, 3625, 3630, 3635, 3640,
+                                     3645, 3650, 3655, 3660)}, 3665: "chaotic"}),
+    "hysteresis-Cc-down": dict(
+        call=dict(preset_kw=E2, param="Cc", values=grid(3600, 3700, 21), seed="continue",
+                  direction="down", transient=150, record=100),
+        labels={**{c: "chaotic" for c in range(3655, 3701, 5)}, 3650: "4P", 3645: "2P",
+                **{c: "1P" for c in range(3600, 3641, 5)}}),
+    # "Amplitude: Ft = 4e6 N"
+    "envelope-Ft4e6": dict(
+        call=dict(preset_kw={**E, "Ft": 4e6}, values=grid(3, 10, 36), transient=100, record=60),
+        labels={5.4: "2P"}, default="1P"),
+    # "Reference stroke: xmax from 0.20 to 0.35 m at omega = 9"
+    "envelope-xmax": dict(
+        call=dict(preset_kw={**E, "omega": 9.0}, param="buffer.loading.xmax",
+                  values=grid(0.2, 0.35, 31), transient=100, record=60),
+        labels={}, default="1P"),
+    # "Low frequency: Ft = 4e5 N": the default smooth blend
+    "smooth-Ft4e5-low-omega": dict(
+        call=dict(preset_kw={"Ft": 4e5}, values=grid(0.5, 2.5, 41), transient=100, record=60),
+        labels={}, default="1P"),
+    # "A softer locked stiffness"
+    "envelope-Klock2e8": dict(
+        call=dict(preset_kw={"gear_model": "envelope", "buffer.travel": 1.0,
+                             "buffer.K_lock": 2e8}, values=grid(3, 6, 31), transient=100,
+                  record=60),
+        labels={}, default="1P"),
+    "envelope-Klock2e8-Cc2e3": dict(
+        call=dict(preset_kw={**E, "buffer.K_lock": 2e8}, values=grid(3, 6, 31), transient=100,
+                  record=60),
+        labels={4.8: "chaotic"}, default="1P"),
+    # "The printed drive": 1P on [3, 5.8], chaotic at 5.9 and 6.0 at the default step
+    "drive-both-3-6": dict(
+        call=dict(preset_kw={"drive": "both"}, values=grid(3, 6, 31), transient=100, record=60),
+        labels={5.9: "chaotic", 6.0: "chaotic"}, default="1P"),
+}
+
+
+@slow
+@pytest.mark.parametrize("name", list(CLAIMS))
+def test_claim(name):
+    c = CLAIMS[name]
+    call = dict(c["call"])
+    param = call.get("param", "omega")
+    ds = run(**call)
+    assert ds.attrs["complete"] == 1
+    expect_labels(ds, param, c["labels"], c.get("default"))
+
+
+@slow
+def test_claim_drive_both_is_1P_at_half_the_step():
+    # "The printed drive": --values 5.85,5.9,6.0 --transient 100 --record 60 --check-step
+    ds = run({"drive": "both"}, values=[5.85, 5.9, 6.0], transient=100, record=60,
+             check_step=True)
+    assert list(ds["label"].values) == ["1P", "chaotic", "chaotic"]
+    assert list(ds["label_half_step"].values) == ["1P", "1P", "1P"]
+    lam = ds["lyapunov"].values
+    assert lam[1] == pytest.approx(4.4, abs=0.05) and lam[2] == pytest.approx(4.7, abs=0.05)
+
+
+@slow
+def test_claim_low_frequency_envelope_exponents_near_zero():
+    # "Low frequency": $E at Ft = 4e5, 1P at all 41 points, exponent -0.17 at 2.0, -0.03 at 2.3
+    ds = run({**E, "Ft": 4e5}, values=grid(0.5, 2.5, 41), transient=100, record=60)
+    assert set(ds["label"].values) == {"1P"}
+    lam = dict(zip(np.round(ds["omega"].values, 6), ds["lyapunov"].values))
+    assert lam[2.0] == pytest.approx(-0.17, abs=0.005)
+    assert lam[2.3] == pytest.approx(-0.03, abs=0.005)
+
+
+@slow
+def test_claim_twocar_load_drifts_to_quasi_periodicity():
+    # "Load: Mv from 1e5 to 5e5 kg at omega = 8.2": no point periodic, quasi-periodic at both
+    # steps for Mv >= 4.25e5, chaotic (0.46 1/s) at 1.25e5, 4 of 17 labels change at dt/2
+    ds = run({**E, "omega": 8.2}, param="Mv", preset="twocar", values=grid(1e5, 5e5, 17),
+             transient=300, record=100, check_step=True)
+    lab = labels_at(ds, "Mv")
+    assert not any(lb.endswith("P") for lb in lab.values())
+    heavy = ds["Mv"].values >= 4.25e5
+    assert set(ds["label"].values[heavy]) == {"quasi-periodic"}
+    assert set(ds["label_half_step"].values[heavy]) == {"quasi-periodic"}
+    assert lab[125000.0] == "chaotic"
+    assert ds["lyapunov"].values[1] == pytest.approx(0.46, abs=0.01)
+    assert int(ds["label_changed"].values.sum()) == 4
