@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup demo test test-slow bench clean
+.PHONY: setup demo test test-slow mutate bench clean
 
 $(STAMP): pyproject.toml
 	@$(PY) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -25,6 +25,9 @@ test: $(STAMP)
 
 test-slow: $(STAMP)  # the cases marked slow (none yet: pytest's "no tests" exit 5 is fine)
 	$(BIN)/python -m pytest -q -m slow; s=$$?; [ $$s -eq 0 ] || [ $$s -eq 5 ]
+
+mutate: $(STAMP)  # one-line mutations of a copy of the source, each against its tests
+	$(BIN)/python tools/mutate.py
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py

@@ -72,6 +72,45 @@ def test_readme_sharp_switch_at_2000_steps_is_aperiodic_everywhere():
 slow = pytest.mark.slow
 
 CLAIMS = {
+    # README "Analysis": Ft = 4e5, --range 1.4:2.5 --n 12 --transient 60 --record 40
+    "smooth-Ft4e5-1.4-2.5": dict(
+        call=dict(preset_kw={"Ft": 4e5}, values=np.linspace(1.4, 2.5, 12), transient=60,
+                  record=40),
+        labels={}, default="1P"),
+    # README "Analysis": the envelope gear at the default Cc, 1P over [1, 10]
+    "envelope-default-Cc-Ft5e5": dict(
+        call=dict(preset_kw={"gear_model": "envelope", "buffer.travel": 1.0},
+                  values=grid(1, 10, 36), transient=100, record=60),
+        labels={}, default="1P"),
+    "envelope-default-Cc-Ft4e6": dict(
+        call=dict(preset_kw={"gear_model": "envelope", "buffer.travel": 1.0, "Ft": 4e6},
+                  values=grid(1, 10, 36), transient=100, record=60),
+        labels={}, default="1P"),
+    # docs/phenomena.md "Following the attractor": going down on the 0.01 grid
+    "continuation-down-3.4-4.0": dict(
+        call=dict(preset_kw=E, values=grid(3.4, 4.0, 61), seed="continue", direction="down",
+                  transient=100, record=100),
+        labels={3.67: "1P", 3.66: "2P", 3.65: "4P", 3.64: "1P", 3.62: "chaotic",
+                3.61: "chaotic", 3.60: "1P"}),
+    # "The finest sweeps": [3.53, 3.58], going up in omega
+    "finest-3.53-3.58": dict(
+        call=dict(preset_kw=E, values=grid(3.53, 3.58, 21), seed="continue", direction="down",
+                  transient=200, record=100),
+        labels=dict(zip(grid(3.53, 3.58, 21), [
+            "1P", "10P", "2P", "1P", "chaotic", "chaotic", "1P", "1P", "6P", "1P", "chaotic",
+            "chaotic", "3P", "1P", "1P", "chaotic", "2P", "chaotic", "chaotic", "2P", "1P"]))),
+    # "Contact damping at omega = 4.1": the coarse sweep and the 10 N s/m sweep
+    "cascade-Cc-2e3-6e3": dict(
+        call=dict(preset_kw=E2, param="Cc", values=grid(2e3, 6e3, 33), seed="continue",
+                  direction="down", transient=150, record=100),
+        labels={**{c: "1P" for c in np.arange(3875, 6001, 125)}, 3750: "4P", 3625: "1P",
+                3500: "1P"}),
+    "cascade-Cc-3600-3900": dict(
+        call=dict(preset_kw=E2, param="Cc", values=grid(3600, 3900, 31), seed="continue",
+                  direction="down", transient=150, record=100),
+        labels={**{c: "1P" for c in range(3810, 3901, 10)}, 3800: "2P", 3790: "2P",
+                3780: "4P", 3770: "chaotic", 3760: "16P", 3750: "4P", 3740: "2P",
+                3650: "4P", 3640: "1P"}),
     # docs/phenomena.md "The default model: 1P"
     "smooth-Cc2e3-1P": dict(
         call=dict(preset_kw={"Cc": 2e3}, values=[3.5, 3.65, 4.1, 4.5, 5.15], transient=100,
@@ -140,6 +179,22 @@ CLAIMS = {
         call=dict(preset_kw={**E, "buffer.K_lock": 2e8}, values=grid(3, 6, 31), transient=100,
                   record=60),
         labels={4.8: "chaotic"}, default="1P"),
+    "envelope-default-Cc-Ft4e5-low-omega": dict(
+        call=dict(preset_kw={"gear_model": "envelope", "Ft": 4e5}, values=grid(0.5, 2.5, 41),
+                  transient=100, record=60),
+        labels={}, default="1P"),
+    "envelope-Cc2e3-drive-both": dict(
+        call=dict(preset_kw={**E, "drive": "both"}, values=grid(3, 6, 31), transient=100,
+                  record=60),
+        labels={}, default="1P"),
+    # "The finest sweeps": [3.600, 3.675], the labels the doc names (same at both steps)
+    "finest-3.600-3.675": dict(
+        call=dict(preset_kw=E, values=grid(3.6, 3.675, 31), seed="continue", direction="down",
+                  transient=200, record=100),
+        labels={3.6425: "2P", 3.66: "2P", 3.6025: "3P", 3.6375: "3P", 3.605: "chaotic",
+                3.61: "chaotic", 3.62: "chaotic", 3.6275: "chaotic", 3.645: "chaotic",
+                3.665: "chaotic", 3.6075: "6P", 3.6625: "6P", 3.65: "4P", 3.6675: "4P",
+                3.6125: "6P", 3.625: "chaotic", 3.63: "chaotic"}),
     # "The printed drive": 1P on [3, 5.8], chaotic at 5.9 and 6.0 at the default step
     "drive-both-3-6": dict(
         call=dict(preset_kw={"drive": "both"}, values=grid(3, 6, 31), transient=100, record=60),
@@ -193,3 +248,51 @@ def test_claim_twocar_load_drifts_to_quasi_periodicity():
     assert lab[125000.0] == "chaotic"
     assert ds["lyapunov"].values[1] == pytest.approx(0.46, abs=0.01)
     assert int(ds["label_changed"].values.sum()) == 4
+
+
+@slow
+def test_claim_envelope_Cc2e3_labels_that_survive_halving_the_step():
+    # README "Analysis": --range 3.2:5.4 --n 45 --transient 150 --record 80 --check-step
+    ds = run(E, values=grid(3.2, 5.4, 45), transient=150, record=80, check_step=True)
+    robust = {3.50: "chaotic", 4.05: "chaotic", 4.10: "chaotic", 4.15: "chaotic",
+              4.25: "chaotic", 4.35: "chaotic", 4.55: "chaotic", 4.60: "chaotic",
+              4.75: "chaotic", 5.15: "chaotic", 4.45: "3P", 4.70: "2P"}
+    expect_labels(ds, "omega", robust)
+    half = {round(float(v), 6): str(lb) for v, lb in zip(ds["omega"].values,
+                                                         ds["label_half_step"].values)}
+    assert {v: half[round(v, 6)] for v in robust} == robust
+    changed = np.round(ds["omega"].values[ds["label_changed"].values], 6)
+    assert set(changed) >= {3.35, 3.45, 3.55, 3.65, 3.70, 4.40, 4.80, 4.90, 5.05}
+    lam = ds["lyapunov"].values[np.isin(np.round(ds["omega"].values, 6),
+                                        [v for v, lb in robust.items() if lb == "chaotic"])]
+    assert 0.3 < lam.min() and lam.max() < 0.9  # "exponents 0.36 to 0.83 1/s"
+
+
+@slow
+def test_claim_continuation_up_and_down_agree_but_at_four_points():
+    kw = dict(values=grid(3.4, 4.0, 61), seed="continue", transient=100, record=100)
+    down = run(E, direction="down", **kw)
+    up = run(E, direction="up", **kw)
+    differ = np.round(up["omega"].values[up["label"].values != down["label"].values], 6)
+    assert list(differ) == [3.42, 3.54, 3.59, 3.63]
+
+
+@slow
+def test_claim_finest_sweep_at_half_the_step():
+    ds = run(E, values=grid(3.53, 3.58, 21), seed="continue", direction="down", transient=200,
+             record=100, check_step=True)
+    changed = np.round(ds["omega"].values[ds["label_changed"].values], 6)
+    assert list(changed) == [3.5325, 3.54, 3.55, 3.5725]
+    half = dict(zip(np.round(ds["omega"].values, 6), ds["label_half_step"].values))
+    assert [half[v] for v in changed] == ["5P", "1P", "3P", "2P"]
+
+
+@slow
+def test_claim_cascade_at_the_default_step_and_at_half_of_it():
+    # "At half the step the same sequence comes shifted by 10 N s/m"
+    ds = run(E2, param="Cc", values=grid(3600, 3900, 31), seed="continue", direction="down",
+             transient=150, record=100, check_step=True)
+    half = dict(zip(np.round(ds["Cc"].values, 6), ds["label_half_step"].values))
+    want = {3800: "2P", 3790: "2P", 3780: "2P", 3770: "4P", 3760: "chaotic", 3750: "16P",
+            3740: "4P", 3730: "2P"}
+    assert {c: half[c] for c in want} == want

@@ -6,11 +6,29 @@ import numpy as np
 import pytest
 
 import heavyhaul as hh
+from numba import njit
+
 from heavyhaul.integrate.kernels import element_force
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import contact_block, eq8_block
 
 VMAX = 7 / 3.6
+
+
+@njit
+def natural_force(kind, p, u, w, t):
+    """The one-pass laws the generated plain-RK4 kernel calls (codegen.py)."""
+    if kind == el.CONTACT:
+        return el.contact_force_natural(p, 0, u, w)
+    if kind == el.EQ8:
+        return el.eq8_force_natural(p, 0, u, w)
+    return el.force_natural(kind, p, 0, u, w, t)
+
+
+# Every force is checked by both routes into the laws: the branch read from the state and
+# then its law (generic kernels, rk4_event), and the one-pass law (generated rk4).
+ROUTES = pytest.mark.parametrize("force_of", [element_force, natural_force],
+                                 ids=["branch-law", "one-pass"])
 
 
 def bracket_load(s, v):
@@ -34,8 +52,11 @@ def gear(switch="sharp", **kw):
     (0.12, 0.0, bracket_load(0.12, 0.0)),      # X*V = 0 counts as loading
     (-0.12, 0.0, -bracket_load(0.12, 0.0)),    # on either side
 ])
-def test_eq8_sharp_table1(X, V, expected):
-    assert element_force(el.EQ8, gear(), X, V, 0.0) == pytest.approx(expected, rel=1e-12)
+
+
+@ROUTES
+def test_eq8_sharp_table1(force_of, X, V, expected):
+    assert force_of(el.EQ8, gear(), X, V, 0.0) == pytest.approx(expected, rel=1e-12)
 
 
 def test_eq8_values_by_hand():
@@ -46,13 +67,14 @@ def test_eq8_values_by_hand():
     assert bracket_unload(0.05, 0.5) == pytest.approx(1287.3, abs=0.1)
 
 
-def test_eq8_smooth_blend_is_the_spec_formula():
+@ROUTES
+def test_eq8_smooth_blend_is_the_spec_formula(force_of):
     p = gear("smooth", v_eps=0.02)
     for X, V in [(0.05, 0.01), (0.05, -0.003), (-0.08, 0.004), (-0.08, -0.05)]:
         s, sx = abs(X), math.copysign(1, X)
         w = (1 + math.tanh(sx * V / 0.02)) / 2
         bl, bu = bracket_load(s, V), bracket_unload(s, V)
-        assert element_force(el.EQ8, p, X, V, 0.0) == pytest.approx(sx * (bu + (bl - bu) * w), rel=1e-12)
+        assert force_of(el.EQ8, p, X, V, 0.0) == pytest.approx(sx * (bu + (bl - bu) * w), rel=1e-12)
 
 
 def contact(**kw):
@@ -69,36 +91,42 @@ SIN = math.sqrt(1 - COS**2)
     (0.015, 0.2, 1e8 * 0.005 / COS + 2e4 * 0.2),     # buff contact
     (-0.015, -0.2, 1e8 * -0.005 / COS - 2e4 * 0.2),  # draft contact
 ])
-def test_contact_three_zones(Y, Yd, N):
-    assert element_force(el.CONTACT, contact(), Y, Yd, 0.0) == pytest.approx(
+
+
+@ROUTES
+def test_contact_three_zones(force_of, Y, Yd, N):
+    assert force_of(el.CONTACT, contact(), Y, Yd, 0.0) == pytest.approx(
         COS * N + 0.2 * SIN * N, rel=1e-12, abs=1e-9)
 
 
-def test_contact_no_adhesion_clips_pull():
-    sticky = element_force(el.CONTACT, contact(), 0.011, -10.0, 0.0)
+@ROUTES
+def test_contact_no_adhesion_clips_pull(force_of):
+    sticky = force_of(el.CONTACT, contact(), 0.011, -10.0, 0.0)
     assert sticky < 0  # printed law pulls at separation
-    assert element_force(el.CONTACT, contact(no_adhesion=True), 0.011, -10.0, 0.0) == 0.0
-    assert element_force(el.CONTACT, contact(no_adhesion=True), -0.011, 10.0, 0.0) == 0.0
-    push = element_force(el.CONTACT, contact(no_adhesion=True), 0.011, -1.0, 0.0)
-    assert push == pytest.approx(element_force(el.CONTACT, contact(), 0.011, -1.0, 0.0))
+    assert force_of(el.CONTACT, contact(no_adhesion=True), 0.011, -10.0, 0.0) == 0.0
+    assert force_of(el.CONTACT, contact(no_adhesion=True), -0.011, 10.0, 0.0) == 0.0
+    push = force_of(el.CONTACT, contact(no_adhesion=True), 0.011, -1.0, 0.0)
+    assert push == pytest.approx(force_of(el.CONTACT, contact(), 0.011, -1.0, 0.0))
 
 
-def test_contact_coulomb_opposes_sliding():
+@ROUTES
+def test_contact_coulomb_opposes_sliding(force_of):
     p = contact(friction="coulomb", friction_eps=1e-3)
     N = 1e8 * 0.005 / COS + 2e4 * 0.5
-    F = element_force(el.CONTACT, p, 0.015, 0.5, 0.0)
+    F = force_of(el.CONTACT, p, 0.015, 0.5, 0.0)
     assert F == pytest.approx(COS * N + 0.2 * SIN * abs(N) * math.tanh(0.5 / 1e-3), rel=1e-12)
     N2 = 1e8 * 0.005 / COS - 2e4 * 0.5
-    F2 = element_force(el.CONTACT, p, 0.015, -0.5, 0.0)
+    F2 = force_of(el.CONTACT, p, 0.015, -0.5, 0.0)
     assert F2 == pytest.approx(COS * N2 - 0.2 * SIN * abs(N2) * math.tanh(0.5 / 1e-3), rel=1e-12)
 
 
-def test_harmonic_and_spring():
-    assert element_force(el.HARMONIC, np.array([5e5, 5.0, 0.3]), 0, 0, 0.7) == pytest.approx(
+@ROUTES
+def test_harmonic_and_spring(force_of):
+    assert force_of(el.HARMONIC, np.array([5e5, 5.0, 0.3]), 0, 0, 0.7) == pytest.approx(
         5e5 * math.sin(5.0 * 0.7 + 0.3))
-    assert element_force(el.SPRING, np.array([2.0, 3.0, 0.0]), 0.5, -1.0, 0.0) == pytest.approx(-2.0)
+    assert force_of(el.SPRING, np.array([2.0, 3.0, 0.0]), 0.5, -1.0, 0.0) == pytest.approx(-2.0)
     # cubic (Duffing) term: k u + k3 u^3 + c w
-    assert element_force(el.SPRING, np.array([-1.0, 0.3, 1.0]), 0.5, -1.0, 0.0) == pytest.approx(
+    assert force_of(el.SPRING, np.array([-1.0, 0.3, 1.0]), 0.5, -1.0, 0.0) == pytest.approx(
         -0.5 + 0.125 - 0.3)
 
 
@@ -108,27 +136,29 @@ _X = st.floats(-0.3, 0.3, allow_nan=False)
 _V = st.floats(-5.0, 5.0, allow_nan=False)
 
 
+@ROUTES
 @settings(max_examples=200, deadline=None)
 @given(X=_X, V=_V, switch=st.sampled_from(["sharp", "smooth"]))
-def test_gear_is_odd_in_the_state(X, V, switch):
+def test_gear_is_odd_in_the_state(force_of, X, V, switch):
     # A draft gear is compressed in buff and in draft alike: F(-X, -V) = -F(X, V).
     p = gear(switch)
     if X == 0.0:
         return  # at X = 0 the sign convention sgn(0) = +1 is one-sided by definition
-    assert element_force(el.EQ8, p, -X, -V, 0.0) == pytest.approx(
-        -element_force(el.EQ8, p, X, V, 0.0), rel=1e-12, abs=1e-9)
+    assert force_of(el.EQ8, p, -X, -V, 0.0) == pytest.approx(
+        -force_of(el.EQ8, p, X, V, 0.0), rel=1e-12, abs=1e-9)
 
 
+@ROUTES
 @settings(max_examples=200, deadline=None)
 @given(Y=st.floats(-0.05, 0.05, allow_nan=False), Yd=_V,
        kw=st.sampled_from([{}, {"no_adhesion": True}, {"friction": "coulomb"}]))
-def test_contact_is_odd_and_zero_in_the_slack(Y, Yd, kw):
+def test_contact_is_odd_and_zero_in_the_slack(force_of, Y, Yd, kw):
     p = contact(**kw)
-    F = element_force(el.CONTACT, p, Y, Yd, 0.0)
+    F = force_of(el.CONTACT, p, Y, Yd, 0.0)
     if abs(Y) < 0.010:
         assert F == 0.0
     if abs(Y) != 0.010:
-        assert element_force(el.CONTACT, p, -Y, -Yd, 0.0) == pytest.approx(-F, rel=1e-12, abs=1e-9)
+        assert force_of(el.CONTACT, p, -Y, -Yd, 0.0) == pytest.approx(-F, rel=1e-12, abs=1e-9)
 
 
 def _spow_by_pow(x, e):

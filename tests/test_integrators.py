@@ -65,7 +65,8 @@ def test_orders_across_switches_against_reference():
     hs = np.array([1e-5, 5e-6, 2.5e-6, 1.25e-6])
     plain = _errors(P, "rk4", hs, T, ref)
     event = _errors(P, "rk4_event", hs, T, ref)
-    assert slope(hs, event) > 3.3
+    # README: "order about 1" and "about 3.7" (measured 0.91 and 3.73)
+    assert 3.5 < slope(hs, event) < 4.3
     assert slope(hs, plain) < 2.0
     assert event[-1] < plain[-1] / 100
 
@@ -220,3 +221,29 @@ def test_chunked_run_equals_single_call(monkeypatch):
     np.testing.assert_array_equal(a["q"].values, b["q"].values)
     np.testing.assert_array_equal(a.attrs["x_end"], b.attrs["x_end"])
     assert a.attrs["n_events"] == b.attrs["n_events"]
+
+
+@pytest.mark.parametrize("user_dir", [False, True])
+def test_cache_guard_drops_stale_kernels_wherever_numba_keeps_them(tmp_path, monkeypatch,
+                                                                   user_dir):
+    # a kernel cached against other force laws must not be loaded, with the caches beside
+    # the sources or under NUMBA_CACHE_DIR
+    from numba.core import config
+    from heavyhaul.integrate import _cache
+    monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path / "nb") if user_dir else "")
+    src = tmp_path / "pkg" / "mod.py"
+    src.parent.mkdir()
+    src.write_text("")
+    folder = _cache._cache_folder(src)
+    assert (folder.parent == tmp_path / "nb") == user_dir
+    folder.mkdir(parents=True)
+    stale = [folder / "mod.f-1.py311.nbi", folder / "mod.f-1.py311.1.nbc"]
+    for f in stale:
+        f.write_text("x")
+    (folder / "mod.elements-digest").write_text("an older digest")
+    _cache.guard(str(src))
+    assert not any(f.exists() for f in stale)
+    assert (folder / "mod.elements-digest").read_text() == _cache.sources_digest()
+    stale[0].write_text("x")  # cached against the current laws: kept
+    _cache.guard(str(src))
+    assert stale[0].exists()

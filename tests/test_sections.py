@@ -248,7 +248,9 @@ def test_continuation_carries_the_envelope_gears_force_state(quiet):
     assert two["element_state_end"].shape == (2, 4)  # (F, u) of each of the two gears
     assert np.abs(two["strobe"].values[1] - ref).max() < 1e-9 * scale
     mech = orbit_diagram(P, "omega", [5.0], x0=two["state_end"].values[0], **kw)
-    assert np.abs(mech["strobe"].values[0] - ref).max() > 1e-3 * scale
+    # README: "restarting from the mechanical state alone moved the first periods of a run
+    # by 7 %" (measured 7.3 % of the state's scale; the carried state: 1.1e-12)
+    assert f"{np.abs(mech['strobe'].values[0] - ref).max() / scale:.2f}" == "0.07"
 
 
 def test_a_resumed_continuation_takes_the_saved_gear_state(quiet, tmp_path):

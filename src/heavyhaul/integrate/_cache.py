@@ -26,10 +26,19 @@ def sources_digest() -> str:
     return h.hexdigest()[:16]
 
 
+def _cache_folder(path: Path) -> Path:
+    """Where Numba keeps the cache of ``path``: beside it, or under ``NUMBA_CACHE_DIR``."""
+    from numba.core import caching, config
+
+    if config.CACHE_DIR:
+        return Path(config.CACHE_DIR) / caching._CacheLocator.get_suitable_cache_subpath(path)
+    return path.parent / "__pycache__"
+
+
 def guard(module_file: str) -> None:
     """Drop ``module_file``'s Numba cache entries if the force laws or steps changed since."""
     path = Path(module_file)
-    cache = path.parent / "__pycache__"
+    cache = _cache_folder(path)
     stamp = cache / f"{path.stem}.elements-digest"
     digest = sources_digest()
     try:
@@ -37,7 +46,7 @@ def guard(module_file: str) -> None:
             return
         for f in cache.glob(f"{path.stem}.*.nb[ic]"):
             f.unlink(missing_ok=True)
-        cache.mkdir(exist_ok=True)
+        cache.mkdir(parents=True, exist_ok=True)
         stamp.write_text(digest)
     except OSError:  # read-only install: nothing to guard, Numba recompiles in memory
         pass

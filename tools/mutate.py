@@ -1,0 +1,225 @@
+"""``make mutate``: one-line mutations of the source, each run against the tests that
+should catch it.
+
+Every mutation is applied to a temporary copy of the package (never to the work
+tree), and the tests it names run against that copy (``PYTHONPATH``). A mutation is
+*caught* when those tests fail. The run prints caught / not caught for each and
+exits non-zero if any is not caught, or if the tests fail on the unmutated copy
+(then a catch would mean nothing).
+
+The copy keeps Numba's caches beside its sources, so only what a mutation touches
+recompiles (``heavyhaul.integrate._cache`` drops the kernels that inline a changed
+force law or step).
+
+Usage: ``python tools/mutate.py [--list] [--only NAME ...] [--keep]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@dataclass(frozen=True)
+class Mutation:
+    name: str
+    path: str  # relative to src/heavyhaul
+    old: str  # must occur exactly once in the file
+    new: str
+    tests: tuple[str, ...]  # pytest node ids (relative to tests/)
+    why: str
+
+
+M = Mutation
+MUTATIONS = [
+    # --- force laws -----------------------------------------------------------------------
+    M("eq8-rate-factor", "models/elements.py",
+      "dyn = math.exp(-p[o + Q_G3] * _spow(sv * w / p[o + Q_VMAX], p[o + Q_R]))", "dyn = 1.0",
+      ("test_energy.py::test_energy_balance",),
+      "Eq. 8 without its rate factor: the energy books, with the law written apart, must see it"),
+    M("eq8-branch", "models/elements.py",
+      "q = Q_LOAD if sx == sv else Q_UNLOAD", "q = Q_UNLOAD if sx == sv else Q_LOAD",
+      ("test_elements.py::test_eq8_sharp_table1",), "sharp switch on the wrong branch"),
+    M("eq8-blend-sign", "models/elements.py",
+      "wgt = 0.5 * (1.0 + math.tanh(sx * w / p[o + Q_VEPS]))",
+      "wgt = 0.5 * (1.0 + math.tanh(w / p[o + Q_VEPS]))",
+      ("test_elements.py::test_eq8_smooth_blend_is_the_spec_formula",),
+      "smooth blend loads on V > 0 in draft too"),
+    M("eq8-solid-stop", "models/elements.py",
+      "over = s - p[o + Q_TRAVEL]", "over = s - 1.5 * p[o + Q_TRAVEL]",
+      ("test_impact.py::test_impact_figures_of_the_readme",), "solid stop at the wrong travel"),
+    M("contact-draft-offset", "models/elements.py",
+      "        n = p[o + C_KN] * (u + d) + p[o + C_CC] * w\n        if n > 0.0",
+      "        n = p[o + C_KN] * (u - d) + p[o + C_CC] * w\n        if n > 0.0",
+      ("test_elements.py::test_contact_three_zones",), "draft contact measured from +d"),
+    M("contact-no-adhesion", "models/elements.py",
+      "if n < 0.0 and p[o + C_NOADH] != 0.0:", "if n > 0.0 and p[o + C_NOADH] != 0.0:",
+      ("test_elements.py::test_contact_no_adhesion_clips_pull",), "no_adhesion clips the push"),
+    M("contact-stiffness-pack", "models/chain.py",
+      'P["Kc"] / cospsi,', 'P["Kc"],', ("test_elements.py::test_contact_three_zones",),
+      "Eq. 6 without its 1/cos(psi)"),
+    M("envelope-upper-clip", "models/elements.py",
+      "    if f > hi:\n        return hi", "    if f > hi:\n        return f",
+      ("test_gears.py::test_envelope_force_state_stays_between_its_envelopes_and_converges",),
+      "envelope force not clipped to the loading envelope"),
+    M("envelope-commit", "models/elements.py",
+      "        p[o + E_F] = f\n        p[o + E_U] = u\n\n\n@njit(inline=\"always\")\ndef contact_force(",
+      "        p[o + E_F] = f\n\n\n@njit(inline=\"always\")\ndef contact_force(",
+      ("test_energy.py::test_energy_balance",),
+      "envelope commits its force but not its elongation: the energy books must see it"),
+    # --- switching, event location, interpolation -------------------------------------
+    M("switch-free-draft", "models/elements.py",
+      "return u - d if k == 0 else u + d", "return u - d if k == 0 else u - d",
+      ("test_sections.py::test_impact_section_matches_the_reference",),
+      "the event method never sees a draft contact entry"),
+    M("event-no-split", "integrate/kernels.py",
+      "        if first < 1.0:\n            rk4_step(tc, hc,",
+      "        if first < 0.0:\n            rk4_step(tc, hc,",
+      ("test_integrators.py::test_orders_across_switches_against_reference",),
+      "the event step switches the branch but does not split the step: first order"),
+    M("hermite-generic", "integrate/kernels.py",
+      "return ((2 * t3 - 3 * t2 + 1) * y0[j] + (t3 - 2 * t2 + th) * h * f0[j]",
+      "return ((2 * t3 - 3 * t2 + 1) * y0[j] + (t3 - 2 * t2 + th) * f0[j]",
+      ("test_sections.py::test_impact_section_matches_the_reference",),
+      "generic Hermite interpolant without the step size"),
+    M("hermite-generated", "integrate/codegen.py",
+      '"    return ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + th) * h * f0"',
+      '"    return ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + th) * f0"',
+      ("test_sections.py::test_impact_section_matches_the_reference",),
+      "generated Hermite interpolant without the step size (the fast path alone)"),
+    M("generated-drive-sign", "integrate/codegen.py",
+      'acc[b].append(f"+ f{e}")', 'acc[b].append(f"- f{e}")',
+      ("test_integrators.py::test_rk4_order_on_linear_chain",),
+      "generated right-hand side pushes node b the wrong way"),
+    # --- Lyapunov twin ----------------------------------------------------------------
+    M("twin-generic-log", "integrate/sections.py",
+      "                        acc += math.log(dist / d0)",
+      "                        acc += 0.5 * math.log(dist / d0)",
+      ("test_sections.py::test_linear_forced_oscillator_is_1P_with_its_decay_rate",),
+      "generic twin's log growth halved"),
+    M("twin-generated-renorm", "integrate/codegen.py",
+      '"                    r = d0 / dist"', '"                    r = 1.0"',
+      ("test_sections.py::test_linear_forced_oscillator_is_1P_with_its_decay_rate",),
+      "generated twin never renormalised"),
+    M("twin-merged", "integrate/sections.py",
+      "                        acc += math.log(floor / d0)", "                        acc += 0.0",
+      ("test_sections.py::test_a_twin_that_merges_to_rounding_is_strong_contraction_not_divergence",),
+      "a merged twin counts as no contraction"),
+    # --- labels, step rule, outputs -----------------------------------------------------
+    M("label-unresolved", "analysis/orbit.py",
+      "        return LABEL_UNRESOLVED\n    return LABEL_QP", "        return LABEL_QP\n    return LABEL_QP",
+      ("test_sections.py::test_a_transient_that_has_not_decayed_is_unresolved",),
+      "a decaying transient called quasi-periodic"),
+    M("step-stiff-factor", "integrate/step.py",
+      "STIFF_FACTOR = 2.0", "STIFF_FACTOR = 2.5", ("test_integrators.py::test_default_step_by_hand",),
+      "default step off the stated rule"),
+    M("a-car", "simulation.py",
+      '"a_car": F[:, bl] / (2 * P["Mv"]),', '"a_car": F[:, bl] / P["Mv"],',
+      ("test_energy.py::test_the_laws_here_are_the_laws_the_code_reports",), "Eq. 9 without its 2"),
+    M("impact-reduced-mass", "analysis/impact.py",
+      'mu = P["Mv"] if target == "barrier" else P["Mv"] * mt / (P["Mv"] + mt)', 'mu = P["Mv"]',
+      ("test_impact.py::test_impact_energy_goes_into_the_gear_and_the_loop_follows_the_characteristic",),
+      "wagon-to-wagon energy with the full mass"),
+    # --- checkpoint and resume ----------------------------------------------------------
+    M("resume-recomputes", "analysis/orbit.py",
+      'keep = old["status"].values.astype(str) != "not computed"',
+      'keep = np.zeros(len(values), dtype=bool)',
+      ("test_cli_analysis.py::test_a_killed_sweep_resumes_from_its_file",),
+      "resume recomputes every point"),
+    M("resume-element-state", "analysis/orbit.py",
+      '            out["yend"][j, m:] = old["element_state_end"].values[j]', "            pass",
+      ("test_sections.py::test_a_resumed_continuation_takes_the_saved_gear_state",),
+      "resume drops the gear force state"),
+    M("resume-steps-check", "analysis/orbit.py",
+      'and np.array_equal(old["steps_per_period"].values, nper)', "and True",
+      ("test_cli_analysis.py::test_resume_refuses_a_different_sweep",),
+      "resume accepts a sweep at another step"),
+    M("checkpoint-skipped", "analysis/orbit.py",
+      "                run(idx, np.repeat(y0[None], len(idx), axis=0))\n                if checkpoint:",
+      "                run(idx, np.repeat(y0[None], len(idx), axis=0))\n                if False:",
+      ("test_cli_analysis.py::test_a_killed_sweep_resumes_from_its_file",),
+      "a fixed-seed sweep never writes its checkpoint"),
+]
+
+
+def _copy_tree(dst: Path) -> None:
+    for name in ("src", "tests", "examples"):
+        shutil.copytree(ROOT / name, dst / name, ignore=shutil.ignore_patterns(
+            "__pycache__", "*.pyc", ".hypothesis"))
+    for name in ("README.md", "pyproject.toml"):
+        shutil.copy2(ROOT / name, dst / name)
+    (dst / "docs").mkdir()
+    for f in (ROOT / "docs").glob("*.md"):
+        shutil.copy2(f, dst / "docs" / f.name)
+
+
+def _pytest(work: Path, tests, env) -> tuple[bool, float, str]:
+    t0 = time.perf_counter()
+    cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
+           "-m", "slow or not slow", *[f"tests/{t}" for t in tests]]
+    r = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
+    return r.returncode == 0, time.perf_counter() - t0, (r.stdout + r.stderr)[-2000:]
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--list", action="store_true", help="list the mutations and exit")
+    ap.add_argument("--only", nargs="*", help="run only these mutations")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    args = ap.parse_args(argv)
+    todo = [m for m in MUTATIONS if not args.only or m.name in args.only]
+    if args.list:
+        for m in todo:
+            print(f"{m.name:24s} {m.path}: {m.why}")
+        return 0
+    work = Path(tempfile.mkdtemp(prefix="heavyhaul-mutate-"))
+    _copy_tree(work)
+    pkg = work / "src" / "heavyhaul"
+    env = {**os.environ, "PYTHONPATH": str(work / "src"),
+           "HEAVYHAUL_CACHE_DIR": str(work / "kernel-cache"), "PYTHONDONTWRITEBYTECODE": "1"}
+    env.pop("NUMBA_CACHE_DIR", None)  # caches beside the copy's sources, where _cache guards them
+    for m in todo:  # every mutation must apply to the source as it is
+        text = (pkg / m.path).read_text()
+        if text.count(m.old) != 1:
+            print(f"mutation {m.name}: its line occurs {text.count(m.old)} times in {m.path}; "
+                  "update tools/mutate.py", file=sys.stderr)
+            return 2
+    tests = sorted({t for m in todo for t in m.tests})
+    ok, dt, log = _pytest(work, tests, env)
+    print(f"unmutated copy: {'pass' if ok else 'FAIL'} ({dt:.0f} s, {len(tests)} test ids)")
+    if not ok:
+        print(log, file=sys.stderr)
+        return 1
+    missed = []
+    for m in todo:
+        f = pkg / m.path
+        original = f.read_text()
+        f.write_text(original.replace(m.old, m.new))
+        try:
+            passed, dt, log = _pytest(work, m.tests, env)
+        finally:
+            f.write_text(original)
+        print(f"{'caught    ' if not passed else 'NOT CAUGHT'} {m.name:24s} ({dt:4.0f} s) {m.why}",
+              flush=True)
+        if passed:
+            missed.append(m.name)
+    if not args.keep:
+        shutil.rmtree(work, ignore_errors=True)
+    else:
+        print(f"copy kept in {work}")
+    print(f"{len(todo) - len(missed)} of {len(todo)} mutations caught"
+          + (f"; not caught: {', '.join(missed)}" if missed else ""))
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
