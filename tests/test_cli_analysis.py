@@ -17,20 +17,27 @@ def run(args, cwd):
 
 
 def test_orbit_diagram_cli_with_check_step_and_plot(tmp_path):
+    # the chattering sharp switch at a coarse step: a label that changes at half the step
     r = run(["orbit-diagram", "--param", "omega", "--range", "4.5:5.5", "--n", "3",
+             "--set", "branch_switch=sharp", "--integrator", "rk4", "--steps-per-period", "4000",
              "--transient", "3", "--record", "4", "--check-step", "--out", "od.nc",
              "--plot", "od.png"], tmp_path)
     assert r.returncode == 0, r.stderr
     ds = load(tmp_path / "od.nc")
     assert ds.sizes["omega"] == 3 and ds.attrs["check_step"] == 1
     # the half-step labels are those of an independent run at twice the steps
-    fine = orbit_diagram("paper", "omega", ds["omega"].values, transient=3, record=4,
-                         steps_per_period=2 * ds["steps_per_period"].values)
+    import warnings
+    import heavyhaul as hh
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", hh.ModelWarning)
+        fine = orbit_diagram(hh.preset("paper", branch_switch="sharp"), "omega",
+                             ds["omega"].values, transient=3, record=4, integrator="rk4",
+                             steps_per_period=2 * ds["steps_per_period"].values)
     assert (fine["period"].values == ds["period_half_step"].values).all()
     changed = ds["omega"].values[ds["period"].values != fine["period"].values]
     line = next(ln for ln in r.stdout.splitlines() if "label changed at half the step" in ln)
     listed = line.split("omega = ")[1]
-    assert listed == (", ".join(f"{c:.6g}" for c in changed) or "none")
+    assert len(changed) >= 1 and listed == ", ".join(f"{c:.6g}" for c in changed)
     # the labels the command prints are the file's
     counts = {}
     for lb in ds["label"].values:

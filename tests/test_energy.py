@@ -76,6 +76,15 @@ def test_the_laws_here_are_the_laws_the_code_reports(run):
                                rtol=1e-9, atol=1e-12)
 
 
+def test_printed_friction_stiffens_the_contact_by_mu_tan_psi():
+    # README "Notes on the model": mu tan(psi) = 4.3 %, the conservative part of the friction
+    P = hh.preset("paper")
+    tan = math.sqrt(1 - P["cospsi"] ** 2) / P["cospsi"]
+    assert f"{100 * P['mu'] * tan:.1f}" == "4.3"
+    Y, Yd = np.array([0.02]), np.array([0.0])
+    assert laws.contact(P, Y, Yd)[0] == pytest.approx(P["Kc"] * 0.01 * (1 + P["mu"] * tan))
+
+
 def test_energy_balance_detects_a_wrong_sign():
     # The same bookkeeping with the drive on the wrong mass must fail: the test can fail.
     P = hh.preset("paper")

@@ -106,8 +106,10 @@ def test_default_step_by_hand():
     T = 2 * math.pi / P["omega"]
     h = min(2 * math.pi / w_max / 50, 2.0 / rate)
     assert default_step(build_chain(P), P) == pytest.approx(T / math.ceil(T / h), rel=1e-12)
-    # the README's numbers
+    # the README's numbers (and docs/phenomena.md's stroke)
     assert f"{T / math.ceil(T / h):.3g}" == "3.38e-05"
+    assert f"{s:.3g}" == "0.167"
+    assert f"{rate * 1e-5:.1f}" == "0.6"  # "h lambda about 0.6 at h = 1e-5"
     assert f"{2 * math.pi / w_max * 1e3:.2g}" == "8.7"  # ms
 
 

@@ -186,6 +186,66 @@ def test_impact_section_matches_the_reference(method, path, reference_impacts):
     np.testing.assert_array_equal(rs, [h[2] for h in hits])
 
 
+# A contact of zero stiffness between two forced linear oscillators: the crossings of
+# |Y| = d are recorded but the flow is linear and smooth, so plain RK4 is fourth order,
+# the exact solution (expm of the system with the forcing as a rotation) gives the true
+# crossings, and an error in locating them inside the step is not hidden by the first-order
+# error of a real switch.
+W_GHOST = 3.0
+GHOST = Chain((1.0, 1.5), ("a", "b"), (
+    Element("s0", el.SPRING, 0, -1, (40.0, 0.1, 0.0)),
+    Element("contact", el.CONTACT, 0, 1, (0.0, 0.0, 0.05, 1.0, 0.0, 0.0, 0.0, 1e-3)),
+    Element("s1", el.SPRING, 1, -1, (90.0, 0.2, 0.0)),
+    Element("f", el.HARMONIC, -1, 1, (6.0, W_GHOST, 0.0))))
+GHOST_Y0 = np.array([0.1, -0.05, 0.0, 0.3])
+
+
+def _ghost_exact(t):
+    from scipy.linalg import expm
+    A = np.zeros((6, 6))
+    A[0, 2] = A[1, 3] = 1.0
+    A[2, 0], A[2, 2] = -40.0, -0.1
+    A[3, 1], A[3, 3], A[3, 4] = -90.0 / 1.5, -0.2 / 1.5, 6.0 / 1.5
+    A[4, 5], A[5, 4] = W_GHOST, -W_GHOST  # (sin, cos) of the forcing
+    return (expm(A * t) @ np.r_[GHOST_Y0, 0.0, 1.0])[:4]
+
+
+@pytest.fixture(scope="module")
+def ghost_crossings():
+    from scipy.optimize import brentq
+    T = 2 * math.pi / W_GHOST
+    ts = np.linspace(0, 3 * T, 6001)
+    Y = np.array([(lambda y: y[0] - y[1])(_ghost_exact(t)) for t in ts])
+    hits = []
+    for side in (1.0, -1.0):
+        g = side * Y - 0.05
+        for i in np.nonzero((g[:-1] < 0) & (g[1:] >= 0))[0]:
+            tc = brentq(lambda t: side * (lambda y: y[0] - y[1])(_ghost_exact(t)) - 0.05,
+                        ts[i], ts[i + 1], xtol=1e-15)
+            hits.append((tc, side))
+    hits.sort()
+    return T, hits
+
+
+@pytest.mark.parametrize("path", PATHS)
+@pytest.mark.parametrize("method", ["rk4", "rk4_event"])
+def test_crossings_are_located_inside_the_step_at_fourth_order(method, path, ghost_crossings):
+    T, hits = ghost_crossings
+    errs = []
+    for n in (400, 800):
+        _, rt, ry, rs, res, _ = run_point(GHOST, GHOST_Y0, T / n, n, 0, 3, method, contact_e=1,
+                                          path=path)
+        assert len(rt) == len(hits) >= 6
+        np.testing.assert_array_equal(rs, [h[1] for h in hits])
+        exact = np.array([_ghost_exact(h[0]) for h in hits])
+        errs.append((np.abs(rt - [h[0] for h in hits]).max(), np.abs(ry - exact).max()))
+    # measured over 3 periods at h = T/400 = 5.2e-3 s: times within 1.05e-7 s, states
+    # 9.0e-8; 16x less at h/2 (a wrong interpolant is off by a fraction of the step)
+    (t1, y1), (t2, y2) = errs
+    assert t1 < 3e-7 and y1 < 3e-7, errs
+    assert t1 / t2 > 12 and y1 / y2 > 12, errs
+
+
 def test_impact_location_converges_at_the_integrators_order():
     P = hh.preset("paper", omega=5.0, v_eps=0.1)
     T = 2 * math.pi / 5.0
@@ -290,7 +350,7 @@ def test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged():
         ds = orbit_diagram(hh.preset("paper", drive="both"), "omega", [5.0, 6.0], **kw)
     # docs/phenomena.md: "this run flags 5.0 and 6.0 with h*lambda = 3.9 and 4.6"
     assert [f"{v:.1f}" for v in ds["step_stiffness"].values] == ["3.9", "4.6"]
-    assert "step beyond RK4 stability at the reached stroke 0.21" in ds["status"].values[1]
+    assert "step beyond RK4 stability at the reached stroke 0.217 m" in ds["status"].values[1]
     with warnings.catch_warnings():
         warnings.simplefilter("error", hh.CoarseStepWarning)
         ok = orbit_diagram("paper", "omega", [4.0, 5.0, 6.0], **kw)

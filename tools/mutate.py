@@ -7,11 +7,13 @@ tree), and the tests it names run against that copy (``PYTHONPATH``). A mutation
 exits non-zero if any is not caught, or if the tests fail on the unmutated copy
 (then a catch would mean nothing).
 
-The copy keeps Numba's caches beside its sources, so only what a mutation touches
-recompiles (``heavyhaul.integrate._cache`` drops the kernels that inline a changed
-force law or step).
+The unmutated copy runs every named test first, which also warms its Numba caches
+(kept beside its sources); each mutation then runs in a fresh copy of that warm tree,
+so only what the mutation touches recompiles (``heavyhaul.integrate._cache`` drops
+the kernels that inline a changed force law or step). ``--jobs`` mutations run at
+once (default: the cores).
 
-Usage: ``python tools/mutate.py [--list] [--only NAME ...] [--keep]``.
+Usage: ``python tools/mutate.py [--list] [--only NAME ...] [--jobs N] [--keep]``.
 """
 
 from __future__ import annotations
@@ -86,15 +88,20 @@ MUTATIONS = [
       "        if first < 0.0:\n            rk4_step(tc, hc,",
       ("test_integrators.py::test_orders_across_switches_against_reference",),
       "the event step switches the branch but does not split the step: first order"),
+    M("event-no-split-default-step", "integrate/kernels.py",
+      "        if first < 1.0:\n            rk4_step(tc, hc,",
+      "        if first < 0.0:\n            rk4_step(tc, hc,",
+      ("test_integrators.py::test_default_step_agrees_with_reference",),
+      "the same, against the default step's bound (8e-6; 1e-4 let a broken order pass)"),
     M("hermite-generic", "integrate/kernels.py",
       "return ((2 * t3 - 3 * t2 + 1) * y0[j] + (t3 - 2 * t2 + th) * h * f0[j]",
       "return ((2 * t3 - 3 * t2 + 1) * y0[j] + (t3 - 2 * t2 + th) * f0[j]",
-      ("test_sections.py::test_impact_section_matches_the_reference",),
+      ("test_sections.py::test_crossings_are_located_inside_the_step_at_fourth_order",),
       "generic Hermite interpolant without the step size"),
     M("hermite-generated", "integrate/codegen.py",
       '"    return ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + th) * h * f0"',
       '"    return ((2 * t3 - 3 * t2 + 1) * y0 + (t3 - 2 * t2 + th) * f0"',
-      ("test_sections.py::test_impact_section_matches_the_reference",),
+      ("test_sections.py::test_crossings_are_located_inside_the_step_at_fourth_order",),
       "generated Hermite interpolant without the step size (the fast path alone)"),
     M("generated-drive-sign", "integrate/codegen.py",
       'acc[b].append(f"+ f{e}")', 'acc[b].append(f"- f{e}")',
@@ -129,6 +136,23 @@ MUTATIONS = [
       'mu = P["Mv"] if target == "barrier" else P["Mv"] * mt / (P["Mv"] + mt)', 'mu = P["Mv"]',
       ("test_impact.py::test_impact_energy_goes_into_the_gear_and_the_loop_follows_the_characteristic",),
       "wagon-to-wagon energy with the full mass"),
+    M("cache-guard-user-dir", "integrate/_cache.py",
+      "    if config.CACHE_DIR:", "    if False:",
+      ("test_integrators.py::test_cache_guard_drops_stale_kernels_wherever_numba_keeps_them",),
+      "stale kernels under NUMBA_CACHE_DIR survive a change of the force laws"),
+    M("generated-event-fallback", "integrate/codegen.py",
+      '            f"{pad}if {left_branch(dst, md)}:",', '            f"{pad}if False:",',
+      ("test_sections.py::test_impact_section_matches_the_reference",),
+      "the generated event kernel never redoes a step that left its branch"),
+    M("envelope-twin-rescale", "integrate/sections.py",
+      "                        _rescale_state(z, n, kind, a, b, off, p, pz, d0 / dist)",
+      "                        _rescale_state(z, n, kind, a, b, off, p, pz, 1.0)",
+      ("test_gears.py::test_envelope_exponent_does_not_depend_on_the_strobe_phase",),
+      "the twin's gear force state is not renormalised with the rest"),
+    M("cli-changed-labels", "cli/orbit.py",
+      'changed = r[param].values[r["label_changed"].values]', "changed = r[param].values[:0]",
+      ("test_cli_analysis.py::test_orbit_diagram_cli_with_check_step_and_plot",),
+      "the command says no label changed at half the step"),
     # --- checkpoint and resume ----------------------------------------------------------
     M("resume-recomputes", "analysis/orbit.py",
       'keep = old["status"].values.astype(str) != "not computed"',
@@ -143,6 +167,10 @@ MUTATIONS = [
       'and np.array_equal(old["steps_per_period"].values, nper)', "and True",
       ("test_cli_analysis.py::test_resume_refuses_a_different_sweep",),
       "resume accepts a sweep at another step"),
+    M("resume-check-deleted", "analysis/orbit.py",
+      "    if not same:", "    if False:",
+      ("test_cli_analysis.py::test_resume_refuses_a_different_sweep",),
+      "resume takes any partial result"),
     M("checkpoint-skipped", "analysis/orbit.py",
       "                run(idx, np.repeat(y0[None], len(idx), axis=0))\n                if checkpoint:",
       "                run(idx, np.repeat(y0[None], len(idx), axis=0))\n                if False:",
@@ -162,61 +190,90 @@ def _copy_tree(dst: Path) -> None:
         shutil.copy2(f, dst / "docs" / f.name)
 
 
-def _pytest(work: Path, tests, env) -> tuple[bool, float, str]:
+def _env(work: Path) -> dict:
+    env = {**os.environ, "PYTHONPATH": str(work / "src"),
+           "HEAVYHAUL_CACHE_DIR": str(work / "kernel-cache"), "PYTHONDONTWRITEBYTECODE": "1"}
+    env.pop("NUMBA_CACHE_DIR", None)  # caches beside the copy's sources, where _cache guards them
+    return env
+
+
+def _pytest(work: Path, tests) -> tuple[bool, float, str]:
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
            "-m", "slow or not slow", *[f"tests/{t}" for t in tests]]
-    r = subprocess.run(cmd, cwd=work, env=env, capture_output=True, text=True)
+    r = subprocess.run(cmd, cwd=work, env=_env(work), capture_output=True, text=True)
     return r.returncode == 0, time.perf_counter() - t0, (r.stdout + r.stderr)[-2000:]
+
+
+def _try(master: Path, slot: Path, m: Mutation) -> tuple[bool, float, str]:
+    """Run ``m`` in ``slot``: a fresh copy of the warmed ``master`` (its Numba caches
+    copied with their time stamps, so only what the mutation touches recompiles)."""
+    shutil.rmtree(slot, ignore_errors=True)
+    shutil.copytree(master, slot, symlinks=True)
+    f = slot / "src" / "heavyhaul" / m.path
+    f.write_text(f.read_text().replace(m.old, m.new))
+    return _pytest(slot, m.tests)
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--list", action="store_true", help="list the mutations and exit")
     ap.add_argument("--only", nargs="*", help="run only these mutations")
-    ap.add_argument("--keep", action="store_true", help="keep the temporary copy")
+    ap.add_argument("--jobs", type=int, default=os.cpu_count() or 1,
+                    help="mutations run at once [default: the cores]")
+    ap.add_argument("--keep", action="store_true", help="keep the temporary copies")
     args = ap.parse_args(argv)
     todo = [m for m in MUTATIONS if not args.only or m.name in args.only]
     if args.list:
         for m in todo:
             print(f"{m.name:24s} {m.path}: {m.why}")
         return 0
-    work = Path(tempfile.mkdtemp(prefix="heavyhaul-mutate-"))
-    _copy_tree(work)
-    pkg = work / "src" / "heavyhaul"
-    env = {**os.environ, "PYTHONPATH": str(work / "src"),
-           "HEAVYHAUL_CACHE_DIR": str(work / "kernel-cache"), "PYTHONDONTWRITEBYTECODE": "1"}
-    env.pop("NUMBA_CACHE_DIR", None)  # caches beside the copy's sources, where _cache guards them
+    root = Path(tempfile.mkdtemp(prefix="heavyhaul-mutate-"))
+    master = root / "master"
+    _copy_tree(master)
+    pkg = master / "src" / "heavyhaul"
     for m in todo:  # every mutation must apply to the source as it is
         text = (pkg / m.path).read_text()
         if text.count(m.old) != 1:
             print(f"mutation {m.name}: its line occurs {text.count(m.old)} times in {m.path}; "
                   "update tools/mutate.py", file=sys.stderr)
             return 2
+    t_start = time.perf_counter()
     tests = sorted({t for m in todo for t in m.tests})
-    ok, dt, log = _pytest(work, tests, env)
-    print(f"unmutated copy: {'pass' if ok else 'FAIL'} ({dt:.0f} s, {len(tests)} test ids)")
+    ok, dt, log = _pytest(master, tests)  # also warms the master's caches
+    print(f"unmutated copy: {'pass' if ok else 'FAIL'} ({dt:.0f} s, {len(tests)} test ids)",
+          flush=True)
     if not ok:
         print(log, file=sys.stderr)
         return 1
-    missed = []
-    for m in todo:
-        f = pkg / m.path
-        original = f.read_text()
-        f.write_text(original.replace(m.old, m.new))
+    from concurrent.futures import ThreadPoolExecutor
+    slots = [root / f"slot{i}" for i in range(max(1, args.jobs))]
+    free = list(slots)
+    import threading
+    lock = threading.Lock()
+
+    def one(m):
+        with lock:
+            slot = free.pop()
         try:
-            passed, dt, log = _pytest(work, m.tests, env)
+            return m, _try(master, slot, m)
         finally:
-            f.write_text(original)
-        print(f"{'caught    ' if not passed else 'NOT CAUGHT'} {m.name:24s} ({dt:4.0f} s) {m.why}",
-              flush=True)
-        if passed:
-            missed.append(m.name)
-    if not args.keep:
-        shutil.rmtree(work, ignore_errors=True)
+            with lock:
+                free.append(slot)
+
+    missed = []
+    with ThreadPoolExecutor(len(slots)) as pool:
+        for m, (passed, dt, log) in pool.map(one, todo):
+            print(f"{'caught    ' if not passed else 'NOT CAUGHT'} {m.name:24s} ({dt:4.0f} s) "
+                  f"{m.why}", flush=True)
+            if passed:
+                missed.append(m.name)
+    if args.keep:
+        print(f"copies kept in {root}")
     else:
-        print(f"copy kept in {work}")
-    print(f"{len(todo) - len(missed)} of {len(todo)} mutations caught"
+        shutil.rmtree(root, ignore_errors=True)
+    print(f"{len(todo) - len(missed)} of {len(todo)} mutations caught in "
+          f"{time.perf_counter() - t_start:.0f} s"
           + (f"; not caught: {', '.join(missed)}" if missed else ""))
     return 1 if missed else 0
 
