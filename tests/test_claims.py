@@ -72,11 +72,6 @@ def test_readme_sharp_switch_at_2000_steps_is_aperiodic_everywhere():
 slow = pytest.mark.slow
 
 CLAIMS = {
-    # README "Analysis": Ft = 4e5, --range 1.4:2.5 --n 12 --transient 60 --record 40
-    "smooth-Ft4e5-1.4-2.5": dict(
-        call=dict(preset_kw={"Ft": 4e5}, values=np.linspace(1.4, 2.5, 12), transient=60,
-                  record=40),
-        labels={}, default="1P"),
     # README "Analysis": the envelope gear at the default Cc, 1P over [1, 10]
     "envelope-default-Cc-Ft5e5": dict(
         call=dict(preset_kw={"gear_model": "envelope", "buffer.travel": 1.0},
@@ -296,3 +291,13 @@ def test_claim_cascade_at_the_default_step_and_at_half_of_it():
     want = {3800: "2P", 3790: "2P", 3780: "2P", 3770: "4P", 3760: "chaotic", 3750: "16P",
             3740: "4P", 3730: "2P"}
     assert {c: half[c] for c in want} == want
+
+
+@slow
+def test_claim_readme_Ft4e5_is_1P_with_ten_entries_and_bounded_exponents_below_2():
+    # README "Analysis": --set Ft=4e5 --range 1.4:2.5 --n 12 --transient 60 --record 40
+    ds = run({"Ft": 4e5}, values=np.linspace(1.4, 2.5, 12), transient=60, record=40)
+    assert set(ds["label"].values) == {"1P"}
+    assert set(ds["impacts_per_period"].values) == {10.0}
+    low = ds["omega"].values < 2
+    assert ds["lyapunov_is_bound"].values[low].all()
