@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup demo test test-slow mutate bench clean
+.PHONY: setup demo test test-slow mutate bench bench-compile clean
 
 $(STAMP): pyproject.toml
 	@$(PY) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -31,6 +31,9 @@ mutate: $(STAMP)  # one-line mutations of a copy of the source, each against its
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench.py
+
+bench-compile: $(STAMP)  # first-call compile time of the generated kernel as the chain grows
+	$(BIN)/python benchmarks/compile_scaling.py
 
 clean:
 	rm -rf demo benchmarks/bin .pytest_cache
