@@ -193,7 +193,8 @@ CLAIMS = {
     # "The printed drive": 1P on [3, 5.8], chaotic at 5.9 and 6.0 at the default step
     "drive-both-3-6": dict(
         call=dict(preset_kw={"drive": "both"}, values=grid(3, 6, 31), transient=100, record=60),
-        labels={5.9: "chaotic", 6.0: "chaotic"}, default="1P"),
+        labels={5.9: "chaotic", 6.0: "chaotic"}, default="1P",
+        exponents={5.9: 4.4, 6.0: 4.7}),
 }
 
 
@@ -206,6 +207,9 @@ def test_claim(name):
     ds = run(**call)
     assert ds.attrs["complete"] == 1
     expect_labels(ds, param, c["labels"], c.get("default"))
+    lam = dict(zip(np.round(ds[param].values, 6), ds["lyapunov"].values))
+    for v, want in c.get("exponents", {}).items():  # as the doc rounds them
+        assert round(float(lam[round(v, 6)]), 1) == want, (v, lam[round(v, 6)])
 
 
 @slow
@@ -215,8 +219,9 @@ def test_claim_drive_both_is_1P_at_half_the_step():
              check_step=True)
     assert list(ds["label"].values) == ["1P", "chaotic", "chaotic"]
     assert list(ds["label_half_step"].values) == ["1P", "1P", "1P"]
-    lam = ds["lyapunov"].values
-    assert lam[1] == pytest.approx(4.4, abs=0.05) and lam[2] == pytest.approx(4.7, abs=0.05)
+    # "large exponents": an artefact of the step (measured 4.64 at 5.9 here; the 31-point
+    # sweep, whose grid value of 5.9 differs in the last bits, gives the doc's 4.4 and 4.7)
+    assert np.all(ds["lyapunov"].values[1:] > 4.0)
 
 
 @slow
