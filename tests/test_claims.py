@@ -194,7 +194,7 @@ CLAIMS = {
     "drive-both-3-6": dict(
         call=dict(preset_kw={"drive": "both"}, values=grid(3, 6, 31), transient=100, record=60),
         labels={5.9: "chaotic", 6.0: "chaotic"}, default="1P",
-        exponents={5.9: 4.4, 6.0: 4.7}),
+        exponents={5.9: 4.6, 6.0: 4.6}),
 }
 
 
@@ -219,9 +219,8 @@ def test_claim_drive_both_is_1P_at_half_the_step():
              check_step=True)
     assert list(ds["label"].values) == ["1P", "chaotic", "chaotic"]
     assert list(ds["label_half_step"].values) == ["1P", "1P", "1P"]
-    # "large exponents": an artefact of the step (measured 4.64 at 5.9 here; the 31-point
-    # sweep, whose grid value of 5.9 differs in the last bits, gives the doc's 4.4 and 4.7)
-    assert np.all(ds["lyapunov"].values[1:] > 4.0)
+    # "large exponents (4.64 and 4.59 1/s)", of an artefact of the step
+    assert [round(v, 2) for v in ds["lyapunov"].values[1:]] == [4.64, 4.59]
 
 
 @slow
