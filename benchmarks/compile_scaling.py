@@ -82,8 +82,11 @@ def main(sizes):
                 print(f"{n:6d} {'':8s} {'':14s} {'> 900 (stopped)':>14s}")
                 continue
             if r.returncode != 0:
-                print(f"{n:6d} failed after {time.perf_counter() - t:.0f} s: "
-                      f"{r.stderr.strip().splitlines()[-1]}")
+                lines = r.stderr.strip().splitlines()
+                why = next((ln for ln in reversed(lines) if "Error" in ln or "unsupported" in ln),
+                           lines[-1] if lines else "")
+                print(f"{n:6d} generated kernel failed to compile after "
+                      f"{time.perf_counter() - t:.0f} s: {why.strip()}", flush=True)
                 continue
             d = json.loads(r.stdout.strip().splitlines()[-1])
             print(f"{d['N']:6d} {d['elements']:8d} {d['source_chars']:14d} {d['compile_s']:14.1f} "
