@@ -121,7 +121,7 @@ CLAIMS = {
         labels={3.50: "chaotic", 3.70: "chaotic", 4.05: "chaotic", 4.10: "chaotic",
                 4.15: "chaotic", 4.25: "chaotic", 4.35: "chaotic", 4.40: "chaotic",
                 4.55: "chaotic", 4.60: "chaotic", 4.75: "chaotic", 4.90: "chaotic",
-                5.05: "chaotic", 5.15: "chaotic", 3.45: "9P", 3.55: "6P", 3.65: "4P",
+                5.05: "unresolved", 5.15: "chaotic", 3.45: "9P", 3.55: "6P", 3.65: "4P",
                 4.45: "3P", 4.70: "2P", 4.80: "2P", 5.50: "2P"},
         default="1P"),
     "envelope-Cc5e3-omega-3-6": dict(
