@@ -9,7 +9,6 @@ import heavyhaul as hh
 import laws
 from heavyhaul.gears import RATED, characteristics
 from heavyhaul.integrate.reference import reference
-from heavyhaul.models import elements as el
 from heavyhaul.models.chain import gear_element
 
 

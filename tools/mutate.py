@@ -24,7 +24,9 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -251,10 +253,8 @@ def main(argv=None) -> int:
     if not ok:
         print(log, file=sys.stderr)
         return 1
-    from concurrent.futures import ThreadPoolExecutor
     slots = [root / f"slot{i}" for i in range(max(1, args.jobs))]
     free = list(slots)
-    import threading
     lock = threading.Lock()
 
     def one(m):
