@@ -121,8 +121,8 @@ def time_kernel(P, generated):
         kern = plain_kernel(pk)
         call = lambda: kern(y0, 0, DT, 0, 1, 1, N_STEPS, 1.0, pk.minv, pk.p, out, ylast, stat)  # noqa: E731
     else:
-        call = lambda: K.integrate(y0, 0, DT, 0, 1, 1, N_STEPS, K.RK4, 1.0, *pk.args(),  # noqa: E731
-                                   out, ylast, stat)
+        ch, plan = pk.kernel(), K.plan(0, DT, 0, 1, 1, N_STEPS, K.RK4, 1.0)
+        call = lambda: K.integrate(y0, pk.state0(), plan, ch, out, ylast, stat)  # noqa: E731
     call()  # compile / load from cache
     best = np.inf
     for _ in range(REPEAT):
@@ -144,6 +144,15 @@ def time_simulate(P, integrator, repeat=REPEAT):
     return best
 
 
+def envelope_bench():
+    """The envelope gear with rk4_event against the sharp switch with plain rk4, per step,
+    both through ``simulate`` on the same 300,000 steps (issue 11: today about 5x)."""
+    sharp = time_simulate(hh.preset("paper", branch_switch="sharp", omega=OMEGA), "rk4")
+    env = time_simulate(hh.preset("paper", gear_model="envelope", omega=OMEGA), "rk4_event")
+    print(f"\nenvelope gear, rk4_event, via simulate: {env:.4f} s = {env / sharp:.2f}x the sharp "
+          f"switch with rk4 ({sharp:.4f} s), {N_STEPS} steps each, best of {REPEAT}")
+
+
 def main():
     exe = build_c()
     print(f"paper preset, omega = {OMEGA} rad/s, {N_STEPS} RK4 steps of {DT} s, best of {REPEAT}")
@@ -155,7 +164,7 @@ def main():
         tg, yg = time_kernel(P, generated=True)
         rows.append(("heavyhaul rk4, generated kernel", tg))
         tk, yk = time_kernel(P, generated=False)
-        rows.append(("heavyhaul rk4, generic kernel (run-time kinds)", tk))
+        rows.append(("heavyhaul rk4, core (one loop, all chains)", tk))
         rows.append(("heavyhaul simulate(integrator='rk4')", time_simulate(P, "rk4")))
         rows.append(("heavyhaul simulate(integrator='rk4_event')",
                      time_simulate(P, "rk4_event", repeat=1 if switch == "sharp" else REPEAT)))
@@ -165,6 +174,7 @@ def main():
         # (generic kernel) move the final states apart; tests compare on short horizons.
         print(f"{'':8s} final states differ by rounding over this chaotic horizon: generated vs "
               f"generic {np.abs(yg - yk).max():.1e}, generated vs C {np.abs(yg - yc).max():.1e}")
+    envelope_bench()
     orbit_bench()
 
 

@@ -2,16 +2,17 @@
 
 A train of N masses (N = 2, 10, 50, 200): neighbours joined by an Eq. 8 gear and a
 slack contact, the first held by a spring to ground, the last driven by F_p. For each N,
-in a fresh process with empty caches (the per-structure generated module and Numba's
-cache in a temporary folder):
+in a fresh process (the package's kernels as cached by earlier runs; the per-structure
+generated module in an empty temporary folder):
 
-* the first call of the generated plain-RK4 kernel (source written, imported, compiled),
-* the per-step time of the generated kernel and of the generic kernel (run-time switch
-  on element kinds, array state), best of 3.
+* the first call of the core's ``kernels.integrate`` on the new structure, and its
+  per-step time (best of 3),
+* for N <= ``codegen.MAX_MASSES`` also the first call of the generated plain-RK4
+  accelerator (source written, imported, compiled) and its per-step time.
 
-The generator unrolls the state into scalars, so its source and compile time grow with
-N; the generic kernel compiles once for every structure. This says which form a train of
-hundreds of vehicles can use. Usage: ``python benchmarks/compile_scaling.py [N ...]``.
+The core compiles once for every structure (run the suite or ``make bench`` first so
+that its cache is warm); the generator unrolls the state into scalars, so its compile
+time grows with N. Usage: ``python benchmarks/compile_scaling.py [N ...]``.
 """
 
 from __future__ import annotations
@@ -46,11 +47,6 @@ y0 = np.zeros(2 * N)
 y0[N:] = 0.01 * np.sin(np.arange(N))
 out, ylast, stat = np.empty((1, 2 * N)), np.empty(2 * N), np.zeros(5, dtype=np.int64)
 steps = max(2000, 400_000 // N)
-t = time.perf_counter()
-kern = codegen.plain_kernel(pk)
-kern(y0, 0, 1e-5, 0, 1, 1, 1, 10.0, pk.minv, pk.p, out, ylast, stat)
-compile_s = time.perf_counter() - t
-
 def best(call):
     call()
     b = 1e9
@@ -58,40 +54,40 @@ def best(call):
         t = time.perf_counter(); call(); b = min(b, time.perf_counter() - t)
     return b
 
-gen = best(lambda: kern(y0, 0, 1e-5, 0, 1, 1, steps, 10.0, pk.minv, pk.p, out, ylast, stat))
-generic = best(lambda: K.integrate(y0, 0, 1e-5, 0, 1, 1, steps, K.RK4, 10.0, *pk.args(), out,
-                                   ylast, stat))
-src = len(codegen._source(codegen.structure(pk)))
-print(json.dumps(dict(N=N, elements=len(elements), source_chars=src, compile_s=compile_s,
-                      generated_us_per_step=1e6 * gen / steps,
-                      generic_us_per_step=1e6 * generic / steps)))
+ch = pk.kernel()
+plan = lambda n: K.plan(0, 1e-5, 0, 1, 1, n, K.RK4, 10.0)
+t = time.perf_counter()
+K.integrate(y0, pk.state0(), plan(1), ch, out, ylast, stat)
+core_first = time.perf_counter() - t
+core = best(lambda: K.integrate(y0, pk.state0(), plan(steps), ch, out, ylast, stat))
+gen_first = gen = float("nan")
+if N <= codegen.MAX_MASSES:
+    t = time.perf_counter()
+    kern = codegen.plain_kernel(pk)
+    kern(y0, 0, 1e-5, 0, 1, 1, 1, 10.0, pk.minv, pk.p, out, ylast, stat)
+    gen_first = time.perf_counter() - t
+    gen = best(lambda: kern(y0, 0, 1e-5, 0, 1, 1, steps, 10.0, pk.minv, pk.p, out, ylast, stat))
+print(json.dumps(dict(N=N, elements=len(elements), core_first_s=core_first,
+                      core_us_per_step=1e6 * core / steps, generated_first_s=gen_first,
+                      generated_us_per_step=1e6 * gen / steps)))
 """
 
 
 def main(sizes):
-    print(f"{'masses':>6s} {'elements':>8s} {'source (chars)':>14s} {'first call (s)':>14s} "
-          f"{'generated us/step':>17s} {'generic us/step':>15s}")
+    print(f"{'masses':>6s} {'elements':>8s} {'core first call (s)':>19s} {'core us/step':>12s} "
+          f"{'generated first call (s)':>24s} {'generated us/step':>17s}")
     for n in sizes:
         with tempfile.TemporaryDirectory() as tmp:
             env = {**os.environ, "HEAVYHAUL_CACHE_DIR": tmp}
-            t = time.perf_counter()
-            try:
-                r = subprocess.run([sys.executable, "-c", CHILD, str(n)], env=env,
-                                   capture_output=True, text=True, timeout=900)
-            except subprocess.TimeoutExpired:
-                print(f"{n:6d} {'':8s} {'':14s} {'> 900 (stopped)':>14s}")
-                continue
+            r = subprocess.run([sys.executable, "-c", CHILD, str(n)], env=env,
+                               capture_output=True, text=True, timeout=1800)
             if r.returncode != 0:
-                lines = r.stderr.strip().splitlines()
-                why = next((ln for ln in reversed(lines) if "Error" in ln or "unsupported" in ln),
-                           lines[-1] if lines else "")
-                print(f"{n:6d} generated kernel failed to compile after "
-                      f"{time.perf_counter() - t:.0f} s: {why.strip()}", flush=True)
+                print(f"{n:6d} failed: {r.stderr.strip().splitlines()[-1]}", flush=True)
                 continue
             d = json.loads(r.stdout.strip().splitlines()[-1])
-            print(f"{d['N']:6d} {d['elements']:8d} {d['source_chars']:14d} {d['compile_s']:14.1f} "
-                  f"{d['generated_us_per_step']:17.3f} {d['generic_us_per_step']:15.3f}",
-                  flush=True)
+            print(f"{d['N']:6d} {d['elements']:8d} {d['core_first_s']:19.2f} "
+                  f"{d['core_us_per_step']:12.3f} {d['generated_first_s']:24.1f} "
+                  f"{d['generated_us_per_step']:17.3f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -7,23 +7,27 @@ import heavyhaul as hh
 from heavyhaul.integrate import kernels as K
 from heavyhaul.integrate import codegen
 
-PATHS = ["generic", "generated"]  # the kernels of kernels.py/sections.py, and codegen's
+PATHS = ["generic", "generated"]  # the core (kernels.py/sections.py), and codegen's plain RK4
+
+
+def generated_only_for_rk4(method, path):
+    if path == "generated" and method != "rk4":
+        pytest.skip("the generated accelerator is plain RK4 only; rk4_event runs in the core")
 
 
 def run_chain(chain, y0, dt, n_steps, method="rk4", path="generic"):
     """Final state of ``chain`` after ``n_steps`` steps (no saving in between)."""
+    generated_only_for_rk4(method, path)
     pk = chain.pack()
-    out = np.empty((1, 2 * chain.n))
+    out = np.empty((1, 2 * chain.n + pk.n_state))
     ylast = np.empty(2 * chain.n)
     stat = np.zeros(5, dtype=np.int64)
     y0 = np.asarray(y0, float)
     if path == "generic":
-        K.integrate(y0, 0, dt, 0, 1, 1, n_steps, K.METHODS[method], 1e3, *pk.args(), out, ylast,
-                    stat)
-    elif method == "rk4":
-        codegen.plain_kernel(pk)(y0, 0, dt, 0, 1, 1, n_steps, 1e3, pk.minv, pk.p, out, ylast, stat)
+        K.integrate(y0, pk.state0(), K.plan(0, dt, 0, 1, 1, n_steps, K.METHODS[method], 1e3),
+                    pk.kernel(), out, ylast, stat)
     else:
-        codegen.event_kernel(pk)(y0, 0, dt, 0, 1, 1, n_steps, 1e3, *pk.args(), out, ylast, stat)
+        codegen.plain_kernel(pk)(y0, 0, dt, 0, 1, 1, n_steps, 1e3, pk.minv, pk.p, out, ylast, stat)
     assert stat[K.S_STATUS] == K.OK
     assert stat[K.S_STEP] == n_steps
     return ylast

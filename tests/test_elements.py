@@ -6,27 +6,26 @@ import numpy as np
 import pytest
 
 import heavyhaul as hh
-from numba import njit
 
-from heavyhaul.integrate.kernels import element_force
+from heavyhaul.integrate import kernels as K
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import contact_block, eq8_block
 
 VMAX = 7 / 3.6
+NO_STATE = np.full(1, np.nan)
 
 
-@njit
+def element_force(kind, p, u, w, t):
+    """The branch read from the state, then its law (the event method's route)."""
+    return K.element_force(kind, p, NO_STATE, u, w, t)
+
+
 def natural_force(kind, p, u, w, t):
-    """The one-pass laws the generated plain-RK4 kernel calls (codegen.py)."""
-    if kind == el.CONTACT:
-        return el.contact_force_natural(p, 0, u, w)
-    if kind == el.EQ8:
-        return el.eq8_force_natural(p, 0, u, w)
-    return el.force_natural(kind, p, 0, u, w, t)
+    """The one-pass law (plain RK4 in the core and the generated accelerator)."""
+    return K.element_force_natural(kind, p, NO_STATE, u, w, t)
 
 
-# Every force is checked by both routes into the laws: the branch read from the state and
-# then its law (generic kernels, rk4_event), and the one-pass law (generated rk4).
+# Every force is checked by both routes into the laws.
 ROUTES = pytest.mark.parametrize("force_of", [element_force, natural_force],
                                  ids=["branch-law", "one-pass"])
 

@@ -50,7 +50,8 @@ def _accel(P, y):
     from heavyhaul.models.chain import build_chain
     pk = build_chain(P).pack()
     y = np.asarray(y, float)
-    return K.rhs_frozen(0.0, y, *pk.args(), K.modes_of(y, *pk.args()))[len(y) // 2:]
+    ch, s = pk.kernel(), pk.state0()
+    return K.rhs_frozen(0.0, y, s, ch, K.modes_of(y, s, ch))[len(y) // 2:]
 
 
 @pytest.mark.parametrize("name,drive,pushed", [

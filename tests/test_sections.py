@@ -11,34 +11,31 @@ import heavyhaul as hh
 from heavyhaul.analysis.orbit import classify, find_period, label_text, orbit_diagram
 from heavyhaul.integrate import kernels as K
 from heavyhaul.integrate import sections as S
-from heavyhaul.integrate.codegen import event_sweep, plain_sweep
+from heavyhaul.integrate.codegen import plain_sweep
 from heavyhaul.integrate.reference import reference
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import Chain, Element
-from conftest import PATHS
+from conftest import PATHS, generated_only_for_rk4
 
 
 def run_point(chain, y0, h, n_per, n_trans, n_rec, method="rk4_event", d0=0.0, contact_e=-1,
               cap=64, path="generic"):
-    """One orbit point through the generic section kernel or the generated sweep of one row."""
+    """One orbit point through the core's section kernel or the generated sweep of one row."""
+    generated_only_for_rk4(method, path)
     pk = chain.pack()
     m = 2 * chain.n
     strobe = np.full((1, n_rec, m), np.nan)
     rt, ry, rs = np.full((1, cap), np.nan), np.full((1, cap, m), np.nan), np.zeros((1, cap))
     res = np.zeros((1, S.RES_SIZE), dtype=np.int64)
-    lam, yend = np.full((1, 1), np.nan), np.empty((1, m))
+    lam, yend = np.full((1, 1), np.nan), np.empty((1, m + pk.n_state))
     outs = (strobe, rt, ry, rs, res, lam, yend)
-    y = np.asarray(y0, float)[None]
+    y = np.concatenate([np.asarray(y0, float), pk.state0()])[None]
     if path == "generic":
-        S.orbit_point(y[0], h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0, *pk.args(),
-                      contact_e, d0, *(o[0] for o in outs))
-    elif method == "rk4":  # the generated plain sweep records the chain's contact, if any
+        op = S.orbit(h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0, d0, contact_e)
+        S.orbit_point(y[0], op, pk.kernel(), S.Sections(*(o[0] for o in outs)))
+    else:  # the generated plain sweep records the chain's contact, if any
         plain_sweep(pk)(y, np.array([h]), np.array([n_per]), np.array([0]), n_trans, n_rec, 10.0,
                         pk.minv[None], pk.p[None], d0, *outs)
-    else:
-        event_sweep(pk)(y, np.array([h]), np.array([n_per]), np.array([0]), n_trans, n_rec, 10.0,
-                        pk.minv[None], pk.kind, pk.a, pk.b, pk.off, pk.p[None], contact_e, d0,
-                        *outs)
     n = res[0, S.P_NIMP]
     return strobe[0], rt[0, :n], ry[0, :n], rs[0, :n], res[0], lam[0, 0]
 
@@ -417,8 +414,9 @@ def test_generated_and_generic_lyapunov_agree_with_a_strobe_phase_and_no_transie
             plain_sweep(pk)(*args, 10.0, pk.minv[None], pk.p[None], 1e-8, strobe, rt, ry, rs,
                             res, lam, yend)
         else:
-            S.sweep(*args, K.RK4, 10.0, pk.minv[None], pk.kind, pk.a, pk.b, pk.off, pk.p[None],
-                    -1, 1e-8, strobe, rt, ry, rs, res, lam, yend)
+            pts = S.Points(args[0], args[1], args[2], args[3], pk.minv[None], pk.p[None])
+            S.sweep(pts, S.orbit(0, 0, 0, 0, n_rec, K.RK4, 10.0, 1e-8, -1), pk.kernel(),
+                    S.Sections(strobe, rt, ry, rs, res, lam, yend))
         outs.append((strobe, lam[0, 0]))
     np.testing.assert_allclose(outs[0][0], outs[1][0], atol=1e-12)
     assert outs[0][1] == pytest.approx(outs[1][1], rel=1e-6)  # FMA rounding only
@@ -426,25 +424,22 @@ def test_generated_and_generic_lyapunov_agree_with_a_strobe_phase_and_no_transie
 
 @pytest.mark.parametrize("method", ["rk4", "rk4_event"])
 def test_a_twin_that_merges_to_rounding_is_strong_contraction_not_divergence(method):
-    from heavyhaul.integrate.codegen import event_sweep, plain_sweep
+    from heavyhaul.integrate.codegen import plain_sweep
     stiff = Chain((1.0,), ("m",), (Element("k", el.SPRING, 0, -1, (1e4, 220.0, 0.0)),
                                    Element("f", el.HARMONIC, -1, 0, (3.0, OMEGA, 0.0))))
     T = 2 * math.pi / OMEGA
     strobe, *_, res, lam = run_point(stiff, [0.1, 0.0], T / 400, 400, 5, 10, method, d0=1e-8)
     assert res[S.P_STATUS] == 0 and find_period(strobe, 1e-6, 4) == 1
     assert lam < -10  # the slowest rate is about -110 1/s; the merged twin bounds it
-    pk = stiff.pack()
-    for gen, sweep in ((plain_sweep(pk), True), (event_sweep(pk), False)):
+    if method == "rk4":  # the generated accelerator too
+        pk = stiff.pack()
         st = np.full((1, 10, 2), np.nan)
         out = (st, np.full((1, 4), np.nan), np.full((1, 4, 2), np.nan), np.zeros((1, 4)),
                np.zeros((1, S.RES_SIZE), np.int64), np.full((1, 1), np.nan), np.empty((1, 2)))
-        args = (np.array([[0.1, 0.0]]), np.array([T / 400]), np.array([400]), np.array([0]), 5, 10,
-                10.0, pk.minv[None])
-        if sweep:
-            gen(*args, pk.p[None], 1e-8, *out)
-        else:
-            gen(*args, pk.kind, pk.a, pk.b, pk.off, pk.p[None], -1, 1e-8, *out)
+        plain_sweep(pk)(np.array([[0.1, 0.0]]), np.array([T / 400]), np.array([400]),
+                        np.array([0]), 5, 10, 10.0, pk.minv[None], pk.p[None], 1e-8, *out)
         assert out[4][0, 0] == 0 and out[5][0, 0] < -10 and out[4][0, S.P_MERGED] == 10
+    assert res[S.P_MERGED] == 10
 
 
 def test_every_contact_entry_is_recorded_even_inside_chattering_steps(quiet):
@@ -464,8 +459,9 @@ def test_every_contact_entry_is_recorded_even_inside_chattering_steps(quiet):
     pk = chain.pack()
     out = np.empty((nper * nrec + 1, 4))
     stat = np.zeros(5, dtype=np.int64)
-    K.integrate(np.array(P.preset.x0), 0, h, 0, nper * nrec + 1, 1, 0, K.RK4_EVENT, 10.0,
-                *pk.args(), out, np.empty(4), stat)
+    K.integrate(np.array(P.preset.x0), pk.state0(), K.plan(0, h, 0, nper * nrec + 1, 1, 0,
+                                                          K.RK4_EVENT, 10.0),
+                pk.kernel(), out, np.empty(4), stat)
     Y, d = out[:, 0] - out[:, 1], P["d"]
     steps = np.nonzero(((Y[:-1] < d) & (Y[1:] >= d)) | ((Y[:-1] > -d) & (Y[1:] <= -d)))[0]
     assert len(steps) > 100

@@ -17,3 +17,4 @@ from .errors import (CoarseStepWarning as CoarseStepWarning, DivergenceError as 
                      ParameterError as ParameterError)
 from .params import PRESETS as PRESETS, Params as Params, preset as preset
 from .simulation import simulate as simulate
+from .model import Model as Model, model_orbit as model_orbit, simulate_model as simulate_model

@@ -12,10 +12,11 @@ import xarray as xr
 from . import __version__
 from .errors import CoarseStepWarning, DivergenceError, ModelWarning, ParameterError
 from .integrate import kernels as K
-from .integrate.codegen import event_kernel, plain_kernel
+from .integrate import codegen
 from .integrate.step import (RK4_STABILITY, STIFF_FACTOR, blend_rate_at, check_count, check_step,
                              default_step)
-from .models.chain import STATEFUL, build_chain
+from .models.chain import build_chain
+from .models.elements import STATE_SIZES
 from .params import Params
 
 DEFAULT_PERIODS = 50  # default t_end, in forcing periods
@@ -194,18 +195,20 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
                 stat, progress, fast=True):
     """Run the kernel in chunks (for progress); return the number of rows saved.
 
-    Both methods run in the kernels generated for the chain's structure
-    (:mod:`heavyhaul.integrate.codegen`) unless ``fast`` is False, which runs
-    the generic kernels of :mod:`heavyhaul.integrate.kernels` (same results).
-    Chains with a stateful element (the envelope gear) always run generic: its
-    state lives in ``pk.p`` and carries over from chunk to chunk, and it is
-    saved with each row in the columns of ``out`` after the state.
+    Every method runs in the generic core (:func:`heavyhaul.integrate.kernels.integrate`);
+    plain RK4 on a small stateless chain runs in the accelerator generated for its
+    structure (:mod:`heavyhaul.integrate.codegen`) unless ``fast`` is False (same
+    results to rounding). The element state (the envelope gear's force) carries
+    over from chunk to chunk and is saved with each row in the columns of ``out``
+    after the mechanical state.
 
     A chunk boundary lies on a saved row; the next chunk re-reads the branches
     from the state, which is what the event method holds there anyway.
     """
     total = n_skip + (n_save - 1) * save_every + n_tail
-    fast = fast and not pk.has_state  # the envelope gear runs in the generic kernels
+    fast = fast and codegen.usable(pk, method)
+    ch = pk.kernel()
+    s = pk.state0()
     rows_per_chunk = max(1, CHUNK_STEPS // save_every)
     y = y0.copy()
     step = 0
@@ -216,15 +219,12 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
         rows = min(rows_per_chunk, n_save - row)
         skip = n_skip if first else save_every
         tail = n_tail if row + rows == n_save else 0
-        if method == K.RK4 and fast:
-            plain_kernel(pk)(y, step, dt, skip, rows, save_every, tail, u_bound, pk.minv,
-                             pk.p, out[row:row + rows], ylast, stat)
-        elif method == K.RK4_EVENT and fast:
-            event_kernel(pk)(y, step, dt, skip, rows, save_every, tail, u_bound, pk.minv,
-                             pk.kind, pk.a, pk.b, pk.off, pk.p, out[row:row + rows], ylast, stat)
+        if fast:
+            codegen.plain_kernel(pk)(y, step, dt, skip, rows, save_every, tail, u_bound, pk.minv,
+                                     pk.p, out[row:row + rows], ylast, stat)
         else:
-            K.integrate(y, step, dt, skip, rows, save_every, tail, method, u_bound,
-                        *pk.args(), out[row:row + rows], ylast, stat)
+            K.integrate(y, s, K.plan(step, dt, skip, rows, save_every, tail, method, u_bound),
+                        ch, out[row:row + rows], ylast, stat)
         events += stat[K.S_EVENTS]
         chatter += stat[K.S_CHATTER]
         done = int(stat[K.S_NSAVED])
@@ -245,8 +245,9 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
 
 
 def n_state_columns(chain) -> int:
-    """Columns saved after the state for the chain's stateful elements (2 each)."""
-    return 2 * sum(e.kind in STATEFUL for e in chain.elements)
+    """Columns saved after the mechanical state: the element state vector (the envelope
+    gear's force and elongation, 2 per gear)."""
+    return sum(STATE_SIZES[e.kind] for e in chain.elements)
 
 
 def to_dataset(chain, P: Params, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
@@ -259,7 +260,7 @@ def to_dataset(chain, P: Params, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
     pk = chain.pack()
     ne = len(chain.elements)
     U, W, F = (np.empty((len(t), ne)) for _ in range(3))
-    K.element_outputs(ys, t.astype(np.float64), *pk.args(), U, W, F)
+    K.element_outputs(np.ascontiguousarray(ys), t.astype(np.float64), pk.kernel(), U, W, F)
     col = chain.index
     bl, c, br, dr = col("buffer_L"), col("contact"), col("buffer_R"), col("drive")
     data = {

@@ -44,7 +44,9 @@ def _run(chain, v0, dt, t_max):
     """Integrate the impact until the gear is back at zero stroke; (t, u, w, F, status)."""
     pk = chain.pack()
     n = chain.n
-    m = 2 * n + (2 if pk.has_state else 0)
+    m = 2 * n + pk.n_state
+    ch = pk.kernel()
+    st = pk.state0()
     y = np.zeros(2 * n)
     y[n] = v0
     rows = [np.concatenate([y, np.zeros(m - 2 * n)])[None]]  # at rest: zero force, zero stroke
@@ -54,7 +56,7 @@ def _run(chain, v0, dt, t_max):
     status = "ok"
     while True:
         out = np.empty((CHUNK, m))
-        K.integrate(y, steps, dt, 1, CHUNK, 1, 0, K.RK4_EVENT, 10.0, *pk.args(), out, ylast,
+        K.integrate(y, st, K.plan(steps, dt, 1, CHUNK, 1, 0, K.RK4_EVENT, 10.0), ch, out, ylast,
                     stat)
         good = out[:int(stat[K.S_NSAVED])]
         if stat[K.S_STATUS] != K.OK:
@@ -78,7 +80,7 @@ def _run(chain, v0, dt, t_max):
     u = ys[:, 0] - (ys[:, 1] if n == 2 else 0.0)
     w = ys[:, n] - (ys[:, n + 1] if n == 2 else 0.0)
     U, W, F = (np.empty((len(ys), 1)) for _ in range(3))
-    K.element_outputs(ys, t, *pk.args(), U, W, F)
+    K.element_outputs(ys, t, ch, U, W, F)
     return t, u, w, F[:, 0], status
 
 

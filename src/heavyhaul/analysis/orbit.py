@@ -22,7 +22,7 @@ from .. import __version__
 from ..errors import CoarseStepWarning, ModelWarning, ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
-from ..integrate.codegen import event_sweep, plain_sweep
+from ..integrate import codegen
 from ..integrate.step import (RK4_STABILITY, blend_rate_at, check_count, check_step as step_check,
                               default_step)
 from ..models.chain import build_chain
@@ -238,8 +238,6 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     PS = np.stack([pk.p for pk in packs])
     method = K.METHODS[integrator]
     dd = d0 if lyapunov else 0.0
-    fast = fast and not ref.has_state  # the envelope gear runs in the generic kernels
-
     job = dict(ref=ref, method=method, fast=fast, transient=transient, record=record,
                u_bound=u_bound, contact_e=contact_e, d0=dd)
 
@@ -329,17 +327,16 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     if threads is not None:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     ref, b = job["ref"], part["bufs"]
-    fast = job["fast"] and not ref.has_state  # generated kernels do not carry element state
     outs = (b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
-    common = (starts, part["H"], part["nper"], part["npre"], job["transient"], job["record"])
-    if job["method"] == K.RK4 and fast:
-        plain_sweep(ref)(*common, job["u_bound"], part["minv"], part["PS"], job["d0"], *outs)
-    elif fast:
-        event_sweep(ref)(*common, job["u_bound"], part["minv"], ref.kind, ref.a, ref.b, ref.off,
-                         part["PS"], job["contact_e"], job["d0"], *outs)
+    if job["fast"] and codegen.usable(ref, job["method"]):
+        codegen.plain_sweep(ref)(starts, part["H"], part["nper"], part["npre"], job["transient"],
+                                 job["record"], job["u_bound"], part["minv"], part["PS"],
+                                 job["d0"], *outs)
     else:
-        S.sweep(*common, job["method"], job["u_bound"], part["minv"], ref.kind, ref.a, ref.b,
-                ref.off, part["PS"], job["contact_e"], job["d0"], *outs)
+        pts = S.Points(starts, part["H"], part["nper"], part["npre"], part["minv"], part["PS"])
+        op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
+                     job["d0"], job["contact_e"])
+        S.sweep(pts, op, ref.kernel(), S.Sections(*outs))
     return b
 
 

@@ -1,13 +1,15 @@
-"""Plain RK4 specialised per chain structure: generated source, cached on disk.
+"""The plain-RK4 accelerator: small stateless chains with the state in registers.
 
-The structure of a model (which elements, between which masses) changes
-rarely; its parameters change in every sweep. This module writes, for each
-structure, a small Python module whose RK4 loop keeps the state in scalar
-locals and calls each element's force law with its kind and nodes as
-literals; the parameters stay a run-time array, so a parameter change never
-recompiles. Measured (benchmarks/bench.py): the generic kernel with arrays
-and a run-time switch on the element kind is several times slower; with
-scalar state the loop runs at the speed of hand-written C.
+Every method runs in the one generic core (:mod:`heavyhaul.integrate.kernels`,
+:mod:`heavyhaul.integrate.sections`). For plain RK4 on a small chain without
+element state this module writes, per structure, a Python module whose RK4 loop
+keeps the state in scalar locals and calls each element's force law with its
+kind and nodes as literals; the parameters stay a run-time array, so a
+parameter change never recompiles. It is the one place a loop exists twice,
+kept because it measured 2.7x faster per step than the generic core on the
+paper chain (benchmarks/bench.py) while its first call grows as N^2.1 and fails
+beyond about 20 masses (benchmarks/results/compile_scaling.md): the drivers use
+it up to ``MAX_MASSES`` masses, and tests hold it to the generic core.
 
 The generated loop lets LLVM fuse multiply-adds (``fastmath={"contract"}``),
 as GCC does by default for the C baseline; results then differ from the
@@ -30,7 +32,8 @@ from ..models import elements as el
 from ._cache import sources_digest
 from .sections import MERGED
 
-GENERATOR_VERSION = 13
+GENERATOR_VERSION = 14
+MAX_MASSES = 6  # larger chains run in the generic core (compile time)
 
 
 def cache_dir() -> Path:
@@ -82,38 +85,6 @@ def _source(struct) -> str:
         if k != el.HARMONIC:
             checks.append(f"abs({u}) <= u_bound")
     body += [f"    a{i} = (0.0 {' '.join(acc[i])}) * minv[{i}]" for i in range(n)]
-    # The same with every element's branch frozen at md[e] (event-aware method).
-    frozen = []
-    for line in body:
-        for e, (k, a, b, o) in enumerate(elems):
-            line = line.replace(f"eq8_force_natural(p, {o}, u{e}, w{e})",
-                                f"eq8_force(p, {o}, u{e}, w{e}, md[{e}])")
-            line = line.replace(f"contact_force_natural(p, {o}, u{e}, w{e})",
-                                f"contact_force(p, {o}, u{e}, w{e}, md[{e}])")
-        frozen.append(line)
-    switchable = [(e, k, a, b, o) for e, (k, a, b, o) in enumerate(elems)
-                  if k in (el.EQ8, el.CONTACT)]
-
-    def left_branch(prefix, md):
-        """Expression: some element of state prefix0.. has left its branch md[e]."""
-        terms = []
-        for e, k, a, b, o in switchable:
-            u = " - ".join(x for x in ([f"{prefix}{a}"] if a >= 0 else ["0.0"]) +
-                           ([f"{prefix}{b}"] if b >= 0 else []))
-            w = " - ".join(x for x in ([f"{prefix}{n + a}"] if a >= 0 else ["0.0"]) +
-                           ([f"{prefix}{n + b}"] if b >= 0 else []))
-            terms.append(f"outside({k}, p, {o}, {u}, {w}, {md}[{e}])")
-        return " or ".join(terms) or "False"
-
-    def init_modes(md, prefix="y"):
-        out = []
-        for e, (k, a, b, o) in enumerate(elems):
-            u = " - ".join(x for x in ([f"{prefix}{a}"] if a >= 0 else ["0.0"]) +
-                           ([f"{prefix}{b}"] if b >= 0 else []))
-            w = " - ".join(x for x in ([f"{prefix}{n + a}"] if a >= 0 else ["0.0"]) +
-                           ([f"{prefix}{n + b}"] if b >= 0 else []))
-            out.append(f"    {md}[{e}] = natural_mode({k}, p, {o}, {u}, {w})")
-        return out
     ret = ", ".join([f"y{n + i}" for i in range(n)] + [f"a{i}" for i in range(n)])
     finite = " and ".join(f"{y} - {y} == 0.0" for y in ys)
     bounded = " and ".join(checks) or "True"
@@ -178,12 +149,11 @@ def _source(struct) -> str:
             "",
         ]
 
-    def step(ind, src, dst, k1, md=None):
-        """RK4 step of the state named src0.. into dst0.., first stage into k1..;
-        with ``md`` the branches are frozen at md[e]."""
+    def step(ind, src, dst, k1):
+        """RK4 step of the state named src0.. into dst0.., first stage into k1..."""
         pad = " " * ind
         names = [f"{src}{i}" for i in range(m)]
-        f = "rhs(p, minv, " if md is None else f"rhs_f(p, minv, {md}, "
+        f = "rhs(p, minv, "
 
         def st(c, kk):
             return ", ".join(f"{x} + {c} * {kk}{i}" for i, x in enumerate(names))
@@ -196,23 +166,6 @@ def _source(struct) -> str:
             *[f"{pad}{dst}{i} = {src}{i} + h / 6.0 * ({k1}{i} + 2.0 * (k2_{i} + k3_{i}) + k4_{i})"
               for i in range(m)],
         ]
-
-    def fallback(ind, src, dst, md, rec):
-        """If the frozen step left a branch, redo it with the generic event step."""
-        pad = " " * ind
-        return [
-            f"{pad}if {left_branch(dst, md)}:",
-            *[f"{pad}    wb[{i}] = {src}{i}" for i in range(m)],
-            f"{pad}    event_step(t, h, wb, {n}, minv, kind, a, b, off, p, {md}, b1, b2, b3, b4, "
-            f"btmp, by1, bf1, stat, {rec}, rt, ry, rs)",
-            f"{pad}    {', '.join(f'{dst}{i}' for i in range(m))} = "
-            f"{', '.join(f'wb[{i}]' for i in range(m))}",
-        ]
-
-    buffers = [
-        "    wb = np.empty({m})".format(m=m),
-        *[f"    {nm} = np.empty({m})" for nm in ("b1", "b2", "b3", "b4", "btmp", "by1", "bf1")],
-    ]
 
     def integrate_fn(name, args, setup, advance):
         """The saving loop of ``kernels.integrate``, with ``advance`` as the step."""
@@ -314,17 +267,6 @@ def _source(struct) -> str:
             "",
         ]
 
-    recorder = ["    ri = np.zeros(4, dtype=np.int64)", "    ri[0] = -1", "    rt = np.empty(0)",
-                f"    ry = np.empty((0, {m}))", "    rs = np.empty(0)"]
-    event_setup = [f"    md = np.zeros({len(elems)}, dtype=np.int64)", *init_modes("md"),
-                   *buffers, *recorder]
-    event_orbit_setup = [
-        f"    md = np.zeros({len(elems)}, dtype=np.int64)",
-        f"    mq = np.zeros({len(elems)}, dtype=np.int64)",
-        *init_modes("md"), *init_modes("mq", "q"), *buffers,
-        "    stat = np.zeros(5, dtype=np.int64)",
-        "    ri = np.zeros(4, dtype=np.int64)", "    ri[0] = contact_e",
-        "    nori = np.zeros(4, dtype=np.int64)", "    nori[0] = -1"]
     plain_setup = ["    cnt = np.zeros(2, dtype=np.int64)"]
 
     lines = [
@@ -333,21 +275,13 @@ def _source(struct) -> str:
         "",
         "import numpy as np",
         "from numba import njit, prange",
-        "from heavyhaul.models.elements import (contact_force, contact_force_natural, eq8_force,",
-        "                                       eq8_force_natural, harmonic_force, natural_mode,",
-        "                                       outside, spring_force)",
-        "from heavyhaul.integrate.kernels import event_step",
+        "from heavyhaul.models.elements import (contact_force_natural, eq8_force_natural,",
+        "                                       harmonic_force, spring_force)",
         "",
         "",
         '@njit(inline="always")',
         f"def rhs(p, minv, t, {Y}):",
         *body,
-        f"    return {ret}",
-        "",
-        "",
-        '@njit(inline="always")',
-        f"def rhs_f(p, minv, md, t, {Y}):",
-        *frozen,
         f"    return {ret}",
         "",
         "",
@@ -381,24 +315,6 @@ def _source(struct) -> str:
         "        orbit_point(Y0[j], H[j], NPER[j], NPRE[j], n_trans, n_rec, u_bound, MINV[j], PS[j],",
         "                    d0, STROBE[j], RT[j], RY[j], RS[j], RES[j], LAM[j], YEND[j])",
         "",
-        "",
-        *integrate_fn("integrate_event", "minv, kind, a, b, off, p,", event_setup,
-                      step(12, "y", "z", "k1_", md="md") + fallback(12, "y", "z", "md", "ri")),
-        *orbit_fn("orbit_point_event", "minv, kind, a, b, off, p, contact_e, d0,",
-                  event_orbit_setup,
-                  step(8, "y", "z", "k1_", md="md") + fallback(8, "y", "z", "md", "ri"),
-                  step(12, "q", "g", "g1_", md="mq") + fallback(12, "q", "g", "mq", "nori")
-                  + [f"            {sub(m, 'q')} = {sub(m, 'g')}"],
-                  ["            " + ln for ln in init_modes("mq", "q")],
-                  ["    res[2] = ri[2]", "    res[3] = ri[3]", "    res[4] = stat[4]"],
-                  "ri[1] = 1 if (k >= n_trans and contact_e >= 0) else 0"),
-        '@njit(cache=True, parallel=True)',
-        "def sweep_event(Y0, H, NPER, NPRE, n_trans, n_rec, u_bound, MINV, kind, a, b, off, PS,",
-        "                contact_e, d0, STROBE, RT, RY, RS, RES, LAM, YEND):",
-        "    for j in prange(PS.shape[0]):",
-        "        orbit_point_event(Y0[j], H[j], NPER[j], NPRE[j], n_trans, n_rec, u_bound, MINV[j],",
-        "                          kind, a, b, off, PS[j], contact_e, d0, STROBE[j], RT[j], RY[j],",
-        "                          RS[j], RES[j], LAM[j], YEND[j])",
         "",
     ]
     return "\n".join(lines)
@@ -451,13 +367,8 @@ def plain_sweep(pk):
     return module(pk).sweep
 
 
-def event_kernel(pk):
-    """The event-aware ``integrate`` for ``pk``'s structure: the arguments of
-    :func:`heavyhaul.integrate.kernels.integrate` without ``method``."""
-    return module(pk).integrate_event
-
-
-def event_sweep(pk):
-    """The event-aware parallel ``sweep`` of sections for ``pk``'s structure:
-    the arguments of :func:`heavyhaul.integrate.sections.sweep` without ``method``."""
-    return module(pk).sweep_event
+def usable(pk, method) -> bool:
+    """True if the accelerator takes this packed chain and method: plain RK4, no element
+    state, at most ``MAX_MASSES`` masses."""
+    from .kernels import RK4
+    return method == RK4 and not pk.has_state and len(pk.minv) <= MAX_MASSES

@@ -1,4 +1,4 @@
-"""Fixed-step RK4 kernels over a packed chain (compiled once, cached on disk).
+"""Fixed-step RK4 kernels over a packed chain: one source, compiled once, cached on disk.
 
 Two methods share one loop:
 
@@ -17,23 +17,42 @@ Two methods share one loop:
     branches push the velocity back and forth across zero) is finished by a
     plain RK4 stage and counted as a chattering step.
 
-Stateful elements (the envelope gear) keep their state in their block of
-``p``: it is set from the initial state where it is nan, committed after every
-step, and, when ``out`` has more columns than the state, saved after it with
-each row (force and elongation of each stateful element in turn).
+The kernels take a few bundled arguments (Numba namedtuples):
 
-Status codes (``stat[0]``): ``OK``, ``NONFINITE``, ``BOUND`` (an element's
+``Chain``
+    The packed model: inverse masses, element nodes and kinds, parameter and
+    state offsets, the parameter array ``p`` (read only) and the elements
+    ordered by kind (``order``, ``kstart``), so that the right-hand side runs
+    one loop per kind with the kind known inside it.
+``Work``
+    One trajectory's buffers: RK4 stages, the end of a step and its slope, the
+    element forces, the elements' branches and the status counters.
+``Recorder``
+    Where contact entries are written (the impact section).
+
+Element state (the envelope gear's force and elongation) is a vector ``s``
+beside the mechanical state ``y``: set from ``y`` where it is nan, committed
+after every accepted step, saved after ``y`` in each output row.
+
+The hot loops run without reference counting (``_nrt=False``): with it, every
+call that passes the bundles costs a pair of atomic operations per array, which
+measured 3/4 of the step time. Only the outer functions, which allocate the
+buffers, use Numba's runtime.
+
+Status codes (``stat[S_STATUS]``): ``OK``, ``NONFINITE``, ``BOUND`` (an element's
 elongation beyond ``u_bound``).
 """
+
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
 
 from ._cache import guard
-from ..models.elements import (
-    C_D, CONTACT, E_F, E_U, ENVELOPE, EQ8, HARMONIC, FREE,
-    commit_state, force, init_state, natural_mode, switching, transition,
-)
+from ..models import elements as el
+from ..models.elements import (C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, commit_state,
+                               force, force_natural, init_state, natural_mode, switching,
+                               transition)
 from ..models.elements import inside as _inside
 
 guard(__file__)
@@ -44,77 +63,56 @@ OK, NONFINITE, BOUND = 0, 1, 2
 MAX_EVENTS = 8
 # stat layout
 S_STATUS, S_NSAVED, S_STEP, S_EVENTS, S_CHATTER = range(5)
-
-
+STAT_SIZE = 5
 # Impact recorder: ri = [element, on, count, lost]; rt, ry, rs = time, state, side.
 R_E, R_ON, R_COUNT, R_LOST = range(4)
 
+Chain = namedtuple("Chain", "minv a b kind off soff p order kstart n_state")
+Work = namedtuple("Work", "k1 k2 k3 k4 tmp y1 f1 fe modes stat")
+Recorder = namedtuple("Recorder", "ri rt ry rs")
+# A run of integrate: start step, step size, saving schedule, method, bound.
+Plan = namedtuple("Plan", "step0 h n_skip n_save save_every n_tail method u_bound")
 
-@njit(cache=True)
-def rec_add(ri, rt, ry, rs, t, y, side):
+STATE_SIZE = tuple(el.STATE_SIZES[k] for k in range(N_KINDS))  # by kind
+
+FLAGS = dict(cache=True, fastmath={"contract"}, error_model="numpy")
+HOT = dict(FLAGS, _nrt=False)
+
+
+@njit(**FLAGS)
+def new_work(m, ne, stat):
+    """Buffers for one trajectory of ``m`` state components and ``ne`` elements,
+    counting into ``stat``."""
+    return Work(np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m),
+                np.empty(m), np.empty(ne), np.zeros(ne, dtype=np.int64), stat)
+
+
+@njit(**FLAGS)
+def no_recorder(m):
+    """A recorder that records nothing."""
+    ri = np.zeros(4, dtype=np.int64)
+    ri[R_E] = -1
+    return Recorder(ri, np.empty(0), np.empty((0, m)), np.empty(0))
+
+
+@njit(**HOT)
+def rec_add(rec, t, y, side):
     """Record a contact entry (side +1 buff, -1 draft) if recording is on."""
+    ri = rec.ri
     if ri[R_ON] == 0:
         return
     c = ri[R_COUNT]
-    if c < rt.shape[0]:
-        rt[c] = t
+    if c < rec.rt.shape[0]:
+        rec.rt[c] = t
         for i in range(y.shape[0]):
-            ry[c, i] = y[i]
-        rs[c] = side
+            rec.ry[c, i] = y[i]
+        rec.rs[c] = side
         ri[R_COUNT] = c + 1
     else:
         ri[R_LOST] += 1
 
 
-@njit(cache=True)
-def rhs(t, y, n, minv, kind, a, b, off, p, modes, frozen, dy):
-    """dy = f(t, y) of the chain; branches from ``modes`` if ``frozen``."""
-    for i in range(n):
-        dy[i] = y[n + i]
-        dy[n + i] = 0.0
-    for e in range(kind.shape[0]):
-        ai = a[e]
-        bi = b[e]
-        u = 0.0
-        w = 0.0
-        if ai >= 0:
-            u += y[ai]
-            w += y[n + ai]
-        if bi >= 0:
-            u -= y[bi]
-            w -= y[n + bi]
-        k = kind[e]
-        m = modes[e] if frozen else natural_mode(k, p, off[e], u, w)
-        f = force(k, p, off[e], u, w, t, m)
-        if ai >= 0:
-            dy[n + ai] -= f
-        if bi >= 0:
-            dy[n + bi] += f
-    for i in range(n):
-        dy[n + i] *= minv[i]
-
-
-@njit(cache=True)
-def rk4_step(t, h, y, out, n, minv, kind, a, b, off, p, modes, frozen, k1, k2, k3, k4, tmp):
-    """One classical RK4 step of size h from (t, y) into ``out``; k1 holds f(t, y)."""
-    m = 2 * n
-    rhs(t, y, n, minv, kind, a, b, off, p, modes, frozen, k1)
-    hh = 0.5 * h
-    for i in range(m):
-        tmp[i] = y[i] + hh * k1[i]
-    rhs(t + hh, tmp, n, minv, kind, a, b, off, p, modes, frozen, k2)
-    for i in range(m):
-        tmp[i] = y[i] + hh * k2[i]
-    rhs(t + hh, tmp, n, minv, kind, a, b, off, p, modes, frozen, k3)
-    for i in range(m):
-        tmp[i] = y[i] + h * k3[i]
-    rhs(t + h, tmp, n, minv, kind, a, b, off, p, modes, frozen, k4)
-    h6 = h / 6.0
-    for i in range(m):
-        out[i] = y[i] + h6 * (k1[i] + 2.0 * (k2[i] + k3[i]) + k4[i])
-
-
-@njit(cache=True)
+@njit(inline="always")
 def _uw(y, n, ai, bi):
     u = 0.0
     w = 0.0
@@ -127,8 +125,77 @@ def _uw(y, n, ai, bi):
     return u, w
 
 
-@njit(cache=True)
-def _hermite(j, th, h, y0, f0, y1, f1):
+@njit(**HOT)
+def rhs(t, y, s, ch, wk, frozen, dy):
+    """dy = f(t, y) of the chain; branches from ``wk.modes`` if ``frozen``.
+
+    One loop per element kind, calling that kind's law directly (a run-time
+    switch on the kind inside one loop measured 2.4x slower per step), the
+    forces summed onto the masses in element order."""
+    n = ch.minv.shape[0]
+    p = ch.p
+    fe = wk.fe
+    off = ch.off
+    for j in range(ch.kstart[el.SPRING], ch.kstart[el.SPRING + 1]):
+        e = ch.order[j]
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        fe[e] = el.spring_force(p, off[e], u, w)
+    for j in range(ch.kstart[el.CONTACT], ch.kstart[el.CONTACT + 1]):
+        e = ch.order[j]
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        if frozen:
+            fe[e] = el.contact_force(p, off[e], u, w, wk.modes[e])
+        else:
+            fe[e] = el.contact_force_natural(p, off[e], u, w)
+    for j in range(ch.kstart[el.EQ8], ch.kstart[el.EQ8 + 1]):
+        e = ch.order[j]
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        if frozen:
+            fe[e] = el.eq8_force(p, off[e], u, w, wk.modes[e])
+        else:
+            fe[e] = el.eq8_force_natural(p, off[e], u, w)
+    for j in range(ch.kstart[el.HARMONIC], ch.kstart[el.HARMONIC + 1]):
+        e = ch.order[j]
+        fe[e] = el.harmonic_force(p, off[e], t)
+    for j in range(ch.kstart[el.ENVELOPE], ch.kstart[el.ENVELOPE + 1]):
+        e = ch.order[j]
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        fe[e] = el.envelope_force(p, off[e], s, ch.soff[e], u, w)
+    for i in range(n):
+        dy[i] = y[n + i]
+        dy[n + i] = 0.0
+    for e in range(fe.shape[0]):
+        if ch.a[e] >= 0:
+            dy[n + ch.a[e]] -= fe[e]
+        if ch.b[e] >= 0:
+            dy[n + ch.b[e]] += fe[e]
+    for i in range(n):
+        dy[n + i] *= ch.minv[i]
+
+
+@njit(**HOT)
+def rk4_step(t, h, y, s, ch, wk, frozen, out):
+    """One classical RK4 step of size h from (t, y) into ``out``; wk.k1 holds f(t, y)."""
+    m = y.shape[0]
+    tmp = wk.tmp
+    rhs(t, y, s, ch, wk, frozen, wk.k1)
+    hh = 0.5 * h
+    for i in range(m):
+        tmp[i] = y[i] + hh * wk.k1[i]
+    rhs(t + hh, tmp, s, ch, wk, frozen, wk.k2)
+    for i in range(m):
+        tmp[i] = y[i] + hh * wk.k2[i]
+    rhs(t + hh, tmp, s, ch, wk, frozen, wk.k3)
+    for i in range(m):
+        tmp[i] = y[i] + h * wk.k3[i]
+    rhs(t + h, tmp, s, ch, wk, frozen, wk.k4)
+    h6 = h / 6.0
+    for i in range(m):
+        out[i] = y[i] + h6 * (wk.k1[i] + 2.0 * (wk.k2[i] + wk.k3[i]) + wk.k4[i])
+
+
+@njit(inline="always")
+def hermite(j, th, h, y0, f0, y1, f1):
     """Cubic Hermite interpolant of component j at fraction th of a step h."""
     t2 = th * th
     t3 = t2 * th
@@ -136,87 +203,91 @@ def _hermite(j, th, h, y0, f0, y1, f1):
             + (-2 * t3 + 3 * t2) * y1[j] + (t3 - t2) * h * f1[j])
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _uw_hermite(th, h, y0, f0, y1, f1, n, ai, bi):
     u = 0.0
     w = 0.0
     if ai >= 0:
-        u += _hermite(ai, th, h, y0, f0, y1, f1)
-        w += _hermite(n + ai, th, h, y0, f0, y1, f1)
+        u += hermite(ai, th, h, y0, f0, y1, f1)
+        w += hermite(n + ai, th, h, y0, f0, y1, f1)
     if bi >= 0:
-        u -= _hermite(bi, th, h, y0, f0, y1, f1)
-        w -= _hermite(n + bi, th, h, y0, f0, y1, f1)
+        u -= hermite(bi, th, h, y0, f0, y1, f1)
+        w -= hermite(n + bi, th, h, y0, f0, y1, f1)
     return u, w
 
 
-@njit(cache=True)
-def plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes, ri, rt, ry, rs, tmp):
-    """Locate contact entries of a plain RK4 step on its Hermite interpolant."""
-    e = ri[R_E]
-    u0, w0 = _uw(y, n, a[e], b[e])
-    u1, w1 = _uw(y1, n, a[e], b[e])
-    d = p[off[e] + C_D]
+@njit(**HOT)
+def plain_impacts(t, h, y, s, ch, wk, rec):
+    """Locate contact entries of a plain RK4 step (from y, slope wk.k1, to wk.y1) on
+    its Hermite interpolant."""
+    e = rec.ri[R_E]
+    n = ch.minv.shape[0]
+    u0, _ = _uw(y, n, ch.a[e], ch.b[e])
+    u1, _ = _uw(wk.y1, n, ch.a[e], ch.b[e])
+    d = ch.p[ch.off[e] + C_D]
     for side in (1.0, -1.0):
-        g0 = side * u0 - d
-        g1 = side * u1 - d
-        if g0 < 0.0 <= g1:
-            rhs(t + h, y1, n, minv, kind, a, b, off, p, modes, False, f1)
+        if side * u0 - d < 0.0 <= side * u1 - d:
+            rhs(t + h, wk.y1, s, ch, wk, False, wk.f1)
             lo = 0.0
             hi = 1.0
             for _ in range(52):
                 mid = 0.5 * (lo + hi)
-                um = 0.0
-                if a[e] >= 0:
-                    um += _hermite(a[e], mid, h, y, k1, y1, f1)
-                if b[e] >= 0:
-                    um -= _hermite(b[e], mid, h, y, k1, y1, f1)
+                um, _ = _uw_hermite(mid, h, y, wk.k1, wk.y1, wk.f1, n, ch.a[e], ch.b[e])
                 if side * um - d < 0.0:
                     lo = mid
                 else:
                     hi = mid
             for i in range(y.shape[0]):
-                tmp[i] = _hermite(i, hi, h, y, k1, y1, f1)
-            rec_add(ri, rt, ry, rs, t + hi * h, tmp, side)
+                wk.tmp[i] = hermite(i, hi, h, y, wk.k1, wk.y1, wk.f1)
+            rec_add(rec, t + hi * h, wk.tmp, side)
 
 
-@njit(cache=True)
-def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1, stat,
-               ri, rt, ry, rs):
-    """One event-aware RK4 step of size h from (t, y), in place; updates ``modes``.
+@njit(**HOT)
+def set_modes(y, s, ch, modes):
+    """Natural branch of every element at state y."""
+    n = ch.minv.shape[0]
+    for e in range(ch.kind.shape[0]):
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        modes[e] = natural_mode(ch.kind[e], ch.p, ch.off[e], u, w)
 
-    Contact element ``ri[R_E]`` entering buff or draft contact is recorded
+
+@njit(**HOT)
+def event_step(t, h, y, s, ch, wk, rec):
+    """One event-aware RK4 step of size h from (t, y), in place; updates ``wk.modes``.
+
+    Contact element ``rec.ri[R_E]`` entering buff or draft contact is recorded
     (:func:`rec_add`) at its located crossing.
     """
-    m = 2 * n
+    m = y.shape[0]
+    n = m // 2
+    modes = wk.modes
     tc = t
     rem = h
     for _ in range(MAX_EVENTS):
-        rk4_step(tc, rem, y, y1, n, minv, kind, a, b, off, p, modes, True, k1, k2, k3, k4, tmp)
+        rk4_step(tc, rem, y, s, ch, wk, True, wk.y1)
         first = 2.0
         fe = -1
         fk = 0
         have_f1 = False
-        for e in range(kind.shape[0]):
-            ke = kind[e]
-            if ke != EQ8 and ke != CONTACT:
-                continue
-            ai = a[e]
-            bi = b[e]
-            u1, w1 = _uw(y1, n, ai, bi)
-            for k in range(2):
-                g1 = switching(ke, p, off[e], u1, w1, modes[e], k)
+        for e in range(ch.kind.shape[0]):
+            ke = ch.kind[e]
+            ai = ch.a[e]
+            bi = ch.b[e]
+            u1, w1 = _uw(wk.y1, n, ai, bi)
+            for k in range(MAX_SWITCHES):
                 s_in = _inside(ke, modes[e], k)
+                g1 = switching(ke, ch.p, ch.off[e], u1, w1, modes[e], k)
                 if not (g1 * s_in < 0.0):  # still inside (or no such surface)
                     continue
                 if not have_f1:
-                    rhs(tc + rem, y1, n, minv, kind, a, b, off, p, modes, True, f1)
+                    rhs(tc + rem, wk.y1, s, ch, wk, True, wk.f1)
                     have_f1 = True
                 lo = 0.0
                 hi = 1.0
                 for _it in range(52):  # bisection: lo inside, hi outside
                     mid = 0.5 * (lo + hi)
-                    um, wm = _uw_hermite(mid, rem, y, k1, y1, f1, n, ai, bi)
-                    if switching(ke, p, off[e], um, wm, modes[e], k) * s_in >= 0.0:
+                    um, wm = _uw_hermite(mid, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi)
+                    if switching(ke, ch.p, ch.off[e], um, wm, modes[e], k) * s_in >= 0.0:
                         lo = mid
                     else:
                         hi = mid
@@ -226,222 +297,223 @@ def event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp,
                     fk = k
         if fe < 0:
             for i in range(m):
-                y[i] = y1[i]
+                y[i] = wk.y1[i]
             return
         hc = first * rem
         if first < 1.0:
-            rk4_step(tc, hc, y, y1, n, minv, kind, a, b, off, p, modes, True, k1, k2, k3, k4, tmp)
+            rk4_step(tc, hc, y, s, ch, wk, True, wk.y1)
         for i in range(m):
-            y[i] = y1[i]
-        if fe == ri[R_E] and modes[fe] == FREE:
-            rec_add(ri, rt, ry, rs, tc + hc, y, 1.0 if fk == 0 else -1.0)
-        modes[fe] = transition(kind[fe], modes[fe], fk)
-        stat[S_EVENTS] += 1
+            y[i] = wk.y1[i]
+        if fe == rec.ri[R_E] and modes[fe] == FREE:
+            rec_add(rec, tc + hc, y, 1.0 if fk == 0 else -1.0)
+        modes[fe] = transition(ch.kind[fe], modes[fe], fk)
+        wk.stat[S_EVENTS] += 1
         tc += hc
         rem -= hc
         if rem <= 1e-12 * h:
             return
     # Too many crossings in one step: finish with the plain method, resync branches;
     # a contact entry in that remainder is still located (on its Hermite interpolant).
-    stat[S_CHATTER] += 1
-    rk4_step(tc, rem, y, y1, n, minv, kind, a, b, off, p, modes, False, k1, k2, k3, k4, tmp)
-    if ri[R_E] >= 0 and ri[R_ON] == 1:
-        plain_impacts(tc, rem, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes, ri, rt, ry,
-                      rs, k2)
+    wk.stat[S_CHATTER] += 1
+    rk4_step(tc, rem, y, s, ch, wk, False, wk.y1)
+    if rec.ri[R_E] >= 0 and rec.ri[R_ON] == 1:
+        plain_impacts(tc, rem, y, s, ch, wk, rec)
     for i in range(m):
-        y[i] = y1[i]
-    for e in range(kind.shape[0]):
-        u, w = _uw(y, n, a[e], b[e])
-        modes[e] = natural_mode(kind[e], p, off[e], u, w)
+        y[i] = wk.y1[i]
+    set_modes(y, s, ch, modes)
 
 
-@njit(cache=True)
-def init_all(y, n, kind, a, b, off, p):
-    """Initial state of every stateful element that has none."""
-    for e in range(kind.shape[0]):
-        if kind[e] == ENVELOPE:
-            u, w = _uw(y, n, a[e], b[e])
-            init_state(kind[e], p, off[e], u, w)
+@njit(**HOT)
+def step(t, h, y, s, ch, wk, rec, method):
+    """One step of ``method`` from (t, y) in place, impacts recorded; then the element
+    states are committed. The one step every loop takes."""
+    if method == RK4:
+        rk4_step(t, h, y, s, ch, wk, False, wk.y1)
+        if rec.ri[R_ON] == 1:
+            plain_impacts(t, h, y, s, ch, wk, rec)
+        for i in range(y.shape[0]):
+            y[i] = wk.y1[i]
+    else:
+        event_step(t, h, y, s, ch, wk, rec)
 
 
-@njit(cache=True)
-def commit_all(y, n, kind, a, b, off, p):
+@njit(**HOT)
+def init_states(y, s, ch):
+    """Initial state of every stateful element that has none (nan)."""
+    n = ch.minv.shape[0]
+    for e in range(ch.kind.shape[0]):
+        if ch.soff[e] >= 0:
+            u, w = _uw(y, n, ch.a[e], ch.b[e])
+            init_state(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w)
+
+
+@njit(**HOT)
+def commit_states(y, s, ch):
     """Commit the state of every stateful element after a step to ``y``."""
-    for e in range(kind.shape[0]):
-        if kind[e] == ENVELOPE:
-            u, w = _uw(y, n, a[e], b[e])
-            commit_state(kind[e], p, off[e], u, w)
+    n = ch.minv.shape[0]
+    for e in range(ch.kind.shape[0]):
+        if ch.soff[e] >= 0:
+            u, w = _uw(y, n, ch.a[e], ch.b[e])
+            commit_state(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w)
 
 
-@njit(cache=True)
-def save_state(row, m, kind, off, p):
-    """Copy the stateful elements' states into ``row[m:]`` (if it has room)."""
-    c = m
-    for e in range(kind.shape[0]):
-        if kind[e] == ENVELOPE and c + 1 < row.shape[0]:
-            row[c] = p[off[e] + E_F]
-            row[c + 1] = p[off[e] + E_U]
-            c += 2
-
-
-@njit(cache=True)
-def load_state(row, m, kind, off, p):
-    """The inverse of :func:`save_state`."""
-    c = m
-    for e in range(kind.shape[0]):
-        if kind[e] == ENVELOPE and c + 1 < row.shape[0]:
-            p[off[e] + E_F] = row[c]
-            p[off[e] + E_U] = row[c + 1]
-            c += 2
-
-
-@njit(cache=True)
-def _check(y, n, kind, a, b, u_bound):
+@njit(**HOT)
+def check(y, ch, u_bound):
+    """``OK``, or why the state y is not acceptable."""
+    n = ch.minv.shape[0]
     for i in range(2 * n):
         if not (y[i] - y[i] == 0.0):
             return NONFINITE
-    for e in range(kind.shape[0]):
-        if kind[e] == HARMONIC:
+    for e in range(ch.kind.shape[0]):
+        if ch.kind[e] == HARMONIC:
             continue
-        u, w = _uw(y, n, a[e], b[e])
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
         if not (abs(u) <= u_bound):
             return BOUND
     return OK
 
 
-@njit(cache=True)
-def integrate(y0, s0, h, n_skip, n_save, save_every, n_tail, method, u_bound,
-              minv, kind, a, b, off, p, out, ylast, stat):
-    """Integrate ``n_skip + (n_save-1)*save_every + n_tail`` steps of size h from y0 at
-    step ``s0`` (time ``s0*h``: an integer, so that a run cut into chunks is the same run).
+@njit(**HOT)
+def save_row(row, y, s):
+    """``row = [y, s]`` (as much of s as the row has room for)."""
+    m = y.shape[0]
+    for i in range(m):
+        row[i] = y[i]
+    for i in range(min(s.shape[0], row.shape[0] - m)):
+        row[m + i] = s[i]
 
-    Row ``j`` of ``out`` receives the state after ``n_skip + j*save_every``
-    steps; ``ylast`` the final state. On a fault, ``stat`` gives its status and
-    step, ``ylast`` the last state that passed the check, and the rows saved so
-    far stay valid.
-    """
-    n = minv.shape[0]
-    m = 2 * n
-    y = y0.copy()
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    tmp = np.empty(m)
-    y1 = np.empty(m)
-    f1 = np.empty(m)
-    modes = np.zeros(kind.shape[0], dtype=np.int64)
-    stateful = False
-    for e in range(kind.shape[0]):
-        u, w = _uw(y, n, a[e], b[e])
-        modes[e] = natural_mode(kind[e], p, off[e], u, w)
-        stateful = stateful or kind[e] == ENVELOPE
-    if stateful:
-        init_all(y, n, kind, a, b, off, p)
+
+@njit(**HOT)
+def _integrate(y, s, plan, ch, wk, rec, out, ylast):
+    m = y.shape[0]
+    stat = wk.stat
+    set_modes(y, s, ch, wk.modes)
+    init_states(y, s, ch)
     for i in range(m):
         ylast[i] = y[i]
-    ri = np.zeros(4, dtype=np.int64)
-    ri[R_E] = -1
-    rt = np.empty(0)
-    ry = np.empty((0, m))
-    rs = np.empty(0)
-    stat[:] = 0
-    step = 0
-    for j in range(n_save + 1):
+    k = 0
+    for j in range(plan.n_save + 1):
         if j == 0:
-            count = n_skip
-        elif j < n_save:
-            count = save_every
+            count = plan.n_skip
+        elif j < plan.n_save:
+            count = plan.save_every
         else:
-            count = n_tail
+            count = plan.n_tail
         for _ in range(count):
-            t = (s0 + step) * h
-            if method == RK4:
-                rk4_step(t, h, y, y1, n, minv, kind, a, b, off, p, modes, False,
-                         k1, k2, k3, k4, tmp)
-                for i in range(m):
-                    y[i] = y1[i]
-            else:
-                event_step(t, h, y, n, minv, kind, a, b, off, p, modes,
-                           k1, k2, k3, k4, tmp, y1, f1, stat, ri, rt, ry, rs)
-            step += 1
-            s = _check(y, n, kind, a, b, u_bound)
-            if s != OK:
-                stat[S_STATUS] = s
-                stat[S_STEP] = step
+            t = (plan.step0 + k) * plan.h
+            step(t, plan.h, y, s, ch, wk, rec, plan.method)
+            k += 1
+            st = check(y, ch, plan.u_bound)
+            if st != OK:
+                stat[S_STATUS] = st
+                stat[S_STEP] = k
                 return
-            if stateful:
-                commit_all(y, n, kind, a, b, off, p)
+            commit_states(y, s, ch)
             for i in range(m):
                 ylast[i] = y[i]
-        if j < n_save:
-            for i in range(m):
-                out[j, i] = y[i]
-            if stateful:
-                save_state(out[j], m, kind, off, p)
+        if j < plan.n_save:
+            save_row(out[j], y, s)
             stat[S_NSAVED] = j + 1
-    stat[S_STEP] = step
+    stat[S_STEP] = k
 
 
-@njit(cache=True)
-def element_outputs(ys, ts, minv, kind, a, b, off, p, U, W, F):
-    """Elongation, rate and force of every element at saved states (natural branches;
-    stateful elements from the states saved after each row, see :func:`save_state`)."""
-    n = minv.shape[0]
+@njit(**FLAGS)
+def integrate(y0, s, plan, ch, out, ylast, stat):
+    """Integrate ``n_skip + (n_save-1)*save_every + n_tail`` steps of size h from y0 at
+    step ``step0`` (time ``step0*h``: an integer, so that a run cut into chunks is the
+    same run); ``s`` is the element state, updated in place.
+
+    Row ``j`` of ``out`` receives ``[y, s]`` after ``n_skip + j*save_every`` steps;
+    ``ylast`` the final state. On a fault, ``stat`` gives its status and step,
+    ``ylast`` (and ``s``) the last state that passed the check, and the rows saved so
+    far stay valid.
+    """
+    m = y0.shape[0]
+    stat[:] = 0
+    wk = new_work(m, ch.kind.shape[0], stat)
+    _integrate(y0.copy(), s, plan, ch, wk, no_recorder(m), out, ylast)
+
+
+@njit(**FLAGS)
+def element_outputs(ys, ts, ch, U, W, F):
+    """Elongation, rate and force of every element at saved rows ``[y, s]`` (natural
+    branches; stateful elements with the state saved in the row)."""
+    n = ch.minv.shape[0]
     for j in range(ys.shape[0]):
-        load_state(ys[j], 2 * n, kind, off, p)
-        for e in range(kind.shape[0]):
-            u, w = _uw(ys[j], n, a[e], b[e])
-            mo = natural_mode(kind[e], p, off[e], u, w)
+        s = ys[j, 2 * n:]
+        for e in range(ch.kind.shape[0]):
+            u, w = _uw(ys[j], n, ch.a[e], ch.b[e])
             U[j, e] = u
             W[j, e] = w
-            F[j, e] = force(kind[e], p, off[e], u, w, ts[j], mo)
+            F[j, e] = force_natural(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w, ts[j])
 
 
-@njit(cache=True)
-def rhs_frozen(t, y, minv, kind, a, b, off, p, modes):
+@njit(**FLAGS)
+def rhs_frozen(t, y, s, ch, modes):
     """f(t, y) with branches ``modes`` frozen (for the adaptive reference)."""
     dy = np.empty_like(y)
-    rhs(t, y, minv.shape[0], minv, kind, a, b, off, p, modes, True, dy)
+    wk = new_work(y.shape[0], ch.kind.shape[0], np.zeros(STAT_SIZE, dtype=np.int64))
+    wk.modes[:] = modes
+    rhs(t, y, s, ch, wk, True, dy)
     return dy
 
 
-@njit(cache=True)
-def modes_of(y, minv, kind, a, b, off, p):
+@njit(**FLAGS)
+def modes_of(y, s, ch):
     """Natural branch of every element at state y."""
-    n = minv.shape[0]
-    modes = np.zeros(kind.shape[0], dtype=np.int64)
-    for e in range(kind.shape[0]):
-        u, w = _uw(y, n, a[e], b[e])
-        modes[e] = natural_mode(kind[e], p, off[e], u, w)
+    modes = np.zeros(ch.kind.shape[0], dtype=np.int64)
+    set_modes(y, s, ch, modes)
     return modes
 
 
-@njit(cache=True)
-def switch_value(y, minv, kind, a, b, off, p, modes, e, k):
+@njit(**FLAGS)
+def switch_value(y, ch, modes, e, k):
     """Signed switching function k of element e: positive inside its branch."""
-    n = minv.shape[0]
-    u, w = _uw(y, n, a[e], b[e])
-    g = switching(kind[e], p, off[e], u, w, modes[e], k)
-    return g * _inside(kind[e], modes[e], k)
+    u, w = _uw(y, ch.minv.shape[0], ch.a[e], ch.b[e])
+    g = switching(ch.kind[e], ch.p, ch.off[e], u, w, modes[e], k)
+    return g * _inside(ch.kind[e], modes[e], k)
 
 
-@njit(cache=True)
+@njit(**FLAGS)
 def next_mode(kind, mode, k):
     return transition(kind, mode, k)
 
 
-@njit(cache=True)
+@njit(**FLAGS)
 def drive_element(kind, p, u, w, f):
-    """Force ``f[i]`` of one element (block ``p``, its state kept in it) driven along the
-    elongations ``u[i]`` at rates ``w[i]``, its state committed at each point."""
+    """Force ``f[i]`` of one element (block ``p``) driven along the elongations ``u[i]``
+    at rates ``w[i]``, its state (if it has one) committed at each point."""
+    s = np.full(max(1, STATE_SIZE[kind]), np.nan)
     for i in range(u.shape[0]):
-        init_state(kind, p, 0, u[i], w[i])
-        f[i] = force(kind, p, 0, u[i], w[i], 0.0, natural_mode(kind, p, 0, u[i], w[i]))
-        commit_state(kind, p, 0, u[i], w[i])
+        init_state(kind, p, 0, s, 0, u[i], w[i])
+        f[i] = force_natural(kind, p, 0, s, 0, u[i], w[i], 0.0)
+        commit_state(kind, p, 0, s, 0, u[i], w[i])
 
 
-@njit(cache=True)
-def element_force(kind, p, u, w, t):
-    """Force of one element (parameter block ``p``) on its natural branch."""
-    return force(kind, p, 0, u, w, t, natural_mode(kind, p, 0, u, w))
+@njit(**FLAGS)
+def element_force(kind, p, s, u, w, t):
+    """Force of one element (block ``p``, state ``s``) on its natural branch, by the
+    dispatcher with the branch read first (the event path's route)."""
+    return force(kind, p, 0, s, 0, u, w, t, natural_mode(kind, p, 0, u, w))
+
+
+@njit(**FLAGS)
+def element_force_natural(kind, p, s, u, w, t):
+    """The same by the one-pass natural law (the plain RK4 path's route)."""
+    return force_natural(kind, p, 0, s, 0, u, w, t)
+
+
+def chain_of(pk) -> Chain:
+    """The kernel bundle of a packed chain (:class:`heavyhaul.models.chain.Packed`)."""
+    return Chain(pk.minv, pk.a, pk.b, pk.kind, pk.off, pk.soff, pk.p, pk.order, pk.kstart,
+                 int(pk.n_state))
+
+
+def with_point(ch: Chain, minv, p) -> Chain:
+    """``ch`` with another point's masses and parameters (same structure)."""
+    return ch._replace(minv=minv, p=p)
+
+
+def plan(step0, h, n_skip, n_save, save_every, n_tail, method, u_bound) -> Plan:
+    return Plan(int(step0), float(h), int(n_skip), int(n_save), int(save_every), int(n_tail),
+                int(method), float(u_bound))

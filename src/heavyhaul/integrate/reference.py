@@ -24,26 +24,36 @@ def reference(P, t_eval: np.ndarray, x0=None, rtol: float = 1e-11, atol: float =
               max_events: int = 100000, log: list | None = None) -> np.ndarray:
     """States at times ``t_eval`` (increasing, from 0) by DOP853 with events.
 
-    Returns an array (len(t_eval), 2n). ``x0`` defaults to the preset's. If
-    ``log`` is a list, every switch is appended to it as
-    ``(t, element name, old branch, new branch, state)``.
+    Returns an array (len(t_eval), 2n). ``P`` is a preset's parameters or a
+    :class:`heavyhaul.Model`; ``x0`` defaults to theirs. If ``log`` is a list, every
+    switch is appended to it as ``(t, element name, old branch, new branch, state)``.
     """
-    chain = build_chain(P)
+    from ..model import Model
+    if isinstance(P, Model):
+        chain, x0 = P.chain, P.x0 if x0 is None else x0
+    else:
+        chain, x0 = build_chain(P), P.preset.x0 if x0 is None else x0
+    return reference_chain(chain, t_eval, x0, rtol, atol, max_events, log)
+
+
+def reference_chain(chain, t_eval, x0, rtol=1e-11, atol=1e-13, max_events=100000, log=None):
+    """:func:`reference` of a chain (:class:`heavyhaul.models.chain.Chain`) from ``x0``."""
     pk = chain.pack()
     if pk.has_state:
         raise ParameterError("gear_model", "'envelope' has a force state that the adaptive "
-                             "reference does not carry", P["gear_model"],
+                             "reference does not carry", "envelope",
                              "check the envelope gear by step halving of rk4 instead")
-    args = pk.args()
-    y = np.asarray(P.preset.x0 if x0 is None else x0, dtype=np.float64)
+    ch = pk.kernel()
+    s0 = pk.state0()
+    y = np.asarray(x0, dtype=np.float64)
     t_eval = np.asarray(t_eval, dtype=np.float64)
-    modes = K.modes_of(y, *args)
+    modes = K.modes_of(y, s0, ch)
     switchable = [(e, k) for e, elem in enumerate(chain.elements)
                   if elem.kind in (el.EQ8, el.CONTACT) for k in range(2)]
 
     def make_event(e, k):
         def g(t, yy):
-            v = K.switch_value(yy, *args, modes, e, k)
+            v = K.switch_value(yy, ch, modes, e, k)
             return 1.0 if np.isnan(v) else v
         g.terminal = True
         g.direction = -1  # leaving the inside of the branch
@@ -59,7 +69,7 @@ def reference(P, t_eval: np.ndarray, x0=None, rtol: float = 1e-11, atol: float =
         if i >= len(t_eval):
             return out
         events = [make_event(e, k) for e, k in switchable]
-        sol = solve_ivp(lambda tt, yy: K.rhs_frozen(tt, yy, *args, modes), (t, t_eval[-1]), y,
+        sol = solve_ivp(lambda tt, yy: K.rhs_frozen(tt, yy, s0, ch, modes), (t, t_eval[-1]), y,
                         method="DOP853", rtol=rtol, atol=atol, dense_output=True, events=events)
         if sol.status < 0:
             raise RuntimeError(f"reference integration failed at t = {sol.t[-1]}: {sol.message}")
@@ -80,8 +90,8 @@ def reference(P, t_eval: np.ndarray, x0=None, rtol: float = 1e-11, atol: float =
             if log is not None:
                 log.append((t, chain.elements[e].name, old, int(modes[e]), y.copy()))
             # Filippov sliding: the new branch's flow points straight back out.
-            probe = y + 1e-9 * K.rhs_frozen(t, y, *args, modes)
-            if K.switch_value(probe, *args, modes, e, k) < 0:
+            probe = y + 1e-9 * K.rhs_frozen(t, y, s0, ch, modes)
+            if K.switch_value(probe, ch, modes, e, k) < 0:
                 raise RuntimeError(
                     f"reference integration: element '{chain.elements[e].name}' sticks at "
                     f"t = {t:.9g} s (Filippov sliding on the sharp branch switch); the "

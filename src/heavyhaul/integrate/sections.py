@@ -20,35 +20,48 @@ steps per forcing period), with
 arrays) in parallel with ``prange``; each point is independent, so the result
 equals the serial run.
 
-Stateful elements (the envelope gear) keep their state in a private copy of
-the parameter block, one for the trajectory and one for its twin; the force
-state is part of the separation (over the locked stiffness, in m) and is
-rescaled with it at every renormalisation. A start row longer than the
-mechanical state carries the element states after it (the layout of
-``kernels.save_state``; nan: set from the mechanical state), and ``yend``
-returns them the same way, so continuation carries the gear's force state too.
+Stateful elements (the envelope gear) keep their state in an element state
+vector, one for the trajectory and one for its twin; the state is part of the
+separation (scaled to a length by ``elements.state_scale``: the force over the
+locked stiffness) and is rescaled with it at every renormalisation. A start row
+carries the element states after the mechanical state (nan: set from the
+mechanical state), and ``yend`` returns them the same way, so continuation
+carries the gear's force state too.
+
+The step is :func:`heavyhaul.integrate.kernels.step`, the same one
+``kernels.integrate`` takes.
 """
 
 import math
+from collections import namedtuple
 
 import numpy as np
 from numba import njit, prange
 
-from ..models.elements import E_F, E_KLOCK, E_U, ENVELOPE, natural_mode
+from ..models.elements import state_scale
 from ._cache import guard
-from .kernels import (RK4, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, _check, _uw, commit_all,
-                      event_step, init_all, load_state, plain_impacts, rk4_step, save_state)
+from .kernels import (FLAGS, HOT, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, STAT_SIZE, STATE_SIZE, Chain,
+                      Recorder, _uw, check, commit_states, init_states, new_work, no_recorder,
+                      save_row, set_modes, step)
 
 guard(__file__)
 
 P_STATUS, P_STEP, P_NIMP, P_LOST, P_CHATTER, P_MERGED = range(6)
 RES_SIZE = 6
 
-
 MERGED = 1e-14  # twin closer than this times the state's size: merged to rounding
 
+# One point's run: step, steps per period, steps before the first period (phase),
+# transient and recorded periods, method, bound, twin distance (0: no exponent), and
+# the contact element whose entries make the impact section (-1: none).
+Orbit = namedtuple("Orbit", "h n_per n_pre n_trans n_rec method u_bound d0 contact_e")
+# One point's outputs (stacked over points for a sweep).
+Sections = namedtuple("Sections", "strobe rt ry rs res lam yend")
+# What differs between the points of a sweep.
+Points = namedtuple("Points", "Y0 H NPER NPRE MINV PS")
 
-@njit(cache=True)
+
+@njit(inline="always")
 def _scale(y):
     s = 1e-300
     for i in range(y.shape[0]):
@@ -56,170 +69,150 @@ def _scale(y):
     return s
 
 
-@njit(cache=True)
-def _norm(y1, y2):
-    s = 0.0
-    for i in range(y1.shape[0]):
-        s += (y2[i] - y1[i]) ** 2
-    return math.sqrt(s)
+@njit(**HOT)
+def _distance(y, z, s, zs, ch):
+    """Separation of the twin (z, zs) from the trajectory (y, s), element states as
+    lengths."""
+    d = 0.0
+    for i in range(y.shape[0]):
+        d += (z[i] - y[i]) ** 2
+    for e in range(ch.kind.shape[0]):
+        so = ch.soff[e]
+        if so < 0:
+            continue
+        for i in range(STATE_SIZE[ch.kind[e]]):
+            c = state_scale(ch.kind[e], ch.p, ch.off[e], i)
+            if c != 0.0:
+                d += ((zs[so + i] - s[so + i]) * c) ** 2
+    return math.sqrt(d)
 
 
-@njit(cache=True)
-def _state_gap2(kind, off, p, pz):
-    """Squared distance of the twin's element states, force over the locked stiffness (m)."""
-    s = 0.0
-    for e in range(kind.shape[0]):
-        if kind[e] == ENVELOPE:
-            s += ((pz[off[e] + E_F] - p[off[e] + E_F]) / p[off[e] + E_KLOCK]) ** 2
-    return s
-
-
-@njit(cache=True)
-def _rescale_state(z, n, kind, a, b, off, p, pz, factor):
-    """The twin's element states after renormalisation: their offsets from the
-    trajectory's scaled by ``factor`` like the rest of the state, at the twin's new
-    elongations."""
-    for e in range(kind.shape[0]):
-        if kind[e] == ENVELOPE:
-            o = off[e]
-            pz[o + E_F] = p[o + E_F] + (pz[o + E_F] - p[o + E_F]) * factor
-            u, w = _uw(z, n, a[e], b[e])
-            pz[o + E_U] = u
-
-
-@njit(cache=True)
-def orbit_point(y0, h, n_per, n_pre, n_trans, n_rec, method, u_bound, minv, kind, a, b, off, p,
-                contact_e, d0, strobe, rt, ry, rs, res, lam, yend):
-    """Integrate one parameter set; fill ``strobe`` (n_rec, 2n), impacts, ``lam``, ``yend``.
-
-    ``n_pre`` steps are taken first to put the strobe at its phase. ``res``
-    receives [status, failing step, impacts recorded, impacts lost, chattering
-    steps of the event method, recorded periods in which the twin merged (then
-    ``lam`` is an upper bound)]; ``lam[0]``
-    the largest Lyapunov exponent if ``d0 > 0`` (else nan).
-    """
-    n = minv.shape[0]
-    m = 2 * n
-    y = y0[:m].copy()
-    z = y0[:m].copy()
-    p = p.copy()
-    load_state(y0, m, kind, off, p)
-    init_all(y, n, kind, a, b, off, p)
-    pz = p.copy()
-    stateful = False
-    for e in range(kind.shape[0]):
-        stateful = stateful or kind[e] == ENVELOPE
-    k1 = np.empty(m)
-    k2 = np.empty(m)
-    k3 = np.empty(m)
-    k4 = np.empty(m)
-    tmp = np.empty(m)
-    y1 = np.empty(m)
-    f1 = np.empty(m)
-    ne = kind.shape[0]
-    modes = np.zeros(ne, dtype=np.int64)
-    zmodes = np.zeros(ne, dtype=np.int64)
-    stat = np.zeros(5, dtype=np.int64)
-    ri = np.zeros(4, dtype=np.int64)
-    ri[R_E] = contact_e
-    nori = np.zeros(4, dtype=np.int64)
-    nori[R_E] = -1
-    if d0 > 0:
-        z[0] += d0
-    for e in range(ne):
-        u, w = _uw(y, n, a[e], b[e])
-        modes[e] = natural_mode(kind[e], p, off[e], u, w)
-        u, w = _uw(z, n, a[e], b[e])
-        zmodes[e] = natural_mode(kind[e], p, off[e], u, w)
-    res[:] = 0
-    lam[0] = math.nan
-    acc = 0.0
-    step = 0
-    total = n_pre + (n_trans + n_rec) * n_per
-    while step < total:
-        k = (step - n_pre) // n_per if step >= n_pre else -1
-        ri[R_ON] = 1 if (k >= n_trans and contact_e >= 0) else 0
-        t = step * h
-        if method == RK4:
-            rk4_step(t, h, y, y1, n, minv, kind, a, b, off, p, modes, False, k1, k2, k3, k4, tmp)
-            if ri[R_ON] == 1:
-                plain_impacts(t, h, y, k1, y1, f1, n, minv, kind, a, b, off, p, modes,
-                               ri, rt, ry, rs, tmp)
-            for i in range(m):
-                y[i] = y1[i]
-        else:
-            event_step(t, h, y, n, minv, kind, a, b, off, p, modes, k1, k2, k3, k4, tmp, y1, f1,
-                       stat, ri, rt, ry, rs)
-        if stateful:
-            commit_all(y, n, kind, a, b, off, p)
-        if d0 > 0:
-            if method == RK4:
-                rk4_step(t, h, z, y1, n, minv, kind, a, b, off, pz, zmodes, False,
-                         k1, k2, k3, k4, tmp)
-                for i in range(m):
-                    z[i] = y1[i]
+@njit(**HOT)
+def _renormalise(y, z, s, zs, ch, factor, d0):
+    """The twin moved to the trajectory plus ``factor`` times its separation (the
+    element states with it, at the twin's new elongations); with ``factor = 0`` it
+    starts again ``d0`` away in the first coordinate."""
+    for i in range(y.shape[0]):
+        z[i] = y[i] + (z[i] - y[i]) * factor
+    z[0] += d0
+    n = ch.minv.shape[0]
+    for e in range(ch.kind.shape[0]):
+        so = ch.soff[e]
+        if so < 0:
+            continue
+        u, _ = _uw(z, n, ch.a[e], ch.b[e])
+        for i in range(STATE_SIZE[ch.kind[e]]):
+            if state_scale(ch.kind[e], ch.p, ch.off[e], i) != 0.0:
+                zs[so + i] = s[so + i] + (zs[so + i] - s[so + i]) * factor
             else:
-                event_step(t, h, z, n, minv, kind, a, b, off, pz, zmodes, k1, k2, k3, k4, tmp,
-                           y1, f1, stat, nori, rt, ry, rs)
-            if stateful:
-                commit_all(z, n, kind, a, b, off, pz)
-        step += 1
-        s = _check(y, n, kind, a, b, u_bound)
-        if s != 0:
-            res[P_STATUS] = s
-            res[P_STEP] = step
-            break
-        if step >= n_pre and (step - n_pre) % n_per == 0:
-            kk = (step - n_pre) // n_per - 1
-            if kk >= n_trans:
+                zs[so + i] = u
+
+
+@njit(**HOT)
+def _orbit(y, s, z, zs, op, ch, wk, wz, rec, norec, out):
+    m = y.shape[0]
+    res = out.res
+    acc = 0.0
+    k = 0
+    total = op.n_pre + (op.n_trans + op.n_rec) * op.n_per
+    twin = op.d0 > 0
+    while k < total:
+        period = (k - op.n_pre) // op.n_per if k >= op.n_pre else -1
+        rec.ri[R_ON] = 1 if (period >= op.n_trans and op.contact_e >= 0) else 0
+        t = k * op.h
+        step(t, op.h, y, s, ch, wk, rec, op.method)
+        commit_states(y, s, ch)
+        if twin:
+            step(t, op.h, z, zs, ch, wz, norec, op.method)
+            commit_states(z, zs, ch)
+        k += 1
+        st = check(y, ch, op.u_bound)
+        if st != 0:
+            res[P_STATUS] = st
+            res[P_STEP] = k
+            return acc
+        if k >= op.n_pre and (k - op.n_pre) % op.n_per == 0:
+            kk = (k - op.n_pre) // op.n_per - 1
+            if kk >= op.n_trans:
                 for i in range(m):
-                    strobe[kk - n_trans, i] = y[i]
-            if d0 > 0:
-                dist = _norm(y, z)
-                if stateful:
-                    dist = math.sqrt(dist * dist + _state_gap2(kind, off, p, pz))
+                    out.strobe[kk - op.n_trans, i] = y[i]
+            if twin:
+                dist = _distance(y, z, s, zs, ch)
                 if not (dist < 1e300):
                     res[P_STATUS] = 1
-                    res[P_STEP] = step
-                    break
+                    res[P_STEP] = k
+                    return acc
                 floor = MERGED * _scale(y)
                 if dist <= floor:
                     # the twin merged with the trajectory to rounding: a contraction of
                     # at least d0/floor this period; start it again d0 away
-                    if kk >= n_trans:
-                        acc += math.log(floor / d0)
+                    if kk >= op.n_trans:
+                        acc += math.log(floor / op.d0)
                         res[P_MERGED] += 1
-                    for i in range(m):
-                        z[i] = y[i]
-                    z[0] += d0
-                    if stateful:
-                        _rescale_state(z, n, kind, a, b, off, p, pz, 0.0)
+                    _renormalise(y, z, s, zs, ch, 0.0, op.d0)
                 else:
-                    if kk >= n_trans:
-                        acc += math.log(dist / d0)
-                    for i in range(m):
-                        z[i] = y[i] + (z[i] - y[i]) * (d0 / dist)
-                    if stateful:
-                        _rescale_state(z, n, kind, a, b, off, p, pz, d0 / dist)
-                for e in range(ne):
-                    u, w = _uw(z, n, a[e], b[e])
-                    zmodes[e] = natural_mode(kind[e], p, off[e], u, w)
-    res[P_NIMP] = ri[R_COUNT]
-    res[P_LOST] = ri[R_LOST]
-    res[P_CHATTER] = stat[S_CHATTER]
-    if d0 > 0 and res[P_STATUS] == 0 and n_rec > 0:
-        lam[0] = acc / (n_rec * n_per * h)
-    for i in range(m):
-        yend[i] = y[i]
-    save_state(yend, m, kind, off, p)
+                    if kk >= op.n_trans:
+                        acc += math.log(dist / op.d0)
+                    _renormalise(y, z, s, zs, ch, op.d0 / dist, 0.0)
+                set_modes(z, zs, ch, wz.modes)
+    return acc
+
+
+@njit(**FLAGS)
+def orbit_point(y0, op, ch, out):
+    """Integrate one parameter set from ``y0 = [y, s]``; fill the ``Sections`` ``out``.
+
+    ``op.n_pre`` steps are taken first to put the strobe at its phase. ``out.res``
+    receives [status, failing step, impacts recorded, impacts lost, chattering
+    steps of the event method, recorded periods in which the twin merged (then
+    ``lam`` is an upper bound)]; ``out.lam[0]`` the largest Lyapunov exponent if
+    ``op.d0 > 0`` (else nan); ``out.yend`` the final ``[y, s]``.
+    """
+    m = 2 * ch.minv.shape[0]
+    ne = ch.kind.shape[0]
+    y = y0[:m].copy()
+    s = np.full(ch.n_state, np.nan)
+    for i in range(min(s.shape[0], y0.shape[0] - m)):
+        s[i] = y0[m + i]
+    init_states(y, s, ch)
+    z = y.copy()
+    zs = s.copy()
+    if op.d0 > 0:
+        z[0] += op.d0
+    stat = np.zeros(STAT_SIZE, dtype=np.int64)
+    wk = new_work(m, ne, stat)
+    wz = new_work(m, ne, stat)
+    set_modes(y, s, ch, wk.modes)
+    set_modes(z, zs, ch, wz.modes)
+    ri = np.zeros(4, dtype=np.int64)
+    ri[R_E] = op.contact_e
+    rec = Recorder(ri, out.rt, out.ry, out.rs)
+    out.res[:] = 0
+    out.lam[0] = math.nan
+    acc = _orbit(y, s, z, zs, op, ch, wk, wz, rec, no_recorder(m), out)
+    out.res[P_NIMP] = ri[R_COUNT]
+    out.res[P_LOST] = ri[R_LOST]
+    out.res[P_CHATTER] = stat[S_CHATTER]
+    if op.d0 > 0 and out.res[P_STATUS] == 0 and op.n_rec > 0:
+        out.lam[0] = acc / (op.n_rec * op.n_per * op.h)
+    save_row(out.yend, y, s)
 
 
 @njit(cache=True, parallel=True)
-def sweep(Y0, H, NPER, NPRE, n_trans, n_rec, method, u_bound, minv, kind, a, b, off, PS,
-          contact_e, d0, STROBE, RT, RY, RS, RES, LAM, YEND):
-    """``orbit_point`` for every row of the stacked inputs, in parallel."""
-    for j in prange(PS.shape[0]):
-        orbit_point(Y0[j], H[j], NPER[j], NPRE[j], n_trans, n_rec, method, u_bound, minv[j],
-                    kind, a, b, off, PS[j], contact_e, d0, STROBE[j], RT[j], RY[j], RS[j],
-                    RES[j], LAM[j], YEND[j])
+def sweep(pts, op, ch, out):
+    """``orbit_point`` for every point of ``pts`` (same structure ``ch``, its own masses
+    and parameters), in parallel; ``op`` gives the shared settings (its ``h``,
+    ``n_per``, ``n_pre`` are taken per point from ``pts``)."""
+    for j in prange(pts.PS.shape[0]):
+        opj = Orbit(pts.H[j], pts.NPER[j], pts.NPRE[j], op.n_trans, op.n_rec, op.method,
+                    op.u_bound, op.d0, op.contact_e)
+        chj = Chain(pts.MINV[j], ch.a, ch.b, ch.kind, ch.off, ch.soff, pts.PS[j], ch.order,
+                    ch.kstart, ch.n_state)
+        outj = Sections(out.strobe[j], out.rt[j], out.ry[j], out.rs[j], out.res[j], out.lam[j],
+                        out.yend[j])
+        orbit_point(pts.Y0[j], opj, chj, outj)
 
+
+def orbit(h, n_per, n_pre, n_trans, n_rec, method, u_bound, d0, contact_e) -> Orbit:
+    return Orbit(float(h), int(n_per), int(n_pre), int(n_trans), int(n_rec), int(method),
+                 float(u_bound), float(d0), int(contact_e))

@@ -16,11 +16,8 @@ import numpy as np
 from . import elements as el
 
 
-BLOCK_SIZES = {el.SPRING: el.SPRING_SIZE, el.CONTACT: el.CONTACT_SIZE, el.EQ8: el.EQ8_SIZE,
-               el.HARMONIC: el.HARMONIC_SIZE, el.ENVELOPE: el.ENVELOPE_SIZE}
-
-
-STATEFUL = (el.ENVELOPE,)
+BLOCK_SIZES = el.BLOCK_SIZES
+STATEFUL = tuple(k.code for k in el.KINDS if k.state)
 
 
 @dataclass(frozen=True)
@@ -40,23 +37,37 @@ class Element:
 
 @dataclass(frozen=True)
 class Packed:
-    """Run-time arrays of a chain: inverse masses and element tables."""
+    """Run-time arrays of a chain: inverse masses, element tables, parameters.
+
+    ``off`` is each element's offset into ``p``, ``soff`` into the element state
+    vector (-1: no state); ``order`` lists the elements by kind, kind ``k`` at
+    ``order[kstart[k]:kstart[k+1]]``.
+    """
 
     minv: np.ndarray
     kind: np.ndarray
     a: np.ndarray
     b: np.ndarray
     off: np.ndarray
+    soff: np.ndarray
     p: np.ndarray
-
-    def args(self):
-        return self.minv, self.kind, self.a, self.b, self.off, self.p
+    order: np.ndarray
+    kstart: np.ndarray
+    n_state: int
 
     @property
     def has_state(self) -> bool:
-        """True if an element keeps a state in ``p`` between steps (the envelope gear):
-        such chains run in the generic kernels, which commit it after every step."""
-        return bool(np.isin(self.kind, STATEFUL).any())
+        """True if an element keeps a state between steps (the envelope gear)."""
+        return self.n_state > 0
+
+    def state0(self) -> np.ndarray:
+        """The element state before a run: nan, set from the initial mechanical state."""
+        return np.full(self.n_state, np.nan)
+
+    def kernel(self):
+        """The bundle the compiled kernels take (:class:`heavyhaul.integrate.kernels.Chain`)."""
+        from ..integrate.kernels import chain_of
+        return chain_of(self)
 
 
 @dataclass(frozen=True)
@@ -84,7 +95,8 @@ class Chain:
         return any(e.kind in STATEFUL for e in self.elements)
 
     def pack(self) -> Packed:
-        offs, flat = [], []
+        offs, soffs, flat = [], [], []
+        n_state = 0
         for e in self.elements:
             size = BLOCK_SIZES[e.kind]
             if len(e.params) != size:
@@ -92,13 +104,21 @@ class Chain:
                                  f"parameters, got {len(e.params)}")
             offs.append(len(flat))
             flat.extend(e.params)
+            ns = el.STATE_SIZES[e.kind]
+            soffs.append(n_state if ns else -1)
+            n_state += ns
+        kind = np.array([e.kind for e in self.elements], dtype=np.int64)
+        order = np.argsort(kind, kind="stable").astype(np.int64)
+        kstart = np.searchsorted(kind[order], np.arange(el.N_KINDS + 1)).astype(np.int64)
         return Packed(
             minv=1.0 / np.asarray(self.masses, dtype=np.float64),
-            kind=np.array([e.kind for e in self.elements], dtype=np.int64),
+            kind=kind,
             a=np.array([e.a for e in self.elements], dtype=np.int64),
             b=np.array([e.b for e in self.elements], dtype=np.int64),
             off=np.array(offs, dtype=np.int64),
+            soff=np.array(soffs, dtype=np.int64),
             p=np.array(flat, dtype=np.float64),
+            order=order, kstart=kstart, n_state=n_state,
         )
 
 
@@ -143,7 +163,7 @@ def gear_element(P, sharp: bool = False) -> tuple[int, tuple[float, ...]]:
     ``eq8`` (printed), ``eq8_solid`` (with stroke limit) or ``envelope``."""
     block = eq8_block(P, sharp)
     if P["gear_model"] == "envelope":
-        return el.ENVELOPE, block + (P["buffer.K_lock"], math.nan, math.nan)
+        return el.ENVELOPE, block + (P["buffer.K_lock"],)
     return el.EQ8, block
 
 

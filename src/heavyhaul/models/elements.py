@@ -21,6 +21,7 @@ All quantities SI.
 """
 
 import math
+from typing import NamedTuple
 
 from numba import njit
 
@@ -31,7 +32,7 @@ HARMONIC = 3  # excitation Ft*sin(omega*t + phi), paper Eq. 3
 ENVELOPE = 4  # draft gear: force state clipped between Eq. 8 envelopes
 
 KIND_NAMES = {SPRING: "spring", CONTACT: "contact", EQ8: "eq8", HARMONIC: "harmonic",
-              ENVELOPE: "envelope"}
+              ENVELOPE: "envelope"}  # (and KINDS, the registry, at the end)
 SPRING_SIZE = 3
 HARMONIC_SIZE = 3
 
@@ -49,10 +50,13 @@ Q_UNLOAD = BRANCH_SIZE
 Q_G3, Q_VMAX, Q_R, Q_SWITCH, Q_VEPS, Q_TRAVEL, Q_KSOLID = range(2 * BRANCH_SIZE,
                                                               2 * BRANCH_SIZE + 7)
 EQ8_SIZE = 2 * BRANCH_SIZE + 7
-# Envelope block: an Eq. 8 block (its two brackets are the envelopes), the locked
-# stiffness, then the element's state: the force and elongation after the last step.
-E_KLOCK, E_F, E_U = range(EQ8_SIZE, EQ8_SIZE + 3)
-ENVELOPE_SIZE = EQ8_SIZE + 3
+# Envelope block: an Eq. 8 block (its two brackets are the envelopes), then the locked
+# stiffness. Its state (in the state vector ``s``, at the element's offset ``so``): the
+# force and the elongation after the last accepted step.
+E_KLOCK = EQ8_SIZE
+ENVELOPE_SIZE = EQ8_SIZE + 1
+ES_F, ES_U = 0, 1
+ENVELOPE_STATE = 2
 SWITCH_SHARP, SWITCH_SMOOTH = 0, 1
 # Eq. 8 modes: bit 1 set when X >= 0, bit 0 set when V >= 0.
 
@@ -140,16 +144,17 @@ def envelope_bounds(p, o, u, w):
 
 
 @njit(inline="always")
-def envelope_force(p, o, u, w):
+def envelope_force(p, o, s, so, u, w):
     """Envelope gear: the force state moved by the locked stiffness from its last
     value, clipped between the envelopes (``F_unload <= F <= F_load`` in buff).
 
-    ``F = clip(F_prev + K_lock (u - u_prev), lower(u), upper(u))``: continuous
-    in the state within a step, so it switches branches without chatter; the
-    kernels commit ``(F, u)`` as the new state after every step.
+    ``F = clip(F_prev + K_lock (u - u_prev), lower(u), upper(u))`` with
+    ``(F_prev, u_prev) = s[so:so + 2]``: continuous in the state within a step, so it
+    switches branches without chatter; the kernels commit ``(F, u)`` as the new
+    state after every accepted step (:func:`commit_state`).
     """
     lo, hi = envelope_bounds(p, o, u, w)
-    f = p[o + E_F] + p[o + E_KLOCK] * (u - p[o + E_U])
+    f = s[so + ES_F] + p[o + E_KLOCK] * (u - s[so + ES_U])
     if f > hi:
         return hi
     if f < lo:
@@ -158,24 +163,35 @@ def envelope_force(p, o, u, w):
 
 
 @njit(inline="always")
-def init_state(kind, p, o, u, w):
+def init_state(kind, p, o, s, so, u, w):
     """Give a stateful element its initial state if it has none (nan): the
     envelope gear starts as if locked from zero force at u = 0."""
-    if kind == ENVELOPE and not (p[o + E_U] == p[o + E_U]):
-        p[o + E_F] = 0.0
-        p[o + E_U] = 0.0
-        f = envelope_force(p, o, u, w)
-        p[o + E_F] = f
-        p[o + E_U] = u
+    if kind == ENVELOPE and not (s[so + ES_U] == s[so + ES_U]):
+        s[so + ES_F] = 0.0
+        s[so + ES_U] = 0.0
+        f = envelope_force(p, o, s, so, u, w)
+        s[so + ES_F] = f
+        s[so + ES_U] = u
 
 
 @njit(inline="always")
-def commit_state(kind, p, o, u, w):
+def commit_state(kind, p, o, s, so, u, w):
     """After an accepted step at (u, w): the element's new state."""
     if kind == ENVELOPE:
-        f = envelope_force(p, o, u, w)
-        p[o + E_F] = f
-        p[o + E_U] = u
+        f = envelope_force(p, o, s, so, u, w)
+        s[so + ES_F] = f
+        s[so + ES_U] = u
+
+
+@njit(inline="always")
+def state_scale(kind, p, o, i):
+    """The length (m) that one unit of state ``i`` stands for, so that a separation in
+    the element's state counts like one in the elongations (the force over the
+    locked stiffness for the envelope gear). 0 marks a state that records the
+    element's elongation (the envelope's ``u``): a perturbed copy sets it to its own."""
+    if kind == ENVELOPE and i == ES_F:
+        return 1.0 / p[o + E_KLOCK]
+    return 0.0
 
 
 @njit(inline="always")
@@ -249,16 +265,23 @@ def harmonic_force(p, o, t):
 
 
 @njit(inline="always")
-def force_natural(kind, p, o, u, w, t):
-    """Force of element ``kind`` on the branch the state is on (plain RK4)."""
+def force_natural(kind, p, o, s, so, u, w, t):
+    """Force of element ``kind`` on the branch the state is on (plain RK4), in one pass."""
     if kind == CONTACT:
         return contact_force_natural(p, o, u, w)
-    return force(kind, p, o, u, w, t, natural_mode(kind, p, o, u, w))
+    if kind == EQ8:
+        return eq8_force_natural(p, o, u, w)
+    if kind == SPRING:
+        return spring_force(p, o, u, w)
+    if kind == ENVELOPE:
+        return envelope_force(p, o, s, so, u, w)
+    return harmonic_force(p, o, t)
 
 
 @njit(inline="always")
-def force(kind, p, o, u, w, t, mode):
-    """Force of element ``kind`` (see the module docstring for its sign)."""
+def force(kind, p, o, s, so, u, w, t, mode):
+    """Force of element ``kind`` on branch ``mode`` (see the module docstring for its
+    sign); ``s[so:]`` is the element's state (stateful kinds only)."""
     if kind == EQ8:
         return eq8_force(p, o, u, w, mode)
     if kind == CONTACT:
@@ -266,7 +289,7 @@ def force(kind, p, o, u, w, t, mode):
     if kind == SPRING:
         return spring_force(p, o, u, w)
     if kind == ENVELOPE:
-        return envelope_force(p, o, u, w)
+        return envelope_force(p, o, s, so, u, w)
     return harmonic_force(p, o, t)
 
 
@@ -334,11 +357,14 @@ def transition(kind, mode, k):
 
 @njit(inline="always")
 def inside(kind, mode, k):
-    """Sign of switching function k on the inside of branch ``mode``."""
+    """Sign of switching function k on the inside of branch ``mode`` (0 for a kind
+    without switching functions)."""
     if kind == EQ8:
         if k == 0:
             return 1.0 if mode & 2 else -1.0
         return 1.0 if mode & 1 else -1.0
+    if kind != CONTACT:
+        return 0.0
     if mode == FREE:
         return -1.0 if k == 0 else 1.0
     if mode == BUFF:
@@ -357,3 +383,37 @@ def outside(kind, p, o, u, w, mode):
         if switching(kind, p, o, u, w, mode, k) * inside(kind, mode, k) < 0.0:
             return True
     return False
+
+
+# The registry: every kind once, with its parameter block as named fields, its
+# internal state and its number of switching functions. Packing, the Model's
+# parameter slots and the kernels' state layout are read from here.
+class Kind(NamedTuple):
+    code: int
+    name: str
+    fields: tuple[str, ...]  # the packed parameter block, in order
+    state: tuple[str, ...] = ()  # internal state, in the state vector beside y
+    switches: int = 0  # switching functions (see ``switching``)
+    doc: str = ""
+
+
+_BRANCH = ("F0", "F1", "F2", "F3", "F4", "g1", "g2", "xmax", "p")
+_EQ8_FIELDS = (tuple(f"loading.{k}" for k in _BRANCH) + tuple(f"unloading.{k}" for k in _BRANCH)
+               + ("g3", "vmax", "r", "switch", "v_eps", "travel", "K_solid"))
+KINDS = (
+    Kind(SPRING, "spring", ("k", "c", "k3"), doc="F = k u + k3 u^3 + c w"),
+    Kind(CONTACT, "contact", ("Kn", "Cc", "d", "cospsi", "musin", "no_adhesion",
+                              "friction_mode", "friction_eps"), switches=2,
+         doc="coupler slack contact, paper Eqs. 4-7 (Kn = Kc/cos psi, musin = mu sin psi)"),
+    Kind(EQ8, "eq8", _EQ8_FIELDS, switches=2, doc="draft gear, paper Eq. 8"),
+    Kind(HARMONIC, "harmonic", ("Ft", "omega", "phi"), doc="F = Ft sin(omega t + phi), Eq. 3"),
+    Kind(ENVELOPE, "envelope", _EQ8_FIELDS + ("K_lock",), state=("F", "u"),
+         doc="draft gear: force state clipped between the Eq. 8 envelopes"),
+)
+assert all(k.code == i for i, k in enumerate(KINDS))
+assert [len(k.fields) for k in KINDS] == [SPRING_SIZE, CONTACT_SIZE, EQ8_SIZE, HARMONIC_SIZE,
+                                          ENVELOPE_SIZE]
+N_KINDS = len(KINDS)
+BLOCK_SIZES = {k.code: len(k.fields) for k in KINDS}
+STATE_SIZES = {k.code: len(k.state) for k in KINDS}
+KIND_CODES = {k.name: k.code for k in KINDS}

@@ -1,0 +1,82 @@
+"""heavyhaul.Model: chains built in Python run through simulate, sections and the reference."""
+
+import numpy as np
+import pytest
+
+import heavyhaul as hh
+from heavyhaul.integrate.reference import reference
+from conftest import run_chain
+
+SPRING = dict(k=200.0, c=4.0, k3=0.0)
+
+
+def forced(omega=7.0):
+    return hh.Model.build({"m": 2.0},
+                          [("k", "spring", "m", None, SPRING),
+                           ("f", "harmonic", None, "m", dict(Ft=3.0, omega=omega, phi=0.0))],
+                          x0=[0.1, 0.0], name="forced")
+
+
+def three_masses():
+    """Three masses, two couplings: a slack contact with an Eq.-8-free spring behind it."""
+    contact = dict(Kn=2e4, Cc=20.0, d=0.01, cospsi=1.0, musin=0.0, no_adhesion=0.0,
+                   friction_mode=0.0, friction_eps=1e-3)
+    return hh.Model.build(
+        {"a": 1.0, "b": 2.0, "c": 1.5},
+        [("hold", "spring", "a", None, dict(k=300.0, c=5.0, k3=0.0)),
+         ("slack", "contact", "a", "b", contact),
+         ("coupling", "spring", "b", "c", dict(k=500.0, c=10.0, k3=1e5)),
+         ("rest", "spring", "c", None, dict(k=100.0, c=2.0, k3=0.0)),
+         ("drive", "harmonic", None, "c", dict(Ft=20.0, omega=9.0, phi=0.0))],
+        x0=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0], name="three")
+
+
+def test_a_model_runs_in_the_same_core_as_a_hand_packed_chain():
+    mdl = forced()
+    ds = hh.simulate_model(mdl, t_end=1.0, dt=1e-3, integrator="rk4")
+    y = run_chain(mdl.chain, mdl.x0, 1e-3, 1000)
+    assert ds["x_m"].values[-1] == y[0] and ds["v_m"].values[-1] == y[1]
+    # outputs are named after the model's masses and elements, in SI
+    assert ds["F_k"].attrs["units"] == "N" and ds["u_f"].attrs["units"] == "m"
+    np.testing.assert_allclose(ds["F_k"], 200.0 * ds["x_m"] + 4.0 * ds["v_m"], rtol=1e-12)
+
+
+def test_a_model_orbit_diagram_labels_and_exponents():
+    od = hh.model_orbit(forced(), "omega", [5.0, 7.0], transient=40, record=300,
+                        steps_per_period=400)
+    assert list(od["label"].values) == ["1P", "1P"]
+    # the linear oscillator's exponent is its decay rate -c/(2m)
+    np.testing.assert_allclose(od["lyapunov"].values, -1.0, atol=0.02)
+
+
+def test_a_sweep_writes_the_value_into_its_slot():
+    mdl = forced()
+    assert mdl.with_value("k.k", 300.0).chain.elements[0].params == (300.0, 4.0, 0.0)
+    assert mdl.with_value("omega", 5.0).omega == 5.0
+    with pytest.raises(hh.ParameterError, match="element.field"):
+        mdl.slots("stiffness")
+
+
+def test_three_masses_with_slack_agree_with_the_reference():
+    mdl = three_masses()
+    ds = hh.simulate_model(mdl, t_end=0.95, dt=2e-4, integrator="rk4_event", save_every=250)
+    assert ds.attrs["n_events"] > 10  # the slack closes and opens
+    ref = reference(mdl, ds["t"].values)
+    sim = np.column_stack([ds[f"x_{m}"] for m in "abc"] + [ds[f"v_{m}"] for m in "abc"])
+    np.testing.assert_allclose(sim, ref, atol=1e-7)  # measured 3e-8
+
+
+def test_three_masses_orbit_diagram_runs_with_labels_and_exponents():
+    od = hh.model_orbit(three_masses(), "drive.Ft", [5.0, 20.0], transient=60, record=32,
+                        steps_per_period=600)
+    assert list(od["label"].values) == ["1P", "1P"]
+    assert np.all(od["lyapunov"].values < -0.3)  # measured -0.60 and -0.74 1/s
+
+
+@pytest.mark.parametrize("bad,match", [
+    (dict(kind="sprung"), "kind"), (dict(fields=dict(k=1.0)), "takes the fields"),
+    (dict(b="z"), "must name a mass")])
+def test_a_model_built_wrong_says_what_and_how_to_fix(bad, match):
+    spec = dict(name="k", kind="spring", a="m", b=None, fields=SPRING) | bad
+    with pytest.raises(hh.ParameterError, match=match):
+        hh.Model.build({"m": 1.0}, [tuple(spec.values())])
