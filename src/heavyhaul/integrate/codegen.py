@@ -6,7 +6,7 @@ element state this module writes, per structure, a Python module whose RK4 loop
 keeps the state in scalar locals and calls each element's force law with its
 kind and nodes as literals; the parameters stay a run-time array, so a
 parameter change never recompiles. It is the one place a loop exists twice,
-kept because it measured 2.7x faster per step than the generic core on the
+kept because it measured 2.6x faster per step than the generic core on the
 paper chain (benchmarks/bench.py) while its first call grows as N^2.1 and fails
 beyond about 20 masses (benchmarks/results/compile_scaling.md): the drivers use
 it up to ``MAX_MASSES`` masses, and tests hold it to the generic core.

@@ -130,7 +130,7 @@ def rhs(t, y, s, ch, wk, frozen, dy):
     """dy = f(t, y) of the chain; branches from ``wk.modes`` if ``frozen``.
 
     One loop per element kind, calling that kind's law directly (a run-time
-    switch on the kind inside one loop measured 2.4x slower per step), the
+    switch on the kind inside one loop measured 1.5x slower per step), the
     forces summed onto the masses in element order."""
     n = ch.minv.shape[0]
     p = ch.p
