@@ -51,69 +51,32 @@ class StepScales:
         return h
 
 
-def _exp(x):
-    try:
-        return math.exp(x)
-    except OverflowError:
-        return math.inf
-
-
-def _gear(p, o, s, branch):
-    q = o + (el.Q_LOAD if branch == 0 else el.Q_UNLOAD)
-    F0, F1, F2, F3, F4, g1, g2, xm, pp = p[q:q + el.BRANCH_SIZE]
-    force = F0 + F1 * _exp(g1 * s) + F2 * _exp(g2 * s) + F3 + F4 * (s / xm) ** pp
-    slope = F1 * g1 * _exp(g1 * s) + F2 * g2 * _exp(g2 * s)
-    slope += F4 * pp * (s / xm) ** (pp - 1) / xm if s > 0 else 0.0
-    if s > p[o + el.Q_TRAVEL]:  # solid beyond the travel
-        force += p[o + el.Q_KSOLID] * (s - p[o + el.Q_TRAVEL])
-        slope += p[o + el.Q_KSOLID]
-    return force, slope
-
-
 def _blend_rate(pk, e, elem, s):
     """The smooth blend's stiff rate (1/s) of gear element ``e`` at stroke ``s``: the
     jump between its branches over ``2 v_eps``, per unit of the lighter mass."""
-    o = pk.off[e]
-    fl, _ = _gear(pk.p, o, s, 0)
-    fu, _ = _gear(pk.p, o, s, 1)
     mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
-    return abs(fl - fu) / (2 * pk.p[o + el.Q_VEPS]) * mi
+    return el.blend_c(pk.p, pk.off[e], s) * mi
 
 
 def scales(chain, P) -> StepScales:
-    """Estimate the stiff time scales of ``chain`` with parameters ``P``."""
+    """Estimate the stiff time scales of ``chain`` with parameters ``P``: each element's
+    step stiffness as its kind declares it (``elements.KINDS[kind].step``)."""
     pk = chain.pack()
     n = chain.n
     K = np.zeros((n, n))
     fmax = max(abs(P["Ft"]), 1.0)
     stroke = 0.0
     rate = 0.0
-    for e, elem in zip(range(len(chain.elements)), chain.elements):
-        o = pk.off[e]
-        p = pk.p
-        if elem.kind == el.SPRING:
-            k = p[o]
-        elif elem.kind == el.CONTACT:
-            k = p[o + el.C_KN] * (p[o + el.C_COS] + p[o + el.C_MUSIN])
-            if p[o + el.C_FMODE] != 0.0:
-                mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
-                rate = max(rate, p[o + el.C_MUSIN] * fmax / p[o + el.C_EPS] * mi)
-        elif elem.kind in (el.EQ8, el.ENVELOPE):
-            lo, hi = 0.0, 10.0 * p[o + el.B_XMAX]
-            if _gear(p, o, hi, 0)[0] > fmax:
-                for _ in range(60):
-                    mid = 0.5 * (lo + hi)
-                    lo, hi = (mid, hi) if _gear(p, o, mid, 0)[0] < fmax else (lo, mid)
-            s = hi
-            stroke = max(stroke, s)
-            _, k = _gear(p, o, s, 0)
-            if elem.kind == el.EQ8 and p[o + el.Q_SWITCH] == el.SWITCH_SMOOTH:
-                rate = max(rate, _blend_rate(pk, e, elem, s))
-            k = max(k, 0.0)
-            if elem.kind == el.ENVELOPE:  # between the envelopes it is locked
-                k = max(k, p[o + el.E_KLOCK])
-        else:
+    for e, elem in enumerate(chain.elements):
+        law = el.KINDS[elem.kind].step
+        if law is None:
             continue
+        st = law(pk.p, pk.off[e], fmax)
+        stroke = max(stroke, st.stroke)
+        if st.c > 0:
+            mi = max(pk.minv[i] for i in (elem.a, elem.b) if i >= 0)
+            rate = max(rate, st.c * mi)
+        k = st.k
         for i in (elem.a, elem.b):
             if i >= 0:
                 K[i, i] += k

@@ -21,7 +21,7 @@ All quantities SI.
 """
 
 import math
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 from numba import njit
 
@@ -60,8 +60,10 @@ ENVELOPE_STATE = 2
 SWITCH_SHARP, SWITCH_SMOOTH = 0, 1
 # Eq. 8 modes: bit 1 set when X >= 0, bit 0 set when V >= 0.
 
-# Number of switching functions an element may have (see ``switching``).
+# Number of switching functions an element may have (see ``switching``), and of state
+# numbers (see ``partials``).
 MAX_SWITCHES = 2
+MAX_STATE = 2
 
 
 @njit(inline="always")
@@ -385,15 +387,237 @@ def outside(kind, p, o, u, w, mode):
     return False
 
 
+@njit(inline="always")
+def _dspow(x, e):
+    """Derivative of ``_spow(x, e)`` in x: ``e |x|^(e-1)``."""
+    if e == 1.0:
+        return 1.0
+    return e * abs(x) ** (e - 1.0)
+
+
+@njit(inline="always")
+def _branch_ds(p, q, s, dyn):
+    """d/ds of the bracket ``_branch`` at fixed rate factor."""
+    xm = p[q + B_XMAX]
+    return (p[q + B_F1] * p[q + B_G1] * math.exp(p[q + B_G1] * s)
+            + p[q + B_F2] * p[q + B_G2] * math.exp(p[q + B_G2] * s)
+            + p[q + B_F4] * _dspow(s / xm, p[q + B_P]) / xm * dyn)
+
+
+@njit(inline="always")
+def _branch_ddyn(p, q, s):
+    """d/d(dyn) of the bracket: its rate-dependent term without the factor."""
+    return p[q + B_F4] * _spow(s / p[q + B_XMAX], p[q + B_P])
+
+
+@njit(inline="always")
+def _solid_ds(p, o, s):
+    return p[o + Q_KSOLID] if s - p[o + Q_TRAVEL] > 0.0 else 0.0
+
+
+@njit(inline="always")
+def _eq8_partials(p, o, u, w, sx, sv, d):
+    """(dF/du, dF/dw) of ``_eq8`` into d[0], d[1]."""
+    s = sx * u
+    z = sv * w / p[o + Q_VMAX]
+    dyn = math.exp(-p[o + Q_G3] * _spow(z, p[o + Q_R]))
+    dyn_w = -p[o + Q_G3] * dyn * _dspow(z, p[o + Q_R]) * sv / p[o + Q_VMAX]
+    solid_s = _solid_ds(p, o, s)
+    if p[o + Q_SWITCH] == SWITCH_SHARP:
+        q = o + (Q_LOAD if sx == sv else Q_UNLOAD)
+        d[0] = _branch_ds(p, q, s, dyn) + solid_s
+        d[1] = sx * _branch_ddyn(p, q, s) * dyn_w
+        return
+    ql, qu = o + Q_LOAD, o + Q_UNLOAD
+    th = math.tanh(sx * w / p[o + Q_VEPS])
+    wgt = 0.5 * (1.0 + th)
+    wgt_w = 0.5 * (1.0 - th * th) * sx / p[o + Q_VEPS]
+    bl_s, bu_s = _branch_ds(p, ql, s, dyn), _branch_ds(p, qu, s, dyn)
+    bl_w, bu_w = _branch_ddyn(p, ql, s) * dyn_w, _branch_ddyn(p, qu, s) * dyn_w
+    d[0] = bu_s + (bl_s - bu_s) * wgt + solid_s
+    d[1] = sx * (bu_w + (bl_w - bu_w) * wgt
+                 + (_branch(p, ql, s, dyn) - _branch(p, qu, s, dyn)) * wgt_w)
+
+
+@njit(inline="always")
+def _envelope_partials(p, o, s, so, u, w, d):
+    """Partials of ``envelope_force``: on an envelope those of the envelope (the state
+    does not enter), between them ``K_lock`` in u and 1, -K_lock in the state (F, u)."""
+    lo, hi = envelope_bounds(p, o, u, w)
+    f = s[so + ES_F] + p[o + E_KLOCK] * (u - s[so + ES_U])
+    if lo <= f <= hi:
+        d[0], d[1], d[2 + ES_F], d[2 + ES_U] = p[o + E_KLOCK], 0.0, 1.0, -p[o + E_KLOCK]
+        return
+    sg = 1.0 if u >= 0.0 else -1.0
+    sw = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
+    a = abs(u)
+    z = abs(w) / p[o + Q_VMAX]
+    dyn = math.exp(-p[o + Q_G3] * _spow(z, p[o + Q_R]))
+    dyn_w = -p[o + Q_G3] * dyn * _dspow(z, p[o + Q_R]) * sw / p[o + Q_VMAX]
+    # buff: lower = unloading, upper = loading; draft: -loading, -unloading (mirrored)
+    upper = f > hi
+    q = o + (Q_LOAD if upper == (sg > 0.0) else Q_UNLOAD)
+    d[0] = _branch_ds(p, q, a, dyn) + _solid_ds(p, o, a)
+    d[1] = sg * _branch_ddyn(p, q, a) * dyn_w
+    d[2 + ES_F] = 0.0
+    d[2 + ES_U] = 0.0
+
+
+@njit(inline="always")
+def _contact_partials(p, o, u, w, mode, d):
+    if mode == FREE or mode == BUFF_CLIPPED or mode == DRAFT_CLIPPED:
+        d[0], d[1] = 0.0, 0.0
+        return
+    kn, cc = p[o + C_KN], p[o + C_CC]
+    if p[o + C_FMODE] == 0.0:
+        c = p[o + C_COS] + p[o + C_MUSIN]
+        d[0], d[1] = c * kn, c * cc
+        return
+    n = kn * (u - p[o + C_D] if mode == BUFF else u + p[o + C_D]) + cc * w
+    sg = 1.0 if n > 0.0 else (-1.0 if n < 0.0 else 0.0)
+    th = math.tanh(w / p[o + C_EPS])
+    ms = p[o + C_MUSIN]
+    d[0] = p[o + C_COS] * kn + ms * sg * kn * th
+    d[1] = p[o + C_COS] * cc + ms * (sg * cc * th + abs(n) * (1.0 - th * th) / p[o + C_EPS])
+
+
+@njit(inline="always")
+def partials(kind, p, o, s, so, u, w, t, mode, d):
+    """Partial derivatives of ``force`` on branch ``mode``: ``d[0] = dF/du`` (N/m),
+    ``d[1] = dF/dw`` (N s/m) and ``d[2 + i] = dF/ds_i`` for the element's state
+    (``d`` holds at least ``2 + MAX_STATE`` numbers). Within a branch every law is
+    smooth except where a sign is taken (``|w|`` at w = 0, the Coulomb sign at N = 0)."""
+    for i in range(MAX_STATE):
+        d[2 + i] = 0.0
+    if kind == EQ8:
+        mode_sx = 1.0 if mode & 2 else -1.0
+        _eq8_partials(p, o, u, w, mode_sx, 1.0 if mode & 1 else -1.0, d)
+    elif kind == CONTACT:
+        _contact_partials(p, o, u, w, mode, d)
+    elif kind == SPRING:
+        d[0] = p[o] + 3.0 * p[o + 2] * u * u
+        d[1] = p[o + 1]
+    elif kind == ENVELOPE:
+        _envelope_partials(p, o, s, so, u, w, d)
+    else:
+        d[0], d[1] = 0.0, 0.0
+
+
+@njit(inline="always")
+def _penetration(p, o, u):
+    d = p[o + C_D]
+    return u - d if u >= d else (u + d if u <= -d else 0.0)
+
+
+@njit(inline="always")
+def stored_energy(kind, p, o, u):
+    """Energy (J) the element stores at elongation ``u``: the spring's, and the
+    contact's elastic part (with the share of the printed friction, which is
+    proportional to the stiff force and so conservative). The gears and the
+    excitation store none: their whole work counts in ``dissipation``."""
+    if kind == SPRING:
+        return (0.5 * p[o] + 0.25 * p[o + 2] * u * u) * u * u
+    if kind == CONTACT:
+        pen = _penetration(p, o, u)
+        c = p[o + C_COS] + (p[o + C_MUSIN] if p[o + C_FMODE] == 0.0 else 0.0)
+        return 0.5 * c * p[o + C_KN] * pen * pen
+    return 0.0
+
+
+@njit(inline="always")
+def dissipation(kind, p, o, s, so, u, w, t, mode):
+    """Power (W) the element takes out of the chain beyond what it stores:
+    ``F w - d(stored)/dt``. The damper's ``c w^2``; the contact's damping and
+    sliding friction (and, on a clipped branch, the stored energy it lets go); the
+    gears' whole ``F w``; the excitation's ``F w``, minus the power it feeds in."""
+    if kind == SPRING:
+        return p[o + 1] * w * w
+    if kind == CONTACT:
+        if mode == FREE:
+            return 0.0
+        printed = p[o + C_FMODE] == 0.0
+        c = p[o + C_COS] + (p[o + C_MUSIN] if printed else 0.0)
+        if mode == BUFF_CLIPPED or mode == DRAFT_CLIPPED:
+            return -c * p[o + C_KN] * _penetration(p, o, u) * w
+        if printed:
+            return c * p[o + C_CC] * w * w
+        n = p[o + C_KN] * (u - p[o + C_D] if mode == BUFF else u + p[o + C_D]) + p[o + C_CC] * w
+        return (p[o + C_COS] * p[o + C_CC] * w * w
+                + p[o + C_MUSIN] * abs(n) * math.tanh(w / p[o + C_EPS]) * w)
+    return force(kind, p, o, s, so, u, w, t, mode) * w
+
+
+# Step-rule stiffness, per kind (plain Python, once per run): the tangent stiffness
+# (N/m) that sets the chain's highest mode, the velocity stiffness (N s/m) that a
+# smooth sign or blend puts on the lighter mass, and the gear stroke (m) they are
+# taken at. ``fmax`` is the force the element is taken to carry (the excitation
+# amplitude): the gears at the stroke where their loading branch carries it.
+class StepStiffness(NamedTuple):
+    k: float
+    c: float = 0.0
+    stroke: float = 0.0
+
+
+def _exp(x):
+    try:
+        return math.exp(x)
+    except OverflowError:
+        return math.inf
+
+
+def gear_branch(p, o, s, branch):
+    """Bracket of Eq. 8 (with the solid stop) and its slope in the stroke ``s`` at zero
+    rate, on the loading (0) or unloading (1) branch: plain Python, for the step rule."""
+    q = o + (Q_LOAD if branch == 0 else Q_UNLOAD)
+    F0, F1, F2, F3, F4, g1, g2, xm, pp = p[q:q + BRANCH_SIZE]
+    force = F0 + F1 * _exp(g1 * s) + F2 * _exp(g2 * s) + F3 + F4 * (s / xm) ** pp
+    slope = F1 * g1 * _exp(g1 * s) + F2 * g2 * _exp(g2 * s)
+    slope += F4 * pp * (s / xm) ** (pp - 1) / xm if s > 0 else 0.0
+    if s > p[o + Q_TRAVEL]:  # solid beyond the travel
+        force += p[o + Q_KSOLID] * (s - p[o + Q_TRAVEL])
+        slope += p[o + Q_KSOLID]
+    return force, slope
+
+
+def blend_c(p, o, s):
+    """Velocity stiffness (N s/m) of the smooth blend at stroke ``s``: the jump between
+    the branches over ``2 v_eps``."""
+    return abs(gear_branch(p, o, s, 0)[0] - gear_branch(p, o, s, 1)[0]) / (2 * p[o + Q_VEPS])
+
+
+def _step_gear(p, o, fmax):
+    lo, hi = 0.0, 10.0 * p[o + B_XMAX]
+    if gear_branch(p, o, hi, 0)[0] > fmax:
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if gear_branch(p, o, mid, 0)[0] < fmax else (lo, mid)
+    _, k = gear_branch(p, o, hi, 0)
+    c = blend_c(p, o, hi) if p[o + Q_SWITCH] == SWITCH_SMOOTH else 0.0
+    return StepStiffness(max(k, 0.0), c, hi)
+
+
+def _step_envelope(p, o, fmax):  # between the envelopes it is locked
+    k, _, stroke = _step_gear(p, o, fmax)
+    return StepStiffness(max(k, p[o + E_KLOCK]), 0.0, stroke)
+
+
+def _step_contact(p, o, fmax):
+    k = p[o + C_KN] * (p[o + C_COS] + p[o + C_MUSIN])
+    c = p[o + C_MUSIN] * fmax / p[o + C_EPS] if p[o + C_FMODE] != 0.0 else 0.0
+    return StepStiffness(k, c)
+
+
 # The registry: every kind once, with its parameter block as named fields, its
-# internal state and its number of switching functions. Packing, the Model's
-# parameter slots and the kernels' state layout are read from here.
+# internal state, its number of switching functions and its step-rule stiffness.
+# Packing, the Model's parameter slots, the kernels' state layout and the step rule
+# are read from here; the compiled laws above dispatch on its codes.
 class Kind(NamedTuple):
     code: int
     name: str
     fields: tuple[str, ...]  # the packed parameter block, in order
     state: tuple[str, ...] = ()  # internal state, in the state vector beside y
     switches: int = 0  # switching functions (see ``switching``)
+    step: Callable | None = None  # (p, o, fmax) -> StepStiffness; None: no stiffness
     doc: str = ""
 
 
@@ -401,18 +625,20 @@ _BRANCH = ("F0", "F1", "F2", "F3", "F4", "g1", "g2", "xmax", "p")
 _EQ8_FIELDS = (tuple(f"loading.{k}" for k in _BRANCH) + tuple(f"unloading.{k}" for k in _BRANCH)
                + ("g3", "vmax", "r", "switch", "v_eps", "travel", "K_solid"))
 KINDS = (
-    Kind(SPRING, "spring", ("k", "c", "k3"), doc="F = k u + k3 u^3 + c w"),
+    Kind(SPRING, "spring", ("k", "c", "k3"), step=lambda p, o, fmax: StepStiffness(p[o]),
+         doc="F = k u + k3 u^3 + c w"),
     Kind(CONTACT, "contact", ("Kn", "Cc", "d", "cospsi", "musin", "no_adhesion",
-                              "friction_mode", "friction_eps"), switches=2,
+                              "friction_mode", "friction_eps"), switches=2, step=_step_contact,
          doc="coupler slack contact, paper Eqs. 4-7 (Kn = Kc/cos psi, musin = mu sin psi)"),
-    Kind(EQ8, "eq8", _EQ8_FIELDS, switches=2, doc="draft gear, paper Eq. 8"),
+    Kind(EQ8, "eq8", _EQ8_FIELDS, switches=2, step=_step_gear, doc="draft gear, paper Eq. 8"),
     Kind(HARMONIC, "harmonic", ("Ft", "omega", "phi"), doc="F = Ft sin(omega t + phi), Eq. 3"),
-    Kind(ENVELOPE, "envelope", _EQ8_FIELDS + ("K_lock",), state=("F", "u"),
+    Kind(ENVELOPE, "envelope", _EQ8_FIELDS + ("K_lock",), state=("F", "u"), step=_step_envelope,
          doc="draft gear: force state clipped between the Eq. 8 envelopes"),
 )
 assert all(k.code == i for i, k in enumerate(KINDS))
 assert [len(k.fields) for k in KINDS] == [SPRING_SIZE, CONTACT_SIZE, EQ8_SIZE, HARMONIC_SIZE,
                                           ENVELOPE_SIZE]
+assert all(len(k.state) <= MAX_STATE and k.switches <= MAX_SWITCHES for k in KINDS)
 N_KINDS = len(KINDS)
 BLOCK_SIZES = {k.code: len(k.fields) for k in KINDS}
 STATE_SIZES = {k.code: len(k.state) for k in KINDS}
