@@ -31,11 +31,16 @@ def three_masses():
         x0=[0.0, 0.0, 0.0, 0.0, 0.0, 0.0], name="three")
 
 
-def test_a_model_runs_in_the_same_core_as_a_hand_packed_chain():
+def test_a_model_runs_in_the_same_kernels_as_a_hand_packed_chain():
     mdl = forced()
-    ds = hh.simulate_model(mdl, t_end=1.0, dt=1e-3, integrator="rk4")
-    y = run_chain(mdl.chain, mdl.x0, 1e-3, 1000)
+    ds = hh.simulate(mdl, t_end=1.0, dt=1e-3, integrator="rk4", save_every=1)
+    # plain RK4 on one mass takes the accelerator, as a preset would: the same bits
+    y = run_chain(mdl.chain, mdl.x0, 1e-3, 1000, path="generated")
     assert ds["x_m"].values[-1] == y[0] and ds["v_m"].values[-1] == y[1]
+    np.testing.assert_allclose(y, run_chain(mdl.chain, mdl.x0, 1e-3, 1000), rtol=1e-13)
+    ev = hh.simulate(mdl, t_end=1.0, dt=1e-3, save_every=1)  # rk4_event: the core
+    y = run_chain(mdl.chain, mdl.x0, 1e-3, 1000, method="rk4_event")
+    assert ev["x_m"].values[-1] == y[0] and ev["v_m"].values[-1] == y[1]
     # outputs are named after the model's masses and elements, in SI
     assert ds["F_k"].attrs["units"] == "N" and ds["u_f"].attrs["units"] == "m"
     np.testing.assert_allclose(ds["F_k"], 200.0 * ds["x_m"] + 4.0 * ds["v_m"], rtol=1e-12)
@@ -59,11 +64,17 @@ def test_a_sweep_writes_the_value_into_its_slot():
 
 def test_three_masses_with_slack_agree_with_the_reference():
     mdl = three_masses()
-    ds = hh.simulate_model(mdl, t_end=0.95, dt=2e-4, integrator="rk4_event", save_every=250)
+    ds = hh.simulate_model(mdl, t_end=1.5, dt=2e-4, integrator="rk4_event", save_every=250)
     assert ds.attrs["n_events"] > 10  # the slack closes and opens
-    ref = reference(mdl, ds["t"].values)
+    log = []
+    ref = reference(mdl, ds["t"].values, log=log)
     sim = np.column_stack([ds[f"x_{m}"] for m in "abc"] + [ds[f"v_{m}"] for m in "abc"])
-    np.testing.assert_allclose(sim, ref, atol=1e-7)  # measured 3e-8
+    np.testing.assert_allclose(sim, ref, atol=1e-7)  # measured 1e-8
+    # the slack opens at 0.9632 s and closes again 4.7 ms later, within the reference's
+    # first step after the restart: the reference must not miss that return
+    opens = [t for t, name, old, new, _ in log if name == "slack" and new == 0]
+    closes = [t for t, name, old, new, _ in log if name == "slack" and old == 0]
+    assert any(0.96 < a < 0.964 and any(a < b < a + 0.006 for b in closes) for a in opens)
 
 
 def test_three_masses_orbit_diagram_runs_with_labels_and_exponents():
@@ -71,6 +82,28 @@ def test_three_masses_orbit_diagram_runs_with_labels_and_exponents():
                         steps_per_period=600)
     assert list(od["label"].values) == ["1P", "1P"]
     assert np.all(od["lyapunov"].values < -0.3)  # measured -0.60 and -0.74 1/s
+    # the same sweep through orbit_diagram itself, as a preset's: impact section of the
+    # model's contact, named section coordinates, the swept slot's description
+    full = hh.orbit_diagram(three_masses(), "drive.Ft", [5.0, 20.0], transient=60, record=32,
+                            steps_per_period=600, max_period=16, lyap_tol=0.01, u_bound=1e3)
+    np.testing.assert_array_equal(full["strobe"].values, od["strobe"].values)
+    assert full["impacts_per_period"].values[1] > 0  # the slack closes every period
+    assert "strobe_u_slack" in full and "impact_x_a" in full
+    assert full["drive.Ft"].attrs["long_name"] == "Ft of drive"
+    assert full.attrs["preset"] == "three" and full.attrs["model"] == "three"
+
+
+def test_a_preset_is_a_model():
+    P = hh.preset("paper", omega=5.2)
+    mdl = hh.Model.from_params(P)
+    assert [o.name for o in mdl.observables][:2] == ["X1", "X2"] and mdl.omega == 5.2
+    a, b = hh.simulate(mdl, t_end=0.3), hh.simulate(P, t_end=0.3)
+    assert a["X1"].values.tobytes() == b["X1"].values.tobytes()
+    assert a["a_car"].attrs["units"] == "m/s2" and a.attrs["param_omega"] == 5.2
+    # a sweep of a preset model goes through its parameters (Kc packs as Kc/cos psi)
+    assert mdl.at("Kc", 2e8).chain.elements[1].params[0] == pytest.approx(2e8 / P["cospsi"])
+    with pytest.raises(hh.ParameterError, match="numeric"):
+        mdl.check_param("gear")
 
 
 @pytest.mark.parametrize("bad,match", [

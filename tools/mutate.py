@@ -215,6 +215,14 @@ MUTATIONS = [
       "            return FREE if k == 0 else BUFF_CLIPPED", "            return FREE if k == 0 else BUFF",
       ("test_element_protocol.py::test_switching_functions_agree_with_branches_and_transitions",),
       "a buff contact whose force turns to pull stays in buff"),
+    M("reference-restart-mask", "integrate/reference.py",
+      "            if t == t_start:", "            if False:",
+      ("test_model.py::test_three_masses_with_slack_agree_with_the_reference",),
+      "the reference misses a switch back within its first step after a restart"),
+    M("model-observable-scale", "models/chain.py",
+      '2 * P["Mv"] if name == "a_car" else 1.0', '1.0',
+      ("test_energy.py::test_the_laws_here_are_the_laws_the_code_reports",),
+      "a preset's a_car written without its car mass"),
 ]
 
 

@@ -18,3 +18,4 @@ from .errors import (CoarseStepWarning as CoarseStepWarning, DivergenceError as 
 from .params import PRESETS as PRESETS, Params as Params, preset as preset
 from .simulation import simulate as simulate
 from .model import Model as Model, model_orbit as model_orbit, simulate_model as simulate_model
+from .analysis.orbit import orbit_diagram as orbit_diagram

@@ -1,51 +1,68 @@
-"""A model built in Python: masses, elements between them, an initial state.
+"""A model: a chain of masses and elements, its initial state and its named outputs.
 
-The presets (``heavyhaul.preset``) describe the paper's chain with named
-parameters; a :class:`Model` is any chain of the element kinds of
-:mod:`heavyhaul.models.elements`, built in a few lines::
+Every analysis takes a :class:`Model` (``simulate``, ``orbit_diagram``, the
+reference); a preset's parameters become one with :meth:`Model.from_params` (or
+just pass the Params or preset name, which the analyses turn into one). A user
+builds any chain of the element kinds of :mod:`heavyhaul.models.elements` in a few
+lines::
 
     duffing = hh.Model.build(
         masses={"m": 1.0},
         elements=[("spring", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
                   ("drive", "harmonic", None, "m", dict(Ft=0.5, omega=1.2, phi=0.0))],
         x0=[1.0, 0.0])
-    ds = hh.simulate_model(duffing, t_end=100.0, dt=0.01)
-    od = hh.model_orbit(duffing, "drive.Ft", [0.2, 0.3, 0.5], transient=50, record=64)
+    ds = hh.simulate(duffing, t_end=100.0, dt=0.01, u_bound=1e3)
+    od = hh.orbit_diagram(duffing, "drive.Ft", [0.2, 0.3, 0.5], transient=50, record=64,
+                          steps_per_period=400)
 
-Every element field is a parameter named ``element.field`` (SI units, the
-fields of ``elements.KINDS``); ``omega`` and ``Ft`` name those of every harmonic
-element. A sweep writes the swept value into its slots; the structure, and so
-the compiled code, stays the same. Outputs: the displacement and velocity of
-every mass and the elongation ``u_<element>``, rate ``w_<element>`` and force
-``F_<element>`` of every element. Each run goes through the same core as the
-presets (:mod:`heavyhaul.integrate.kernels`).
+Every element field of a user model is a parameter named ``element.field`` (SI
+units, the fields of ``elements.KINDS``); ``omega`` and ``Ft`` name those of every
+harmonic element. A sweep writes the swept value into its slots; the structure,
+and so the compiled code, stays the same. A preset model's parameters are the
+preset's (``Kc``, ``omega``, ``buffer.loading.xmax`` ...): a sweep repacks the
+chain from them, again with the same structure.
+
+Outputs: a preset's named observables (``X1``, ``F_DGL``, ...); for a user model
+the displacement ``x_<mass>`` and velocity ``v_<mass>`` of every mass and the
+elongation ``u_<element>``, rate ``w_<element>`` and force ``F_<element>`` of
+every element; for both the chain state ``q``, ``qdot`` per mass.
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
-from typing import Mapping, Sequence
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 import xarray as xr
 
-from .errors import DivergenceError, ParameterError
+from .errors import ParameterError
 from .integrate import kernels as K
-from .integrate import sections as S
 from .models import elements as el
-from .models.chain import Chain, Element
+from .models.chain import Chain, Element, Observable, build_chain, preset_observables
+from .params import Params
 
 ALIASES = ("omega", "Ft")  # names of the fields of every harmonic element
 
 
 @dataclass(frozen=True)
 class Model:
-    """A chain (masses in kg, elements) and its initial state ``[x..., v...]``."""
+    """A chain (masses in kg, elements), its initial state ``[x..., v...]`` and what a
+    run writes (``observables``; None: every mass and element). ``params``: the preset
+    values a preset model was built from (None for a user model)."""
 
     chain: Chain
     x0: tuple[float, ...]
     name: str = "user"
+    observables: tuple[Observable, ...] | None = None
+    params: Params | None = None
+
+    @classmethod
+    def from_params(cls, P: Params) -> "Model":
+        """The model of a preset with the values of ``P``."""
+        chain = build_chain(P)
+        return cls(chain, tuple(P.preset.x0), P.preset.name, preset_observables(P, chain), P)
 
     @classmethod
     def build(cls, masses: Mapping[str, float], elements: Sequence[tuple],
@@ -86,6 +103,7 @@ class Model:
                                  list(x0), "give displacements then velocities")
         return cls(chain, tuple(float(v) for v in x0), name)
 
+    # --- parameters ------------------------------------------------------------------
     def slots(self, param: str) -> list[tuple[int, int]]:
         """(element index, field index) pairs that parameter ``param`` writes."""
         out = []
@@ -104,6 +122,28 @@ class Model:
                                  f"{el.KINDS[self.chain.elements[0].kind].fields[0]}")
         return out
 
+    def check_param(self, param: str) -> None:
+        """Refuse a parameter that cannot be swept, saying which can."""
+        P = self.params
+        if P is None:
+            self.slots(param)
+            return
+        if param not in P:
+            raise ParameterError("--param", f"must be a parameter of preset '{P.preset.name}'",
+                                 param, f"see `heavyhaul params --preset {P.preset.name}`")
+        if P.spec(param).rule in ("choice", "bool"):
+            raise ParameterError("--param", "must be a numeric parameter", param,
+                                 "sweep a number such as omega, Ft, Mv or buffer.loading.xmax")
+
+    def param_info(self, param: str) -> tuple[str, str]:
+        """(unit, description) of a parameter."""
+        if self.params is not None:
+            spec = self.params.spec(param)
+            return spec.unit, spec.doc
+        e, f = self.slots(param)[0]
+        return "", f"{el.KINDS[self.chain.elements[e].kind].fields[f]} of " \
+                   f"{self.chain.elements[e].name}"
+
     def with_value(self, param: str, value: float) -> "Model":
         """The model with ``param`` set to ``value`` in every slot it names."""
         elements = list(self.chain.elements)
@@ -113,6 +153,21 @@ class Model:
             elements[i] = replace(elements[i], params=tuple(p))
         return replace(self, chain=replace(self.chain, elements=tuple(elements)))
 
+    def at(self, param: str, value: float) -> "Model":
+        """The model with ``param = value``: a preset's through its parameters (which
+        validates the value and repacks the chain), a user model's into its slots."""
+        if self.params is None:
+            return self.with_value(param, value)
+        return replace(Model.from_params(self.params.replace(**{param: float(value)})),
+                       x0=self.x0, name=self.name)
+
+    def attrs(self) -> dict[str, Any]:
+        """Attributes that say what ran: the preset's ``param_*`` values, or the model."""
+        if self.params is not None:
+            return self.params.to_attrs()
+        return dict(model=self.name)
+
+    # --- what the analyses read --------------------------------------------------------
     @property
     def omega(self) -> float:
         """The excitation frequency (rad/s): that of the first harmonic element."""
@@ -120,54 +175,94 @@ class Model:
             if e.kind == el.HARMONIC:
                 return e.params[1]
         raise ParameterError("model", "has no harmonic element, so no forcing period", self.name,
-                             "add a harmonic element for sections and orbit diagrams")
+                             "add a harmonic element, or give dt and t_end")
+
+    @property
+    def drive(self) -> dict[str, float]:
+        """Amplitude (N, the largest) and frequency (rad/s) of the excitation, for the
+        step rule."""
+        ft = [abs(e.params[0]) for e in self.chain.elements if e.kind == el.HARMONIC]
+        return {"Ft": max(ft, default=0.0), "omega": self.omega}
+
+    @property
+    def sharp_switch(self) -> bool:
+        """True if a gear switches its branches sharply (a Filippov system)."""
+        return any(e.kind == el.EQ8 and e.params[el.Q_SWITCH] == el.SWITCH_SHARP
+                   for e in self.chain.elements)
+
+    @property
+    def contact_element(self) -> int:
+        """The element whose entries the impact section records: the first contact (-1:
+        none)."""
+        return next((i for i, e in enumerate(self.chain.elements) if e.kind == el.CONTACT), -1)
+
+    def initial(self, x0=None) -> np.ndarray:
+        """The initial mechanical state: ``x0`` (validated) or the model's."""
+        doc, example = ("[x..., v...]", self.x0) if self.params is None else \
+            (self.params.preset.x0_doc, self.params.preset.x0)
+        y = np.asarray(self.x0 if x0 is None else x0, dtype=np.float64).ravel()
+        if y.shape != (2 * self.chain.n,):
+            raise ParameterError("x0", f"must have {2 * self.chain.n} numbers {doc}",
+                                 list(np.atleast_1d(x0)), f"e.g. --x0 {','.join(map(str, example))}")
+        if not np.all(np.isfinite(y)):
+            raise ParameterError("x0", "must be finite", list(y), "give finite numbers")
+        return y
+
+    def outputs(self, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
+        """Named outputs at times ``t`` and states ``ys`` (rows ``[y, s]``: the element
+        state after the mechanical one; without it a stateful element's force is nan)."""
+        chain = self.chain
+        pk = chain.pack()
+        n = chain.n
+        want = 2 * n + pk.n_state
+        if ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
+            ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
+        ne = len(chain.elements)
+        U, W, F = (np.empty((len(t), ne)) for _ in range(3))
+        K.element_outputs(np.ascontiguousarray(ys), np.asarray(t, dtype=np.float64), pk.kernel(),
+                          U, W, F)
+        src = {"u": U, "w": W, "F": F, "x": ys[:, :n], "v": ys[:, n:2 * n]}
+        data = {}
+        for o in self.observables or self.default_observables():
+            v = src[o.source][:, o.index]
+            data[o.name] = ("t", v if o.per == 1.0 else v / o.per,
+                            {"long_name": o.long_name, "units": o.units})
+        ds = xr.Dataset(data, coords={"t": ("t", t, {"long_name": "time", "units": "s"}),
+                                      "mass": ("mass", list(chain.mass_names))})
+        ds["q"] = (("t", "mass"), ys[:, :n], {"long_name": "chain displacement", "units": "m"})
+        ds["qdot"] = (("t", "mass"), ys[:, n:2 * n],
+                      {"long_name": "chain velocity", "units": "m/s"})
+        return ds
+
+    def default_observables(self) -> tuple[Observable, ...]:
+        """Every mass's x and v, every element's u, w and F."""
+        out = []
+        for i, m in enumerate(self.chain.mass_names):
+            out += [Observable(f"x_{m}", "x", i, f"displacement of {m}", "m"),
+                    Observable(f"v_{m}", "v", i, f"velocity of {m}", "m/s")]
+        for j, e in enumerate(self.chain.elements):
+            out += [Observable(f"u_{e.name}", "u", j, f"elongation of {e.name}", "m"),
+                    Observable(f"w_{e.name}", "w", j, f"rate of {e.name}", "m/s"),
+                    Observable(f"F_{e.name}", "F", j, f"force of {e.name}", "N")]
+        return tuple(out)
 
 
-def _method(integrator):
-    if integrator not in K.METHODS:
-        raise ParameterError("integrator", f"must be one of {', '.join(K.METHODS)}", integrator,
-                             "use rk4_event")
-    return K.METHODS[integrator]
+def as_model(params) -> Model:
+    """A Model as it is, or the model of a preset (Params, preset name, or mapping with
+    an optional ``preset`` key)."""
+    if isinstance(params, Model):
+        return params
+    from .simulation import as_params
+    return Model.from_params(as_params(params))
 
 
 def simulate_model(model: Model, t_end: float, dt: float, *, integrator: str = "rk4_event",
                    save_every: int = 1, u_bound: float = 1e3) -> xr.Dataset:
-    """Time history of a :class:`Model` by fixed-step RK4 (s, m, m/s, N)."""
-    method = _method(integrator)
-    for name, v in (("t_end", t_end), ("dt", dt), ("u_bound", u_bound)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ParameterError(name, "must be a finite number > 0", v, "in SI units")
-    pk = model.chain.pack()
-    n = model.chain.n
-    n_steps = int(round(t_end / dt))
-    n_save = n_steps // save_every + 1
-    out = np.empty((n_save, 2 * n + pk.n_state))
-    ylast = np.empty(2 * n)
-    stat = np.zeros(K.STAT_SIZE, dtype=np.int64)
-    K.integrate(np.array(model.x0), pk.state0(),
-                K.plan(0, dt, 0, n_save, save_every, n_steps - (n_save - 1) * save_every, method,
-                       u_bound), pk.kernel(), out, ylast, stat)
-    if stat[K.S_STATUS] != K.OK:
-        t_fail = stat[K.S_STEP] * dt
-        raise DivergenceError(f"model '{model.name}' diverged at t = {t_fail:.6g} s (step "
-                              f"{stat[K.S_STEP]}, dt = {dt:.3g} s): the state became non-finite "
-                              f"or an elongation exceeded u_bound = {u_bound}; try a smaller dt",
-                              t_fail - dt, ylast.copy())
-    t = np.arange(n_save) * save_every * dt
-    ne = len(model.chain.elements)
-    U, W, F = (np.empty((n_save, ne)) for _ in range(3))
-    K.element_outputs(out, t, pk.kernel(), U, W, F)
-    data = {}
-    for i, m in enumerate(model.chain.mass_names):
-        data[f"x_{m}"] = ("t", out[:, i], {"long_name": f"displacement of {m}", "units": "m"})
-        data[f"v_{m}"] = ("t", out[:, n + i], {"long_name": f"velocity of {m}", "units": "m/s"})
-    for j, e in enumerate(model.chain.elements):
-        data[f"u_{e.name}"] = ("t", U[:, j], {"long_name": f"elongation of {e.name}", "units": "m"})
-        data[f"w_{e.name}"] = ("t", W[:, j], {"long_name": f"rate of {e.name}", "units": "m/s"})
-        data[f"F_{e.name}"] = ("t", F[:, j], {"long_name": f"force of {e.name}", "units": "N"})
-    return xr.Dataset(data, coords={"t": ("t", t, {"units": "s"})},
-                      attrs=dict(model=model.name, integrator=integrator, dt=float(dt),
-                                 n_events=int(stat[K.S_EVENTS])))
+    """:func:`heavyhaul.simulate` of a user model, with its defaults for a model in any
+    units (every step saved, elongations up to 1 km)."""
+    from .simulation import simulate
+    return simulate(model, t_end, dt, integrator=integrator, save_every=save_every,
+                    u_bound=u_bound)
 
 
 def model_orbit(model: Model, param: str, values: Sequence[float], *, transient: int = 100,
@@ -175,33 +270,10 @@ def model_orbit(model: Model, param: str, values: Sequence[float], *, transient:
                 lyapunov: bool = True, d0: float = 1e-8, tol: float = 1e-6,
                 max_period: int = 16, lyap_tol: float = 0.01,
                 u_bound: float = 1e3) -> xr.Dataset:
-    """Orbit diagram of a :class:`Model` over ``param``: strobe (every forcing period),
-    largest Lyapunov exponent (1/s) and label per value, all points in parallel."""
-    from .analysis.orbit import classify, label_text
-
-    method = _method(integrator)
-    values = np.asarray(values, dtype=float).ravel()
-    models = [model.with_value(param, v) for v in values]
-    packs = [m.chain.pack() for m in models]
-    T = np.array([2 * math.pi / m.omega for m in models])
-    nv, mm = len(values), 2 * model.chain.n
-    y0 = np.concatenate([np.array(model.x0), packs[0].state0()])
-    out = S.Sections(np.full((nv, record, mm), np.nan), np.full((nv, 1), np.nan),
-                     np.full((nv, 1, mm), np.nan), np.zeros((nv, 1)),
-                     np.zeros((nv, S.RES_SIZE), dtype=np.int64), np.full((nv, 1), np.nan),
-                     np.full((nv, y0.size), np.nan))
-    pts = S.Points(np.repeat(y0[None], nv, axis=0), T / steps_per_period,
-                   np.full(nv, steps_per_period, dtype=np.int64), np.zeros(nv, dtype=np.int64),
-                   np.stack([p.minv for p in packs]), np.stack([p.p for p in packs]))
-    S.sweep(pts, S.orbit(0.0, 0, 0, transient, record, method, u_bound,
-                         d0 if lyapunov else 0.0, -1), packs[0].kernel(), out)
-    period = np.array([-1 if out.res[j, S.P_STATUS] else
-                       classify(out.strobe[j], out.lam[j, 0], T[j], tol, max_period, lyap_tol)
-                       for j in range(nv)])
-    return xr.Dataset(
-        {"strobe": ((param, "k", "state"), out.strobe),
-         "lyapunov": (param, out.lam[:, 0], {"units": "1/s"}),
-         "period": (param, period),
-         "label": (param, np.array([label_text(p) for p in period], dtype=object))},
-        coords={param: values}, attrs=dict(model=model.name, integrator=integrator,
-                                           transient_periods=transient, record_periods=record))
+    """:func:`heavyhaul.orbit_diagram` of a user model, with defaults for a model in any
+    units (400 steps per period, elongations up to 1 km)."""
+    from .analysis.orbit import orbit_diagram
+    return orbit_diagram(model, param, values, transient=transient, record=record,
+                         steps_per_period=steps_per_period, integrator=integrator,
+                         lyapunov=lyapunov, d0=d0, tol=tol, max_period=max_period,
+                         lyap_tol=lyap_tol, u_bound=u_bound)

@@ -15,27 +15,17 @@ from .integrate import kernels as K
 from .integrate import codegen
 from .integrate.step import (RK4_STABILITY, STIFF_FACTOR, blend_rate_at, check_count, check_step,
                              default_step)
-from .models.chain import build_chain
-from .models.elements import STATE_SIZES
+from .model import Model, as_model
+from .models.chain import PRESET_OUTPUTS, preset_observables
+from .models.elements import HARMONIC, STATE_SIZES
 from .params import Params
 
 DEFAULT_PERIODS = 50  # default t_end, in forcing periods
 POINTS_PER_PERIOD = 2500  # default output density, per forcing period
 U_BOUND = 1.0  # m: an element elongation beyond this is a divergence
 
-VARIABLES = {  # name: (long name, unit)
-    "X1": ("left coupler displacement (gear stroke)", "m"),
-    "X2": ("right coupler displacement (gear stroke)", "m"),
-    "V1": ("left coupler velocity", "m/s"),
-    "V2": ("right coupler velocity", "m/s"),
-    "Y": ("relative displacement X1 - X2", "m"),
-    "Ydot": ("relative velocity V1 - V2", "m/s"),
-    "F_eq": ("coupler contact force (Eq. 4)", "N"),
-    "F_DGL": ("left draft-gear force (Eq. 8)", "N"),
-    "F_DGR": ("right draft-gear force (Eq. 8)", "N"),
-    "F_p": ("excitation force (Eq. 3)", "N"),
-    "a_car": ("car-body acceleration F_DGL/(2 Mv) (Eq. 9)", "m/s2"),
-}
+# The named outputs of a preset run: name -> (long name, unit)
+VARIABLES = {name: (doc, unit) for name, _, _, doc, unit in PRESET_OUTPUTS}
 
 STATUS_TEXT = {K.NONFINITE: "the state became non-finite",
                K.BOUND: "an element's elongation exceeded u_bound"}
@@ -53,39 +43,28 @@ def as_params(params: Params | str | Mapping[str, Any] | None) -> Params:
     return Params(values.pop("preset", "paper"), values)
 
 
-def _x0(P: Params, chain, x0) -> np.ndarray:
-    if x0 is None:
-        x0 = P.preset.x0
-    y = np.asarray(x0, dtype=np.float64).ravel()
-    if y.shape != (2 * chain.n,):
-        raise ParameterError("x0", f"must have {2 * chain.n} numbers {P.preset.x0_doc}",
-                             list(np.atleast_1d(x0)), f"e.g. --x0 {','.join(map(str, P.preset.x0))}")
-    if not np.all(np.isfinite(y)):
-        raise ParameterError("x0", "must be finite", list(y), "give finite numbers")
-    return y
-
-
 def _positive(name, value, fix):
     if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
         raise ParameterError(name, "must be a finite number > 0", value, fix)
 
 
-def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
+def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
              t_end: float | None = None, dt: float | None = None,
              x0: Sequence[float] | None = None, *, integrator: str = "rk4_event",
              save_every: int | None = None, t_save_from: float = 0.0,
              u_bound: float = U_BOUND, throw: bool = True,
              progress: Callable[[float], None] | None = None) -> xr.Dataset:
-    """Integrate a preset with fixed-step RK4 and return its time history.
+    """Integrate a model with fixed-step RK4 and return its time history.
 
     Parameters
     ----------
-    params : Params, preset name, or mapping (``{"preset": "paper", "omega": 5.2}``).
+    params : a :class:`heavyhaul.Model`, or a preset's Params, name, or mapping
+        (``{"preset": "paper", "omega": 5.2}``).
     t_end : end time (s); default ``DEFAULT_PERIODS`` forcing periods.
     dt : step (s); default from the stiffest scale with an integer number of steps
         per forcing period (:func:`heavyhaul.integrate.step.default_step`). A coarse
         step warns (:class:`CoarseStepWarning`).
-    x0 : initial state, the preset's order (``[X1, X2, V1, V2]`` for ``paper``).
+    x0 : initial state, the model's order (``[X1, X2, V1, V2]`` for ``paper``).
     integrator : ``"rk4"`` (the paper's plain RK4) or ``"rk4_event"`` (split at
         switching surfaces, fourth order).
     save_every : keep every n-th step; default about ``POINTS_PER_PERIOD`` per period.
@@ -101,24 +80,30 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
 
     Returns
     -------
-    xarray.Dataset over ``t`` (s) with ``X1 X2 V1 V2 Y Ydot F_eq F_DGL F_DGR F_p a_car``,
+    xarray.Dataset over ``t`` (s) with the model's named outputs (a preset's
+    ``X1 X2 V1 V2 Y Ydot F_eq F_DGL F_DGR F_p a_car``; see :class:`heavyhaul.Model`),
     the chain state ``q``, ``qdot`` per mass, and the parameters (``param_*``), step,
     integrator, event counts and software version in ``attrs``; ``step_stiffness``
     is the smooth blend's ``h*lambda`` at the deepest gear stroke of the saved rows
     (0 without a smooth-blend gear; beyond RK4's 2.78 the run warns, with the time).
     """
-    P = as_params(params)
+    model = as_model(params)
     if integrator not in K.METHODS:
         raise ParameterError("integrator", f"must be one of {', '.join(K.METHODS)}", integrator,
                              "use --integrator rk4_event (or rk4 for the paper's plain RK4)")
-    chain = build_chain(P)
-    y0 = _x0(P, chain, x0)
-    period = 2 * math.pi / P["omega"]
+    chain = model.chain
+    y0 = model.initial(x0)
+    forced = any(e.kind == HARMONIC for e in chain.elements)
+    if not forced and (dt is None or t_end is None or save_every is None):
+        raise ParameterError("dt", "and t_end and save_every must be given for a model without a "
+                             "harmonic element (their defaults count forcing periods)", dt,
+                             "give dt, t_end and save_every")
+    period = 2 * math.pi / model.omega if forced else math.inf
     notes = []
     if dt is None:
-        dt = default_step(chain, P)
+        dt = default_step(chain, model.drive)
     else:
-        notes += check_step(dt, chain, P)
+        notes += check_step(dt, chain, model.drive if forced else {"Ft": 0.0, "omega": 1.0})
     if t_end is None:
         t_end = DEFAULT_PERIODS * period
     _positive("t_end", t_end, "give the end time in s, e.g. --t-end 20")
@@ -134,7 +119,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
                                             and save_every >= 1):
         raise ParameterError("save_every", "must be an integer >= 1", save_every,
                              "e.g. --save-every 10")
-    if P["branch_switch"] == "sharp" and P["gear_model"] != "envelope":
+    if model.sharp_switch:
         msg = ("branch_switch = 'sharp' is a Filippov system: where the gear should stick, "
                "fixed-step RK4 chatters across V = 0 and the result depends on the step "
                "(model-spec.md section 3); use branch_switch = 'smooth' for converged results")
@@ -146,7 +131,7 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
     n_skip = min(int(math.ceil(t_save_from / dt - 1e-9)), n_steps)
     n_save = (n_steps - n_skip) // save_every + 1
     pk = chain.pack()
-    out = np.empty((n_save, 2 * chain.n + n_state_columns(chain)))
+    out = np.empty((n_save, 2 * chain.n + pk.n_state))
     ylast = np.empty(2 * chain.n)
     stat = np.zeros(5, dtype=np.int64)
     n_tail = n_steps - n_skip - (n_save - 1) * save_every
@@ -175,15 +160,15 @@ def simulate(params: Params | str | Mapping[str, Any] | None = "paper",
                f"{STIFF_FACTOR / rate:.3g} s or a larger v_eps")
         warnings.warn(msg, CoarseStepWarning, stacklevel=2)
         notes.append(msg)
-    ds = to_dataset(chain, P, t, out[:n_ok])
+    ds = model.outputs(t, out[:n_ok])
     ds.attrs.update(
-        preset=P.preset.name, integrator=integrator, dt=float(dt), t_end=float(t_end),
+        preset=model.name, integrator=integrator, dt=float(dt), t_end=float(t_end),
         save_every=int(save_every), t_save_from=float(t_save_from), u_bound=float(u_bound),
         x0=y0, x_end=ylast.copy(), t_last=float(stat[K.S_STEP] * dt), status=status, n_events=int(stat[K.S_EVENTS]),
         n_chatter_steps=int(stat[K.S_CHATTER]), step_stiffness=float(rate * dt),
         notes="\n".join(notes),
         heavyhaul_version=__version__,
-        **P.to_attrs(),
+        **model.attrs(),
     )
     return ds
 
@@ -251,34 +236,9 @@ def n_state_columns(chain) -> int:
 
 
 def to_dataset(chain, P: Params, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
-    """Named outputs of the chain at times ``t`` and states ``ys`` (with the columns of
-    its stateful elements' states after them, see :func:`n_state_columns`; without
-    them the forces of those elements are nan)."""
-    want = 2 * chain.n + n_state_columns(chain)
-    if ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
-        ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
-    pk = chain.pack()
-    ne = len(chain.elements)
-    U, W, F = (np.empty((len(t), ne)) for _ in range(3))
-    K.element_outputs(np.ascontiguousarray(ys), t.astype(np.float64), pk.kernel(), U, W, F)
-    col = chain.index
-    bl, c, br, dr = col("buffer_L"), col("contact"), col("buffer_R"), col("drive")
-    data = {
-        "X1": U[:, bl], "X2": U[:, br], "V1": W[:, bl], "V2": W[:, br],
-        "Y": U[:, c], "Ydot": W[:, c], "F_eq": F[:, c],
-        "F_DGL": F[:, bl], "F_DGR": F[:, br], "F_p": F[:, dr],
-        "a_car": F[:, bl] / (2 * P["Mv"]),
-    }
-    n = chain.n
-    ds = xr.Dataset(
-        {k: ("t", v, {"long_name": VARIABLES[k][0], "units": VARIABLES[k][1]})
-         for k, v in data.items()},
-        coords={"t": ("t", t, {"long_name": "time", "units": "s"}),
-                "mass": ("mass", list(chain.mass_names))},
-    )
-    ds["q"] = (("t", "mass"), ys[:, :n], {"long_name": "chain displacement", "units": "m"})
-    ds["qdot"] = (("t", "mass"), ys[:, n:2 * n], {"long_name": "chain velocity", "units": "m/s"})
-    return ds
+    """The named outputs of a preset's chain (see :meth:`heavyhaul.Model.outputs`)."""
+    return Model(chain, tuple(P.preset.x0), P.preset.name, preset_observables(P, chain),
+                 P).outputs(t, ys)
 
 
 def params_of(ds: xr.Dataset) -> Params:

@@ -25,8 +25,8 @@ from ..integrate import sections as S
 from ..integrate import codegen
 from ..integrate.step import (RK4_STABILITY, blend_rate_at, check_count, check_step as step_check,
                               default_step)
-from ..models.chain import build_chain
-from ..simulation import _x0, as_params, n_state_columns, to_dataset
+from ..model import Model, as_model
+from ..models.elements import HARMONIC
 
 SECTIONS = ("strobe", "impact")
 SEEDS = ("fixed", "continue")
@@ -99,9 +99,10 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
 
     Parameters
     ----------
-    params : Params, preset name or mapping: the fixed parameters.
-    param : name of the swept numeric parameter (``omega``, ``Ft``, ``Mv``,
-        ``buffer.loading.xmax`` ...).
+    params : a :class:`heavyhaul.Model`, or a preset's Params, name or mapping: the fixed
+        parameters.
+    param : name of the swept numeric parameter (a preset's ``omega``, ``Ft``, ``Mv``,
+        ``buffer.loading.xmax`` ...; a user model's ``element.field``, ``omega``, ``Ft``).
     values : the values, in the units of the parameter.
     transient, record : forcing periods discarded, then recorded.
     seed : ``fixed`` (every point from ``x0``; points run in parallel) or
@@ -136,13 +137,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     ``lyapunov`` (1/s), ``period`` (n of nP; -1 diverged, -2 quasi-periodic,
     -3 chaotic, -4 unresolved), ``label`` (:func:`label_text`), ``impacts_per_period``, ``dt`` and ``status``.
     """
-    P0 = as_params(params)
-    if param not in P0:
-        raise ParameterError("--param", f"must be a parameter of preset '{P0.preset.name}'",
-                             param, f"see `heavyhaul params --preset {P0.preset.name}`")
-    if P0.spec(param).rule in ("choice", "bool"):
-        raise ParameterError("--param", "must be a numeric parameter", param,
-                             "sweep a number such as omega, Ft, Mv or buffer.loading.xmax")
+    model = as_model(params)
+    model.check_param(param)
     values = np.asarray(values, dtype=np.float64).ravel()
     if values.size == 0:
         raise ParameterError("--range", "must hold at least one value", list(values),
@@ -158,10 +154,10 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
               max_impacts_per_period=max_impacts_per_period, u_bound=u_bound)
-    ds = _orbit(params, param, values, steps_per_period, progress, checkpoint=checkpoint,
+    ds = _orbit(model, param, values, steps_per_period, progress, checkpoint=checkpoint,
                 resume=resume, client=client, **kw)
     if check_step and ds.attrs["complete"]:
-        fine = _orbit(params, param, values, 2 * ds["steps_per_period"].values, progress,
+        fine = _orbit(model, param, values, 2 * ds["steps_per_period"].values, progress,
                       client=client, **kw)
         ds["label_half_step"] = fine["label"]
         ds["period_half_step"] = fine["period"]
@@ -171,11 +167,11 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     return ds
 
 
-def _orbit(params, param, values, steps_per_period, progress, *, transient, record, seed,
+def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
            max_impacts_per_period, u_bound, fast=True, checkpoint=None, resume=None,
            client=None):
-    P0 = as_params(params)
+    model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("--transient", transient, 0, "e.g. --transient 300")
     _check_int("--record", record, 2, "e.g. --record 100")
@@ -194,8 +190,10 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     order = np.argsort(values, kind="stable")
     if direction == "down":
         order = order[::-1]
-    pts = [P0.replace(**{param: float(v)}) for v in values]  # validates every value
-    chains = [build_chain(P) for P in pts]
+    if not any(e.kind == HARMONIC for e in model.chain.elements):
+        model.omega  # raises: no forcing period, no sections
+    pts = [model.at(param, float(v)) for v in values]  # validates every value
+    chains = [m.chain for m in pts]
     packs = [c.pack() for c in chains]
     ref = packs[0]
     for pk in packs[1:]:
@@ -203,29 +201,28 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
                 and np.array_equal(pk.off, ref.off)):
             raise ParameterError("--range", f"must keep the chain's structure ({param} = 0 "
                                  "removes an element)", param, "sweep over non-zero values")
-    y0 = _x0(P0, chains[0], x0)
+    y0 = model.initial(x0)
     m = y0.size
     # element states (the envelope gear's force and elongation) ride after the
     # mechanical state: nan at the first point (set from it), then carried on
-    y0 = np.concatenate([y0, np.full(n_state_columns(chains[0]), np.nan)])
-    T = np.array([2 * math.pi / P["omega"] for P in pts])
+    y0 = np.concatenate([y0, ref.state0()])
+    T = np.array([2 * math.pi / P.omega for P in pts])
     if steps_per_period is None:
-        nper = np.array([round(t / default_step(c, P)) for t, c, P in zip(T, chains, pts)])
+        nper = np.array([round(t / default_step(P.chain, P.drive)) for t, P in zip(T, pts)])
     else:
         nper = np.broadcast_to(np.asarray(steps_per_period, dtype=np.int64), (len(pts),)).copy()
         j = int(np.argmax(T / nper))  # the coarsest step of the sweep warns, once
-        step_check(T[j] / nper[j], chains[j], pts[j])
+        step_check(T[j] / nper[j], chains[j], pts[j].drive)
     check_count(int(nper.max()) * (transient + record), float((T / nper).min()),
                 f"{transient + record} periods")
-    if P0["branch_switch"] == "sharp" and P0["gear_model"] != "envelope":
+    if model.sharp_switch:
         warnings.warn("branch_switch = 'sharp' is a Filippov system: where the gear should "
                       "stick, fixed-step RK4 chatters across V = 0 and the labels depend on the "
                       "step (model-spec.md section 3); check them with check_step=True",
                       ModelWarning, stacklevel=3)
     H = T / nper
     npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
-    names = [e.name for e in chains[0].elements]
-    contact_e = names.index("contact") if "contact" in names else -1
+    contact_e = model.contact_element
     cap = max_impacts_per_period * record
     nv = len(values)
     out = dict(
@@ -255,7 +252,7 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
         store(idx, sweep_batch(job, take(idx), starts))
 
     def partial():
-        return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
+        return _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record,
                         seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, True)
 
     if resume is not None:
@@ -292,7 +289,7 @@ def _orbit(params, param, values, steps_per_period, progress, *, transient, reco
     except KeyboardInterrupt:
         interrupted = True
     hl = _reached_stiffness(chains, pts, out, done, H)
-    return _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record,
+    return _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record,
                     seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted,
                     hl)
 
@@ -401,7 +398,7 @@ def _resume(old, out, done, param, values, nper, transient, record, integrator, 
         done[j] = True
 
 
-def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, record, seed,
+def _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record, seed,
              direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted, hl=None):
     nv = len(values)
     period = np.zeros(nv, dtype=np.int64)
@@ -425,8 +422,8 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
         period[j] = classify(out["strobe"][j], lam[j] if lyapunov else math.nan, T[j], tol,
                              max_period, lyap_tol)
         per_period[j] = out["res"][j, S.P_NIMP] / record
-    spec = P0.spec(param)
-    coord = {param: (param, values, {"units": spec.unit, "long_name": spec.doc})}
+    unit, doc = model.param_info(param)
+    coord = {param: (param, values, {"units": unit, "long_name": doc})}
     state = [f"x{i}" for i in range(out["strobe"].shape[2])]
     n = len(state) // 2
     state_names = [f"q_{i}" for i in range(n)] + [f"qdot_{i}" for i in range(n)]
@@ -473,27 +470,26 @@ def _dataset(P0, param, values, out, done, H, nper, T, integrator, transient, re
                                    {"long_name": "final force (N) and elongation (m) of each "
                                                  "envelope gear, in chain order (nan: not "
                                                  "computed)"})
-    _named_coordinates(ds, P0)
+    _named_coordinates(ds, model)
     ds.attrs.update(
-        preset=P0.preset.name, swept=param, integrator=integrator, transient_periods=transient,
+        preset=model.name, swept=param, integrator=integrator, transient_periods=transient,
         record_periods=record, seed=seed, direction=direction, phi0=phi0, period_tol=tol,
         max_period=max_period, lyap_tol=lyap_tol, lyapunov=int(lyapunov), d0=d0,
         complete=int(not interrupted and bool(done.all())), heavyhaul_version=__version__,
-        **P0.to_attrs())
+        **model.attrs())
     return ds
 
 
-NAMED = ("X1", "X2", "V1", "V2", "Y", "Ydot")
-
-
-def _named_coordinates(ds: xr.Dataset, P) -> None:
-    """Add ``strobe_X1``, ``impact_Y`` ... (the named outputs of the section states)."""
-    chain = build_chain(P)
+def _named_coordinates(ds: xr.Dataset, model: Model) -> None:
+    """Add ``strobe_X1``, ``impact_Y`` ... (the model's kinematic outputs at the section
+    states)."""
+    named_of = [o.name for o in (model.observables or model.default_observables())
+                if o.kinematic]
     for sec, var in (("strobe", "strobe"), ("impact", "impact_state")):
         arr = ds[var].values
         flat = arr.reshape(-1, arr.shape[-1])
-        named = to_dataset(chain, P, np.zeros(len(flat)), np.nan_to_num(flat))
-        for k in NAMED:
+        named = model.outputs(np.zeros(len(flat)), np.nan_to_num(flat))
+        for k in named_of:
             vals = named[k].values.reshape(arr.shape[:-1])
             vals[np.isnan(arr[..., 0])] = np.nan
             ds[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(named[k].attrs))

@@ -49,10 +49,15 @@ def reference_chain(chain, t_eval, x0, rtol=1e-11, atol=1e-13, max_events=100000
     t_eval = np.asarray(t_eval, dtype=np.float64)
     modes = K.modes_of(y, s0, ch)
     switchable = [(e, k) for e, elem in enumerate(chain.elements)
-                  if elem.kind in (el.EQ8, el.CONTACT) for k in range(2)]
+                  for k in range(el.KINDS[elem.kind].switches)]
 
-    def make_event(e, k):
+    def make_event(e, k, t_start):
         def g(t, yy):
+            # At the restart the state lies on the surface it just crossed, by rounding
+            # on either side of it (u + d = -9e-18): solve_ivp would then miss a return
+            # across it within its first step. The start counts as inside.
+            if t == t_start:
+                return 1.0
             v = K.switch_value(yy, ch, modes, e, k)
             return 1.0 if np.isnan(v) else v
         g.terminal = True
@@ -68,7 +73,7 @@ def reference_chain(chain, t_eval, x0, rtol=1e-11, atol=1e-13, max_events=100000
     for _ in range(max_events):
         if i >= len(t_eval):
             return out
-        events = [make_event(e, k) for e, k in switchable]
+        events = [make_event(e, k, t) for e, k in switchable]
         sol = solve_ivp(lambda tt, yy: K.rhs_frozen(tt, yy, s0, ch, modes), (t, t_eval[-1]), y,
                         method="DOP853", rtol=rtol, atol=atol, dense_output=True, events=events)
         if sol.status < 0:

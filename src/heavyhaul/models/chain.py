@@ -36,6 +36,24 @@ class Element:
 
 
 @dataclass(frozen=True)
+class Observable:
+    """A named output of a run: ``source`` ``x``/``v`` (mass ``index``) or ``u``/``w``/``F``
+    (elongation, rate, force of element ``index``), divided by ``per``."""
+
+    name: str
+    source: str
+    index: int
+    long_name: str
+    units: str
+    per: float = 1.0
+
+    @property
+    def kinematic(self) -> bool:
+        """True if it follows from the mechanical state alone (no force law)."""
+        return self.source != "F"
+
+
+@dataclass(frozen=True)
 class Packed:
     """Run-time arrays of a chain: inverse masses, element tables, parameters.
 
@@ -169,6 +187,31 @@ def gear_element(P, sharp: bool = False) -> tuple[int, tuple[float, ...]]:
 
 def harmonic_block(P) -> tuple[float, ...]:
     return (P["Ft"], P["omega"], P["phi"])
+
+
+# What a preset run writes (both presets name their elements alike): name, source,
+# element, long name, unit.
+PRESET_OUTPUTS = (
+    ("X1", "u", "buffer_L", "left coupler displacement (gear stroke)", "m"),
+    ("X2", "u", "buffer_R", "right coupler displacement (gear stroke)", "m"),
+    ("V1", "w", "buffer_L", "left coupler velocity", "m/s"),
+    ("V2", "w", "buffer_R", "right coupler velocity", "m/s"),
+    ("Y", "u", "contact", "relative displacement X1 - X2", "m"),
+    ("Ydot", "w", "contact", "relative velocity V1 - V2", "m/s"),
+    ("F_eq", "F", "contact", "coupler contact force (Eq. 4)", "N"),
+    ("F_DGL", "F", "buffer_L", "left draft-gear force (Eq. 8)", "N"),
+    ("F_DGR", "F", "buffer_R", "right draft-gear force (Eq. 8)", "N"),
+    ("F_p", "F", "drive", "excitation force (Eq. 3)", "N"),
+    ("a_car", "F", "buffer_L", "car-body acceleration F_DGL/(2 Mv) (Eq. 9)", "m/s2"),
+)
+
+
+def preset_observables(P, chain: Chain) -> tuple[Observable, ...]:
+    """The named outputs of a preset's chain (``PRESET_OUTPUTS``); ``a_car`` is the left
+    gear's force over the car mass ``2 Mv`` (Eq. 9)."""
+    return tuple(Observable(name, src, chain.index(e), doc, unit,
+                            2 * P["Mv"] if name == "a_car" else 1.0)
+                 for name, src, e, doc, unit in PRESET_OUTPUTS)
 
 
 def build_chain(P) -> Chain:
