@@ -113,3 +113,18 @@ def test_a_model_built_wrong_says_what_and_how_to_fix(bad, match):
     spec = dict(name="k", kind="spring", a="m", b=None, fields=SPRING) | bad
     with pytest.raises(hh.ParameterError, match=match):
         hh.Model.build({"m": 1.0}, [tuple(spec.values())])
+
+
+def test_the_readme_duffing_example():
+    # README "Use": a user model through simulate and orbit_diagram, as printed there
+    duffing = hh.Model.build(
+        masses={"m": 1.0},
+        elements=[("spring", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+                  ("drive", "harmonic", None, "m", dict(Ft=0.2, omega=1.2, phi=0.0))],
+        x0=[1.0, 0.0], name="duffing")
+    ds = hh.simulate(duffing, t_end=100.0, dt=0.01, u_bound=1e3)
+    assert list(ds.data_vars)[:5] == ["x_m", "v_m", "u_spring", "w_spring", "F_spring"]
+    od = hh.orbit_diagram(duffing, "drive.Ft", [0.2, 0.3, 0.5], transient=100, record=64,
+                          steps_per_period=400, u_bound=1e3)
+    assert list(od["label"].values) == ["1P", "chaotic", "chaotic"]
+    np.testing.assert_allclose(od["lyapunov"].values, [-0.151, 0.071, 0.105], atol=5e-4)

@@ -269,7 +269,7 @@ def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path, coord: str
         x = ds[param].values
         pts = ds[f"{section}_{coord}"].values.reshape(len(x), -1)
         xs = np.repeat(x, pts.shape[1])
-        ax.scatter(xs, np.full(xs.size, ds.attrs[f"param_{param2}"]), pts.ravel(), s=0.3, c="k")
+        ax.scatter(xs, np.full(xs.size, ds.attrs[f"stack_{param2}"]), pts.ravel(), s=0.3, c="k")
     ax.set_xlabel(dss[0].attrs["swept"])
     ax.set_ylabel(param2)
     ax.set_zlabel(f"{coord} ({section})")

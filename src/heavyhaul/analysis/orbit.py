@@ -14,7 +14,6 @@ import math
 import warnings
 from typing import Callable, Sequence
 
-import numba
 import numpy as np
 import xarray as xr
 
@@ -22,10 +21,11 @@ from .. import __version__
 from ..errors import CoarseStepWarning, ModelWarning, ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
-from ..integrate import codegen
 from ..integrate.step import (RK4_STABILITY, blend_rate_at, check_count, check_step as step_check,
                               default_step)
 from ..model import Model, as_model
+from ..sweep.local import run_points
+from ..sweep.resume import resume_into
 from ..models.elements import HARMONIC
 
 SECTIONS = ("strobe", "impact")
@@ -238,56 +238,17 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     job = dict(ref=ref, method=method, fast=fast, transient=transient, record=record,
                u_bound=u_bound, contact_e=contact_e, d0=dd)
 
-    def take(idx):
-        return dict(H=H[idx], nper=nper[idx].astype(np.int64), npre=npre[idx], minv=minv[idx],
-                    PS=PS[idx], bufs={k: v[idx].copy() for k, v in out.items()})
-
-    def store(idx, bufs):
-        for k, v in bufs.items():
-            out[k][idx] = v
-        done[idx] = True
-
-    def run(idx, starts):
-        idx = np.asarray(idx)
-        store(idx, sweep_batch(job, take(idx), starts))
-
     def partial():
-        return _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record,
-                        seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, True)
+        return _dataset(model, param, values, out, done, H, nper, T, integrator, transient,
+                        record, seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0,
+                        True)
 
     if resume is not None:
-        _resume(resume, out, done, param, values, nper, transient, record, integrator, seed,
-                direction, lyapunov)
-    interrupted = False
-    try:
-        if seed == "fixed" and client is not None:
-            _dask_sweep(client, job, take, store, order[~done[order]], y0, checkpoint, partial,
-                        progress, done)
-        elif seed == "fixed":
-            # batches of a multiple of the threads: about ten progress updates, few barriers
-            threads = max(1, numba.get_num_threads())
-            batch = threads * max(2, math.ceil(nv / (10 * threads)))
-            todo = order[~done[order]]
-            for i in range(0, len(todo), batch):
-                idx = todo[i:i + batch]
-                run(idx, np.repeat(y0[None], len(idx), axis=0))
-                if checkpoint:
-                    checkpoint(partial())
-                if progress:
-                    progress(int(done.sum()), nv)
-        else:
-            start = y0
-            for j in order:
-                if not done[j]:
-                    run([j], start[None].copy())
-                    if checkpoint:
-                        checkpoint(partial())
-                if out["res"][j, S.P_STATUS] == 0:
-                    start = out["yend"][j]
-                if progress:
-                    progress(int(done.sum()), nv)
-    except KeyboardInterrupt:
-        interrupted = True
+        resume_into(resume, out, done, param, values, nper, transient, record, integrator, seed,
+                    direction, lyapunov)
+    interrupted = run_points(job, dict(H=H, nper=nper, npre=npre, minv=minv, PS=PS), out, done,
+                             order, y0, seed=seed, client=client, checkpoint=checkpoint,
+                             partial=partial, progress=progress)
     hl = _reached_stiffness(chains, pts, out, done, H)
     return _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record,
                     seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted,
@@ -312,90 +273,6 @@ def _reached_stiffness(chains, pts, out, done, H):
                       "the step: rerun with --check-step or more --steps-per-period",
                       CoarseStepWarning, stacklevel=4)
     return hl
-
-
-def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None = None) -> dict:
-    """Run the points of one batch: ``job`` the sweep's shared inputs, ``part`` the
-    batch's own (step, steps per period, masses, parameters, output buffers).
-
-    Module-level so that a Dask worker can run it; ``threads`` limits Numba's
-    threads there (one per worker process). Returns the filled buffers.
-    """
-    if threads is not None:
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
-    ref, b = job["ref"], part["bufs"]
-    outs = (b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
-    if job["fast"] and codegen.usable(ref, job["method"]):
-        codegen.plain_sweep(ref)(starts, part["H"], part["nper"], part["npre"], job["transient"],
-                                 job["record"], job["u_bound"], part["minv"], part["PS"],
-                                 job["d0"], *outs)
-    else:
-        pts = S.Points(starts, part["H"], part["nper"], part["npre"], part["minv"], part["PS"])
-        op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
-                     job["d0"], job["contact_e"])
-        S.sweep(pts, op, ref.kernel(), S.Sections(*outs))
-    return b
-
-
-def _dask_sweep(client, job, take, store, todo, y0, checkpoint, partial, progress, done):
-    """The points as tasks on a Dask cluster, a few per task; each finished task is
-    stored (and checkpointed) as it comes back, so an interrupted sweep keeps it."""
-    from distributed import as_completed
-
-    workers = max(1, sum(client.nthreads().values()))
-    size = max(1, math.ceil(len(todo) / (4 * workers)))
-    shared = client.scatter(job, broadcast=True)
-    futures = {}
-    for i in range(0, len(todo), size):
-        idx = todo[i:i + size]
-        fut = client.submit(sweep_batch, shared, take(idx), np.repeat(y0[None], len(idx), 0),
-                            1, pure=False)
-        futures[fut] = idx
-    try:
-        for fut in as_completed(futures):
-            store(futures[fut], fut.result())
-            if checkpoint:
-                checkpoint(partial())
-            if progress:
-                progress(int(done.sum()), len(done))
-    except BaseException:
-        client.cancel(list(futures))
-        raise
-
-
-def _resume(old, out, done, param, values, nper, transient, record, integrator, seed,
-            direction, lyapunov):
-    """Take the finished points of a partial result ``old`` of the same sweep."""
-    same = (param in old.dims and old.sizes[param] == len(values)
-            and np.allclose(old[param].values, values, rtol=1e-12, atol=0)
-            and "kernel_result" in old
-            and np.array_equal(old["steps_per_period"].values, nper)
-            and (old.attrs.get("transient_periods"), old.attrs.get("record_periods"),
-                 old.attrs.get("integrator"), old.attrs.get("seed"), old.attrs.get("direction"),
-                 old.attrs.get("lyapunov")) == (transient, record, integrator, seed, direction,
-                                                int(lyapunov)))
-    if not same:
-        raise ParameterError("--resume", "needs a partial result of the same sweep (parameter, "
-                             "values, steps, periods, integrator, seed)", param,
-                             "rerun without --resume or with the original options")
-    keep = old["status"].values.astype(str) != "not computed"
-    cap = out["rt"].shape[1]
-    m = out["strobe"].shape[2]
-    if seed == "continue" and out["yend"].shape[1] > m and "element_state_end" not in old:
-        warnings.warn("--resume: the partial result has no element_state_end (written before "
-                      "gear force states were saved), so the next continued point starts the "
-                      "gears' force from its mechanical state", ModelWarning, stacklevel=4)
-    for j in np.flatnonzero(keep):
-        out["strobe"][j] = old["strobe"].values[j]
-        out["rt"][j] = old["impact_t"].values[j][:cap]
-        out["ry"][j] = old["impact_state"].values[j][:cap]
-        out["rs"][j] = old["impact_side"].values[j][:cap]
-        out["res"][j] = old["kernel_result"].values[j]
-        out["lam"][j, 0] = old["lyapunov"].values[j]
-        out["yend"][j, :m] = old["state_end"].values[j]
-        if "element_state_end" in old:
-            out["yend"][j, m:] = old["element_state_end"].values[j]
-        done[j] = True
 
 
 def _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record, seed,

@@ -2,18 +2,16 @@
 
 from __future__ import annotations
 
-import contextlib
-import os
 import sys
 from pathlib import Path
 
 import numpy as np
 import typer
-import xarray as xr
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
 from .. import plot as PL
 from ..analysis.orbit import orbit_diagram
+from ..sweep import dask_client, orbit_stack
 from ..errors import ParameterError
 from ..results import save
 from . import app
@@ -97,50 +95,42 @@ def orbit_cmd(
         raise ParameterError("--coord", "must be one of X1 X2 V1 V2 Y Ydot", coord, "use X1")
     P, _ = resolve(preset, config, set_)
     vals = parse_values(rng, n, values)
-    outer = [None]
-    if param2:
-        if not values2:
-            raise ParameterError("--values2", "is required with --param2", None,
-                                 "e.g. --values2 1e5,2e5,3e5")
-        outer = list(parse_values(None, None, values2))
-    if resume and param2:
-        raise ParameterError("--resume", "works for one swept parameter", param2,
-                             "rerun the 3-D diagram without --resume")
-    previous = None
-    if resume:
-        from ..results import load
-        previous = load(out)
-    results = []
-    with _dask_client(dask, seed) as client, _progress() as bar:
-        for v2 in outer:
-            Pv = P if v2 is None else P.replace(**{param2: v2})
+    if param2 and not values2:
+        raise ParameterError("--values2", "is required with --param2", None,
+                             "e.g. --values2 1e5,2e5,3e5")
+    kw = dict(transient=transient, record=record, seed=seed, direction=direction,
+              integrator=integrator, steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap,
+              tol=tol, max_period=max_period, check_step=check_step)
+    with dask_client(dask, seed) as client, _progress() as bar:
+        def progress_for(v2=None):
             label = f"{param} sweep" + ("" if v2 is None else f", {param2} = {v2:g}")
             task = bar.add_task(label, total=len(vals) * (2 if check_step else 1))
             offset = [0]
 
-            def prog(done, total, task=task, offset=offset):
+            def prog(done, total):  # the check-step rerun counts on after the first pass
                 bar.update(task, completed=offset[0] + done)
                 if done == total:
                     offset[0] += total
+            return prog
 
-            ds = orbit_diagram(Pv, param, vals, transient=transient, record=record, seed=seed,
-                               direction=direction, integrator=integrator,
-                               steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap, tol=tol,
-                               max_period=max_period, check_step=check_step, progress=prog,
-                               checkpoint=None if param2 else (lambda d: save(d, out)),
-                               resume=previous, client=client)
-            results.append(ds)
-            if not ds.attrs["complete"]:
-                break
-    ds = results[0] if param2 is None else xr.concat(
-        results, dim=xr.DataArray([r.attrs[f"param_{param2}"] for r in results], dims=param2,
-                                  name=param2), combine_attrs="drop_conflicts")
+        if param2:
+            if resume:
+                raise ParameterError("--resume", "works for one swept parameter", param2,
+                                     "rerun the stacked diagram without --resume")
+            ds, results = orbit_stack(P, param, vals, param2, parse_values(None, None, values2),
+                                      progress_for=progress_for, client=client, **kw)
+        else:
+            from ..results import load
+            ds = orbit_diagram(P, param, vals, progress=progress_for(),
+                               checkpoint=lambda d: save(d, out),
+                               resume=load(out) if resume else None, client=client, **kw)
+            results = [ds]
     save(ds, out)
     for r in results:
         counts = {}
         for lb in r["label"].values:
             counts[str(lb)] = counts.get(str(lb), 0) + 1
-        head = "" if param2 is None else f"{param2} = {r.attrs[f'param_{param2}']:g}: "
+        head = "" if param2 is None else f"{param2} = {r.attrs[f'stack_{param2}']:g}: "
         typer.echo(head + ", ".join(f"{k}: {v}" for k, v in counts.items()))
         if check_step and "label_changed" in r:
             changed = r[param].values[r["label_changed"].values]
@@ -157,38 +147,6 @@ def orbit_cmd(
         typer.echo("interrupted: the points computed so far are saved; the rest are "
                    "labelled 'not computed'", err=True)
         sys.exit(130)
-
-
-@contextlib.contextmanager
-def _dask_client(address, seed):
-    """A distributed.Client for --dask (closed afterwards), or None."""
-    if address is None:
-        yield None
-        return
-    if seed != "fixed":
-        raise ParameterError("--dask", "needs --seed fixed (continuation is serial)", address,
-                             "drop --dask or use --seed fixed")
-    try:
-        from distributed import Client, LocalCluster
-    except ImportError:
-        raise ParameterError("--dask", "needs the distributed package", address,
-                             "pip install 'heavyhaul[dask]'") from None
-    if address == "local":
-        cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1,
-                               processes=True, dashboard_address=None)
-        client = Client(cluster)
-    else:
-        try:
-            client, cluster = Client(address, timeout="10s"), None
-        except OSError as exc:
-            raise ParameterError("--dask", "must be a reachable scheduler address or 'local'",
-                                 address, f"start one with `dask scheduler` ({exc})") from None
-    try:
-        yield client
-    finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
 
 
 @app.command("poincare")

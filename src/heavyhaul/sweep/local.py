@@ -1,0 +1,95 @@
+"""The points of a sweep on this machine: Numba threads, or one after another."""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+from ..integrate import codegen
+from ..integrate import sections as S
+
+
+def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None = None) -> dict:
+    """Run the points of one batch: ``job`` the sweep's shared inputs, ``part`` the
+    batch's own (step, steps per period, masses, parameters, output buffers).
+
+    Module-level so that a Dask worker can run it; ``threads`` limits Numba's
+    threads there (one per worker process). Returns the filled buffers.
+    """
+    if threads is not None:
+        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    ref, b = job["ref"], part["bufs"]
+    outs = (b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
+    if job["fast"] and codegen.usable(ref, job["method"]):
+        codegen.plain_sweep(ref)(starts, part["H"], part["nper"], part["npre"], job["transient"],
+                                 job["record"], job["u_bound"], part["minv"], part["PS"],
+                                 job["d0"], *outs)
+    else:
+        pts = S.Points(starts, part["H"], part["nper"], part["npre"], part["minv"], part["PS"])
+        op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
+                     job["d0"], job["contact_e"])
+        S.sweep(pts, op, ref.kernel(), S.Sections(*outs))
+    return b
+
+
+def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndarray,
+               y0: np.ndarray, *, seed: str = "fixed", client=None, checkpoint=None,
+               partial=None, progress=None) -> bool:
+    """Run every point of ``order`` not yet ``done`` into the buffers ``out``.
+
+    ``pts``: per-point arrays (``H``, ``nper``, ``npre``, ``minv``, ``PS``). ``seed``
+    ``fixed``: every point from ``y0``, in batches on Numba threads, or as tasks on
+    ``client`` (a ``distributed.Client``); ``continue``: in order, each from the last
+    good point's final state. After every batch ``checkpoint(partial())`` and
+    ``progress(done, total)``. Returns True if interrupted (Ctrl-C); what was done is
+    in ``out`` and ``done``.
+    """
+    nv = len(done)
+
+    def take(idx):
+        return dict(H=pts["H"][idx], nper=pts["nper"][idx].astype(np.int64),
+                    npre=pts["npre"][idx], minv=pts["minv"][idx], PS=pts["PS"][idx],
+                    bufs={k: v[idx].copy() for k, v in out.items()})
+
+    def store(idx, bufs):
+        for k, v in bufs.items():
+            out[k][idx] = v
+        done[idx] = True
+
+    def run(idx, starts):
+        idx = np.asarray(idx)
+        store(idx, sweep_batch(job, take(idx), starts))
+
+    try:
+        if seed == "fixed" and client is not None:
+            from .dask import dask_sweep
+            dask_sweep(client, job, take, store, order[~done[order]], y0, checkpoint, partial,
+                       progress, done)
+        elif seed == "fixed":
+            # batches of a multiple of the threads: about ten progress updates, few barriers
+            threads = max(1, numba.get_num_threads())
+            batch = threads * max(2, math.ceil(nv / (10 * threads)))
+            todo = order[~done[order]]
+            for i in range(0, len(todo), batch):
+                idx = todo[i:i + batch]
+                run(idx, np.repeat(y0[None], len(idx), axis=0))
+                if checkpoint:
+                    checkpoint(partial())
+                if progress:
+                    progress(int(done.sum()), nv)
+        else:
+            start = y0
+            for j in order:
+                if not done[j]:
+                    run([j], start[None].copy())
+                    if checkpoint:
+                        checkpoint(partial())
+                if out["res"][j, S.P_STATUS] == 0:
+                    start = out["yend"][j]
+                if progress:
+                    progress(int(done.sum()), nv)
+    except KeyboardInterrupt:
+        return True
+    return False
