@@ -117,12 +117,9 @@ def time_kernel(P, generated):
     out = np.empty((1, 4))
     ylast = np.empty(4)
     stat = np.zeros(5, dtype=np.int64)
-    if generated:
-        kern = plain_kernel(pk)
-        call = lambda: kern(y0, 0, DT, 0, 1, 1, N_STEPS, 1.0, pk.minv, pk.p, out, ylast, stat)  # noqa: E731
-    else:
-        ch, plan = pk.kernel(), K.plan(0, DT, 0, 1, 1, N_STEPS, K.RK4, 1.0)
-        call = lambda: K.integrate(y0, pk.state0(), plan, ch, out, ylast, stat)  # noqa: E731
+    kern = plain_kernel(pk) if generated else K.integrate
+    ch, plan = pk.kernel(), K.plan(0, DT, 0, 1, 1, N_STEPS, K.RK4, 1.0)
+    call = lambda: kern(y0, pk.state0(), plan, ch, out, ylast, stat)  # noqa: E731
     call()  # compile / load from cache
     best = np.inf
     for _ in range(REPEAT):

@@ -64,9 +64,9 @@ gen_first = gen = float("nan")
 if N <= codegen.MAX_MASSES:
     t = time.perf_counter()
     kern = codegen.plain_kernel(pk)
-    kern(y0, 0, 1e-5, 0, 1, 1, 1, 10.0, pk.minv, pk.p, out, ylast, stat)
+    kern(y0, pk.state0(), plan(1), ch, out, ylast, stat)
     gen_first = time.perf_counter() - t
-    gen = best(lambda: kern(y0, 0, 1e-5, 0, 1, 1, steps, 10.0, pk.minv, pk.p, out, ylast, stat))
+    gen = best(lambda: kern(y0, pk.state0(), plan(steps), ch, out, ylast, stat))
 print(json.dumps(dict(N=N, elements=len(elements), core_first_s=core_first,
                       core_us_per_step=1e6 * core / steps, generated_first_s=gen_first,
                       generated_us_per_step=1e6 * gen / steps)))

@@ -23,11 +23,9 @@ def run_chain(chain, y0, dt, n_steps, method="rk4", path="generic"):
     ylast = np.empty(2 * chain.n)
     stat = np.zeros(5, dtype=np.int64)
     y0 = np.asarray(y0, float)
-    if path == "generic":
-        K.integrate(y0, pk.state0(), K.plan(0, dt, 0, 1, 1, n_steps, K.METHODS[method], 1e3),
-                    pk.kernel(), out, ylast, stat)
-    else:
-        codegen.plain_kernel(pk)(y0, 0, dt, 0, 1, 1, n_steps, 1e3, pk.minv, pk.p, out, ylast, stat)
+    kern = K.integrate if path == "generic" else codegen.plain_kernel(pk)
+    kern(y0, pk.state0(), K.plan(0, dt, 0, 1, 1, n_steps, K.METHODS[method], 1e3), pk.kernel(),
+         out, ylast, stat)
     assert stat[K.S_STATUS] == K.OK
     assert stat[K.S_STEP] == n_steps
     return ylast

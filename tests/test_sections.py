@@ -30,12 +30,13 @@ def run_point(chain, y0, h, n_per, n_trans, n_rec, method="rk4_event", d0=0.0, c
     lam, yend = np.full((1, 1), np.nan), np.empty((1, m + pk.n_state))
     outs = (strobe, rt, ry, rs, res, lam, yend)
     y = np.concatenate([np.asarray(y0, float), pk.state0()])[None]
+    op = S.orbit(h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0, d0, contact_e)
     if path == "generic":
-        op = S.orbit(h, n_per, 0, n_trans, n_rec, K.METHODS[method], 10.0, d0, contact_e)
         S.orbit_point(y[0], op, pk.kernel(), S.Sections(*(o[0] for o in outs)))
-    else:  # the generated plain sweep records the chain's contact, if any
-        plain_sweep(pk)(y, np.array([h]), np.array([n_per]), np.array([0]), n_trans, n_rec, 10.0,
-                        pk.minv[None], pk.p[None], d0, *outs)
+    else:  # the generated sweep of one row: the same arguments as the core's sweep
+        pts = S.Points(y, np.array([h]), np.array([n_per]), np.array([0]), pk.minv[None],
+                       pk.p[None])
+        plain_sweep(pk)(pts, op, pk.kernel(), S.Sections(*outs))
     n = res[0, S.P_NIMP]
     return strobe[0], rt[0, :n], ry[0, :n], rs[0, :n], res[0], lam[0, 0]
 
@@ -410,13 +411,10 @@ def test_generated_and_generic_lyapunov_agree_with_a_strobe_phase_and_no_transie
         res, lam, yend = np.zeros((1, S.RES_SIZE), np.int64), np.full((1, 1), np.nan), np.empty((1, 2))
         args = (np.array([[0.1, 0.0]]), np.array([T / n_per]), np.array([n_per]),
                 np.array([n_pre]), 0, n_rec)
-        if gen:
-            plain_sweep(pk)(*args, 10.0, pk.minv[None], pk.p[None], 1e-8, strobe, rt, ry, rs,
-                            res, lam, yend)
-        else:
-            pts = S.Points(args[0], args[1], args[2], args[3], pk.minv[None], pk.p[None])
-            S.sweep(pts, S.orbit(0, 0, 0, 0, n_rec, K.RK4, 10.0, 1e-8, -1), pk.kernel(),
-                    S.Sections(strobe, rt, ry, rs, res, lam, yend))
+        pts = S.Points(args[0], args[1], args[2], args[3], pk.minv[None], pk.p[None])
+        (plain_sweep(pk) if gen else S.sweep)(pts, S.orbit(0, 0, 0, 0, n_rec, K.RK4, 10.0, 1e-8,
+                                                           -1), pk.kernel(),
+                                              S.Sections(strobe, rt, ry, rs, res, lam, yend))
         outs.append((strobe, lam[0, 0]))
     np.testing.assert_allclose(outs[0][0], outs[1][0], atol=1e-12)
     assert outs[0][1] == pytest.approx(outs[1][1], rel=1e-6)  # FMA rounding only
@@ -436,8 +434,10 @@ def test_a_twin_that_merges_to_rounding_is_strong_contraction_not_divergence(met
         st = np.full((1, 10, 2), np.nan)
         out = (st, np.full((1, 4), np.nan), np.full((1, 4, 2), np.nan), np.zeros((1, 4)),
                np.zeros((1, S.RES_SIZE), np.int64), np.full((1, 1), np.nan), np.empty((1, 2)))
-        plain_sweep(pk)(np.array([[0.1, 0.0]]), np.array([T / 400]), np.array([400]),
-                        np.array([0]), 5, 10, 10.0, pk.minv[None], pk.p[None], 1e-8, *out)
+        pts = S.Points(np.array([[0.1, 0.0]]), np.array([T / 400]), np.array([400]),
+                       np.array([0]), pk.minv[None], pk.p[None])
+        plain_sweep(pk)(pts, S.orbit(0, 0, 0, 5, 10, K.RK4, 10.0, 1e-8, -1), pk.kernel(),
+                        S.Sections(*out))
         assert out[4][0, 0] == 0 and out[5][0, 0] < -10 and out[4][0, S.P_MERGED] == 10
     assert res[S.P_MERGED] == 10
 

@@ -191,7 +191,7 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
     from the state, which is what the event method holds there anyway.
     """
     total = n_skip + (n_save - 1) * save_every + n_tail
-    fast = fast and codegen.usable(pk, method)
+    kern = codegen.plain_kernel(pk) if fast and codegen.usable(pk, method) else K.integrate
     ch = pk.kernel()
     s = pk.state0()
     rows_per_chunk = max(1, CHUNK_STEPS // save_every)
@@ -204,12 +204,8 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
         rows = min(rows_per_chunk, n_save - row)
         skip = n_skip if first else save_every
         tail = n_tail if row + rows == n_save else 0
-        if fast:
-            codegen.plain_kernel(pk)(y, step, dt, skip, rows, save_every, tail, u_bound, pk.minv,
-                                     pk.p, out[row:row + rows], ylast, stat)
-        else:
-            K.integrate(y, s, K.plan(step, dt, skip, rows, save_every, tail, method, u_bound),
-                        ch, out[row:row + rows], ylast, stat)
+        kern(y, s, K.plan(step, dt, skip, rows, save_every, tail, method, u_bound), ch,
+             out[row:row + rows], ylast, stat)
         events += stat[K.S_EVENTS]
         chatter += stat[K.S_CHATTER]
         done = int(stat[K.S_NSAVED])

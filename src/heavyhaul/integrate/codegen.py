@@ -9,7 +9,10 @@ parameter change never recompiles. It is the one place a loop exists twice,
 kept because it measured 2.6x faster per step than the generic core on the
 paper chain (benchmarks/bench.py) while its first call grows as N^2.1 and fails
 beyond about 20 masses (benchmarks/results/compile_scaling.md): the drivers use
-it up to ``MAX_MASSES`` masses, and tests hold it to the generic core.
+it up to ``MAX_MASSES`` masses, and tests hold it to the generic core. Its
+``integrate`` and ``sweep`` take the core's bundles and write the core's layouts
+(the constants of ``kernels`` and ``sections``, not numbers), so either is a
+drop-in for the other.
 
 The generated loop lets LLVM fuse multiply-adds (``fastmath={"contract"}``),
 as GCC does by default for the C baseline; results then differ from the
@@ -29,10 +32,12 @@ import sys
 from pathlib import Path
 
 from ..models import elements as el
+from . import kernels as K
+from . import sections as S
 from ._cache import sources_digest
 from .sections import MERGED
 
-GENERATOR_VERSION = 14
+GENERATOR_VERSION = 15
 MAX_MASSES = 6  # larger chains run in the generic core (compile time)
 
 
@@ -167,14 +172,16 @@ def _source(struct) -> str:
               for i in range(m)],
         ]
 
-    def integrate_fn(name, args, setup, advance):
-        """The saving loop of ``kernels.integrate``, with ``advance`` as the step."""
+    def integrate_fn(name, advance):
+        """The saving loop of ``kernels.integrate`` (same arguments), ``advance`` the step."""
         return [
             FLAGS,
-            f"def {name}(y, s0, h, n_skip, n_save, save_every, n_tail, u_bound, {args}",
-            "        out, ylast, stat):",
+            f"def {name}(y, s, plan, ch, out, ylast, stat):",
+            '    """Generated twin of heavyhaul.integrate.kernels.integrate (plain RK4)."""',
+            "    minv, p, h, s0, u_bound = ch.minv, ch.p, plan.h, plan.step0, plan.u_bound",
+            "    n_skip, n_save, save_every, n_tail = (plan.n_skip, plan.n_save, plan.save_every,",
+            "                                          plan.n_tail)",
             f"    {Y} = {', '.join(f'y[{i}]' for i in range(m))}",
-            *setup,
             "    stat[:] = 0",
             "    step_i = 0",
             "    for j in range(n_save + 1):",
@@ -188,29 +195,33 @@ def _source(struct) -> str:
             "            t = (s0 + step_i) * h",
             *advance,
             "            step_i += 1",
-            f"            s = check(u_bound, {Z})",
-            "            if s != 0:",
-            "                stat[0] = s",
-            "                stat[2] = step_i",
+            f"            st = check(u_bound, {Z})",
+            "            if st != 0:",
+            f"                stat[{K.S_STATUS}] = st",
+            f"                stat[{K.S_STEP}] = step_i",
             *[f"                ylast[{i}] = y{i}" for i in range(m)],
             "                return",
             f"            {Y} = {Z}",
             "        if j < n_save:",
             *[f"            out[j, {i}] = y{i}" for i in range(m)],
-            "            stat[1] = j + 1",
+            f"            stat[{K.S_NSAVED}] = j + 1",
             *[f"    ylast[{i}] = y{i}" for i in range(m)],
-            "    stat[2] = step_i",
+            f"    stat[{K.S_STEP}] = step_i",
             "",
             "",
         ]
 
-    def orbit_fn(name, args, setup, advance, twin, renormalised, finish, recording):
-        """The period loop of ``sections.orbit_point``: strobe, twin renormalisation."""
+    def orbit_fn(name, setup, advance, twin, finish, recording):
+        """The period loop of ``sections.orbit_point`` (same arguments): strobe, twin
+        renormalisation."""
         return [
             FLAGS,
-            f"def {name}(y, h, n_per, n_pre, n_trans, n_rec, u_bound, {args}",
-            "        strobe, rt, ry, rs, res, lam, yend):",
-            '    """Generated twin of heavyhaul.integrate.sections.orbit_point (same outputs)."""',
+            f"def {name}(y, op, ch, out):",
+            '    """Generated twin of heavyhaul.integrate.sections.orbit_point (plain RK4)."""',
+            "    minv, p, h, n_per, n_pre = ch.minv, ch.p, op.h, op.n_per, op.n_pre",
+            "    n_trans, n_rec, u_bound, d0 = op.n_trans, op.n_rec, op.u_bound, op.d0",
+            "    strobe, rt, ry, rs, res, lam, yend = (out.strobe, out.rt, out.ry, out.rs, out.res,",
+            "                                          out.lam, out.yend)",
             f"    {Y} = {', '.join(f'y[{i}]' for i in range(m))}",
             f"    {sub(m, 'q')} = {Y}",
             "    q0 += d0",
@@ -227,10 +238,10 @@ def _source(struct) -> str:
             *advance,
             "        if d0 > 0:",
             *twin,
-            f"        s = check(u_bound, {Z})",
-            "        if s != 0:",
-            "            res[0] = s",
-            "            res[1] = step_i + 1",
+            f"        st = check(u_bound, {Z})",
+            "        if st != 0:",
+            f"            res[{S.P_STATUS}] = st",
+            f"            res[{S.P_STEP}] = step_i + 1",
             "            break",
             f"        {Y} = {Z}",
             "        left -= 1",
@@ -240,14 +251,14 @@ def _source(struct) -> str:
             "            if d0 > 0:",
             f"                dist = math.sqrt({' + '.join(f'(q{i} - y{i}) ** 2' for i in range(m))})",
             "                if not (dist < 1e300):",
-            "                    res[0] = 1",
-            "                    res[1] = step_i + 1",
+            f"                    res[{S.P_STATUS}] = {K.NONFINITE}",
+            f"                    res[{S.P_STEP}] = step_i + 1",
             "                    break",
             f"                floor = {MERGED} * max(1e-300, {', '.join(f'abs(y{i})' for i in range(m))})",
             "                if dist <= floor:",
             "                    if k >= n_trans:",
             "                        acc += math.log(floor / d0)",
-            "                        res[5] += 1",
+            f"                        res[{S.P_MERGED}] += 1",
             f"                    {sub(m, 'q')} = {Y}",
             "                    q0 += d0",
             "                else:",
@@ -255,12 +266,11 @@ def _source(struct) -> str:
             "                        acc += math.log(dist / d0)",
             "                    r = d0 / dist",
             *[f"                    q{i} = y{i} + (q{i} - y{i}) * r" for i in range(m)],
-            *renormalised,
             "            k += 1",
             "            left = n_per",
             f"            {recording}",
             *finish,
-            "    if d0 > 0 and res[0] == 0 and n_rec > 0:",
+            f"    if d0 > 0 and res[{S.P_STATUS}] == 0 and n_rec > 0:",
             "        lam[0] = acc / (n_rec * n_per * h)",
             *[f"    yend[{i}] = y{i}" for i in range(m)],
             "",
@@ -277,6 +287,8 @@ def _source(struct) -> str:
         "from numba import njit, prange",
         "from heavyhaul.models.elements import (contact_force_natural, eq8_force_natural,",
         "                                       harmonic_force, spring_force)",
+        "from heavyhaul.integrate.kernels import Chain",
+        "from heavyhaul.integrate.sections import Orbit, Sections",
         "",
         "",
         '@njit(inline="always")',
@@ -302,18 +314,24 @@ def _source(struct) -> str:
         "            + (-2 * t3 + 3 * t2) * y1 + (t3 - t2) * h * f1)",
         "",
         "",
-        *integrate_fn("integrate", "minv, p,", [], step(12, "y", "z", "k1_")),
+        *integrate_fn("integrate", step(12, "y", "z", "k1_")),
         *locate,
-        *orbit_fn("orbit_point", "minv, p, d0,", plain_setup,
-                  step(8, "y", "z", "k1_") + impacts, step(12, "q", "q", "g1_"), [],
-                  ["    res[2] = cnt[0]", "    res[3] = cnt[1]",
-                   "    res[4] = 0  # plain RK4 has no chattering count"], "rec = k >= n_trans"),
+        *orbit_fn("orbit_point", plain_setup,
+                  step(8, "y", "z", "k1_") + impacts, step(12, "q", "q", "g1_"),
+                  [f"    res[{S.P_NIMP}] = cnt[0]", f"    res[{S.P_LOST}] = cnt[1]",
+                   f"    res[{S.P_CHATTER}] = 0  # plain RK4 has no chattering count"],
+                  "rec = k >= n_trans and op.contact_e >= 0"),
         '@njit(cache=True, parallel=True)',
-        "def sweep(Y0, H, NPER, NPRE, n_trans, n_rec, u_bound, MINV, PS, d0, STROBE, RT, RY, RS,",
-        "          RES, LAM, YEND):",
-        "    for j in prange(PS.shape[0]):",
-        "        orbit_point(Y0[j], H[j], NPER[j], NPRE[j], n_trans, n_rec, u_bound, MINV[j], PS[j],",
-        "                    d0, STROBE[j], RT[j], RY[j], RS[j], RES[j], LAM[j], YEND[j])",
+        "def sweep(pts, op, ch, out):",
+        '    """Generated twin of heavyhaul.integrate.sections.sweep (plain RK4)."""',
+        "    for j in prange(pts.PS.shape[0]):",
+        "        opj = Orbit(pts.H[j], pts.NPER[j], pts.NPRE[j], op.n_trans, op.n_rec, op.method,",
+        "                    op.u_bound, op.d0, op.contact_e)",
+        "        chj = Chain(pts.MINV[j], ch.a, ch.b, ch.kind, ch.off, ch.soff, pts.PS[j], ch.order,",
+        "                    ch.kstart, ch.n_state)",
+        "        outj = Sections(out.strobe[j], out.rt[j], out.ry[j], out.rs[j], out.res[j],",
+        "                        out.lam[j], out.yend[j])",
+        "        orbit_point(pts.Y0[j], opj, chj, outj)",
         "",
         "",
     ]
@@ -354,7 +372,8 @@ def plain_kernel(pk):
     """The compiled plain-RK4 ``integrate`` for the structure of packed chain ``pk``.
 
     Same arguments, status codes and ``stat`` layout as
-    :func:`heavyhaul.integrate.kernels.integrate` without ``method``.
+    :func:`heavyhaul.integrate.kernels.integrate` (the plan's method is RK4; the
+    element state ``s`` is empty: the accelerator takes stateless chains only).
     """
     return module(pk).integrate
 
@@ -362,7 +381,8 @@ def plain_kernel(pk):
 def plain_sweep(pk):
     """The compiled plain-RK4 parallel ``sweep`` of sections for ``pk``'s structure.
 
-    Same outputs as :func:`heavyhaul.integrate.sections.sweep` with ``method = rk4``.
+    Same arguments and outputs as :func:`heavyhaul.integrate.sections.sweep` with
+    ``method = rk4``.
     """
     return module(pk).sweep
 

@@ -22,15 +22,12 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     ref, b = job["ref"], part["bufs"]
     outs = (b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
-    if job["fast"] and codegen.usable(ref, job["method"]):
-        codegen.plain_sweep(ref)(starts, part["H"], part["nper"], part["npre"], job["transient"],
-                                 job["record"], job["u_bound"], part["minv"], part["PS"],
-                                 job["d0"], *outs)
-    else:
-        pts = S.Points(starts, part["H"], part["nper"], part["npre"], part["minv"], part["PS"])
-        op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
-                     job["d0"], job["contact_e"])
-        S.sweep(pts, op, ref.kernel(), S.Sections(*outs))
+    fast = job["fast"] and codegen.usable(ref, job["method"])
+    run = codegen.plain_sweep(ref) if fast else S.sweep
+    pts = S.Points(starts, part["H"], part["nper"], part["npre"], part["minv"], part["PS"])
+    op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
+                 job["d0"], job["contact_e"])
+    run(pts, op, ref.kernel(), S.Sections(*outs))
     return b
 
 
