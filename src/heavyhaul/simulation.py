@@ -225,6 +225,40 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
     return row + (done if stat[K.S_STATUS] != K.OK else 0)
 
 
+def trajectory(model, dt: float, y0=None, *, integrator: str = "rk4_event",
+               u_bound: float = U_BOUND, chunk: int = 20_000):
+    """Every step of a run, chunk by chunk, for as long as the caller takes them.
+
+    A generator of arrays ``(chunk, 2n + n_state)``: rows ``[y, s]`` after each step
+    from ``y0`` (default the model's), for runs that end on a condition rather than
+    at a time (the impact test: until the gear is back at zero stroke). Element
+    states and branches carry over from chunk to chunk as in :func:`simulate`. A
+    divergence raises :class:`DivergenceError` with its time and last good state.
+    """
+    from .model import as_model
+    model = as_model(model)
+    pk = model.chain.pack()
+    y = model.initial(y0).copy()
+    m = y.size
+    ch, s = pk.kernel(), pk.state0()
+    ylast = np.empty(m)
+    stat = np.zeros(K.STAT_SIZE, dtype=np.int64)
+    method = K.METHODS[integrator]
+    steps = 0
+    while True:
+        out = np.empty((chunk, m + pk.n_state))
+        K.integrate(y, s, K.plan(steps, dt, 1, chunk, 1, 0, method, u_bound), ch, out, ylast,
+                    stat)
+        if stat[K.S_STATUS] != K.OK:
+            t_fail = (steps + stat[K.S_STEP]) * dt
+            raise DivergenceError(f"'{model.name}' diverged at t = {t_fail:.6g} s (dt = {dt:.3g}"
+                                  f" s): {STATUS_TEXT[int(stat[K.S_STATUS])]} (u_bound = "
+                                  f"{u_bound} m)", t_fail - dt, ylast.copy())
+        yield out
+        steps += chunk
+        y = ylast.copy()
+
+
 def n_state_columns(chain) -> int:
     """Columns saved after the mechanical state: the element state vector (the envelope
     gear's force and elongation, 2 per gear)."""

@@ -24,64 +24,55 @@ import xarray as xr
 
 from .. import __version__
 from ..errors import DivergenceError, ParameterError
-from ..integrate import kernels as K
-from ..models.chain import Chain, Element, gear_element
-from ..simulation import as_params
+from ..model import Model
+from ..models import elements as el
+from ..models.chain import gear_element
+from ..simulation import as_params, trajectory
 
 TARGETS = ("barrier", "wagon")
 CHUNK = 20_000  # steps per kernel call while waiting for the wagons to part
 
 
-def _chain(P, target, target_mass):
+def _model(P, target, target_mass) -> Model:
+    """The wagon (mass ``Mv``) on its draft gear against a barrier or a standing wagon."""
     kind, block = gear_element(P)
-    if target == "barrier":
-        return Chain((P["Mv"],), ("wagon",), (Element("gear", kind, 0, -1, block),))
-    return Chain((P["Mv"], target_mass), ("wagon", "target"),
-                 (Element("gear", kind, 0, 1, block),))
+    k = el.KINDS[kind]
+    gear = ("gear", k.name, "wagon", None if target == "barrier" else "target",
+            dict(zip(k.fields, block)))
+    masses = {"wagon": P["Mv"]} if target == "barrier" else {"wagon": P["Mv"],
+                                                            "target": target_mass}
+    return Model.build(masses, [gear], name=f"impact on a {target}")
 
 
-def _run(chain, v0, dt, t_max):
+def _run(model, v0, dt, t_max):
     """Integrate the impact until the gear is back at zero stroke; (t, u, w, F, status)."""
-    pk = chain.pack()
-    n = chain.n
-    m = 2 * n + pk.n_state
-    ch = pk.kernel()
-    st = pk.state0()
+    n = model.chain.n
     y = np.zeros(2 * n)
     y[n] = v0
-    rows = [np.concatenate([y, np.zeros(m - 2 * n)])[None]]  # at rest: zero force, zero stroke
-    ylast = np.empty(2 * n)
-    stat = np.zeros(5, dtype=np.int64)
-    steps = 0
+    ns = model.chain.pack().n_state
+    rows = [np.concatenate([y, np.zeros(ns)])[None]]  # at rest: zero force, zero stroke
     status = "ok"
-    while True:
-        out = np.empty((CHUNK, m))
-        K.integrate(y, st, K.plan(steps, dt, 1, CHUNK, 1, 0, K.RK4_EVENT, 10.0), ch, out, ylast,
-                    stat)
-        good = out[:int(stat[K.S_NSAVED])]
-        if stat[K.S_STATUS] != K.OK:
-            raise DivergenceError(f"impact at v0 = {v0:.4g} m/s diverged at t = "
-                                  f"{(steps + stat[K.S_STEP]) * dt:.4g} s (gear stroke beyond "
-                                  "10 m or non-finite state); use a smaller --dt",
-                                  (steps + stat[K.S_STEP]) * dt, ylast.copy())
-        u = good[:, 0] - (good[:, 1] if n == 2 else 0.0)
-        back = np.nonzero(u <= 0.0)[0]
-        if back.size:
-            rows.append(good[:back[0] + 1])
-            break
-        rows.append(good)
-        steps += CHUNK
-        y = ylast.copy()
-        if steps * dt >= t_max:
-            status = f"the gear had not come back to zero stroke after {t_max:.3g} s"
-            break
+    steps = 0
+    try:
+        for good in trajectory(model, dt, y, u_bound=10.0, chunk=CHUNK):
+            u = good[:, 0] - (good[:, 1] if n == 2 else 0.0)
+            back = np.nonzero(u <= 0.0)[0]
+            if back.size:
+                rows.append(good[:back[0] + 1])
+                break
+            rows.append(good)
+            steps += CHUNK
+            if steps * dt >= t_max:
+                status = f"the gear had not come back to zero stroke after {t_max:.3g} s"
+                break
+    except DivergenceError as exc:
+        raise DivergenceError(f"impact at v0 = {v0:.4g} m/s diverged at t = {exc.t + dt:.4g} s "
+                              "(gear stroke beyond 10 m or non-finite state); use a smaller --dt",
+                              exc.t, exc.state) from None
     ys = np.concatenate(rows)
-    t = dt * np.arange(len(ys))
-    u = ys[:, 0] - (ys[:, 1] if n == 2 else 0.0)
-    w = ys[:, n] - (ys[:, n + 1] if n == 2 else 0.0)
-    U, W, F = (np.empty((len(ys), 1)) for _ in range(3))
-    K.element_outputs(ys, t, ch, U, W, F)
-    return t, u, w, F[:, 0], status
+    out = model.outputs(dt * np.arange(len(ys)), ys)
+    return (out["t"].values, out["u_gear"].values, out["w_gear"].values, out["F_gear"].values,
+            status)
 
 
 def _figures(u, F):
@@ -116,16 +107,16 @@ def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
     if not (isinstance(mt, (int, float)) and math.isfinite(mt) and mt > 0):
         raise ParameterError("target_mass", "must be a finite mass > 0 (kg)", mt,
                              "e.g. --target-mass 1e5")
-    chain = _chain(P, target, mt)
+    model = _model(P, target, mt)
     mu = P["Mv"] if target == "barrier" else P["Mv"] * mt / (P["Mv"] + mt)
     loops, rows = [], []
     for v in speeds:
         vs = v / 3.6
-        t, u, w, F, status = _run(chain, vs, dt, t_max)
+        t, u, w, F, status = _run(model, vs, dt, t_max)
         peak, travel, work_in, absorbed = _figures(u, F)
         change = math.nan
         if check_step:
-            peak2 = _figures(*_run(chain, vs, dt / 2, t_max)[1:4:2])[0]
+            peak2 = _figures(*_run(model, vs, dt / 2, t_max)[1:4:2])[0]
             change = abs(peak2 - peak) / peak
         loops.append((t, u, F))
         rows.append(dict(peak_force=peak, max_travel=travel, energy_in=0.5 * mu * vs**2,
