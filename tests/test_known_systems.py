@@ -7,7 +7,7 @@ import pytest
 from numba import njit
 
 from heavyhaul.analysis.orbit import LABEL_CHAOS, classify
-from heavyhaul.integrate.lyapunov import lyapunov_spectrum
+from heavyhaul.analysis.lyapunov import lyapunov_spectrum
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import Chain, Element
 
