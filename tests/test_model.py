@@ -124,6 +124,10 @@ def test_the_readme_duffing_example():
         x0=[1.0, 0.0], name="duffing")
     ds = hh.simulate(duffing, t_end=100.0, dt=0.01, u_bound=1e3)
     assert list(ds.data_vars)[:5] == ["x_m", "v_m", "u_spring", "w_spring", "F_spring"]
+    # and through the reference: RK4 at 0.01 s is fourth order on this smooth system
+    t = ds["t"].values[:1001:100]
+    ref = reference(duffing, t)
+    np.testing.assert_allclose(ds["x_m"].values[:1001:100], ref[:, 0], atol=1e-6)
     od = hh.orbit_diagram(duffing, "drive.Ft", [0.2, 0.3, 0.5], transient=100, record=64,
                           steps_per_period=400, u_bound=1e3)
     assert list(od["label"].values) == ["1P", "chaotic", "chaotic"]

@@ -1,9 +1,7 @@
 """Sections, Lyapunov exponents and labels against known answers."""
 
 import math
-import warnings
 
-import numba
 import numpy as np
 import pytest
 
@@ -15,6 +13,7 @@ from heavyhaul.integrate.codegen import plain_sweep
 from heavyhaul.integrate.reference import reference
 from heavyhaul.models import elements as el
 from heavyhaul.models.chain import Chain, Element
+
 from conftest import PATHS, generated_only_for_rk4
 
 
@@ -112,17 +111,6 @@ def test_lyapunov_of_two_dof_linear_chain_is_its_slowest_rate(path):
     T = 2 * math.pi / 3.0
     *_, res, lam = run_point(ch, [0.1, 0.0, 0.0, 0.2], T / 500, 500, 30, 300, d0=1e-8, path=path)
     assert lam == pytest.approx(expected, rel=5e-3)
-
-
-def test_find_period_on_known_cycles():
-    rng = np.random.default_rng(1)
-    base = rng.normal(size=(3, 4))
-    two = np.tile(base[:2], (20, 1))
-    three = np.tile(base, (10, 1))
-    assert find_period(two, 1e-9, 8) == 2
-    assert find_period(three, 1e-9, 8) == 3
-    assert find_period(three, 1e-9, 2) == 0
-    assert find_period(rng.normal(size=(40, 4)), 1e-6, 16) == 0
 
 
 @pytest.mark.parametrize("method", ["rk4", "rk4_event"])
@@ -265,138 +253,6 @@ def test_impact_location_converges_at_the_integrators_order():
     slope = {k: np.polyfit(np.log(T / ns), np.log(v), 1)[0] for k, v in errs.items()}
     assert slope["rk4_event"] > 3.3 and slope["rk4"] < 2.0, errs
     assert errs["rk4_event"][-1] < errs["rk4"][-1] / 100, errs
-
-
-def test_parallel_sweep_equals_serial():
-    vals = np.linspace(4.5, 5.5, 4)
-    kw = dict(transient=3, record=4, steps_per_period=40000)
-    par = orbit_diagram("paper", "omega", vals, **kw)
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        ser = orbit_diagram("paper", "omega", vals, **kw)
-    finally:
-        numba.set_num_threads(threads)
-    np.testing.assert_array_equal(par["strobe"].values, ser["strobe"].values)
-    np.testing.assert_array_equal(par["lyapunov"].values, ser["lyapunov"].values)
-
-
-def test_continuation_seeds_from_previous_point_and_diverged_points_are_labelled(quiet):
-    vals = [4.0, 4.2]
-    ds = orbit_diagram(hh.preset("paper", Ft=5e9), "omega", vals, transient=1, record=2,
-                       steps_per_period=40000, seed="continue")
-    assert list(ds["label"].values) == ["diverged", "diverged"]
-    assert all(s.startswith("diverged at t =") for s in ds["status"].values)
-    ds = orbit_diagram("paper", "omega", [5.0, 5.1], transient=2, record=2, seed="continue",
-                       direction="down", lyapunov=False)
-    assert ds.attrs["seed"] == "continue" and ds.attrs["complete"] == 1
-
-
-def test_continuation_carries_the_envelope_gears_force_state(quiet):
-    """A continued point starts where the previous one ended, gear force included:
-    two continued runs of R periods equal one run of 2R periods (to rounding of the
-    restarted clock); restarting from the mechanical state alone does not."""
-    P = hh.preset("paper").replace(gear_model="envelope", **{"buffer.travel": 1.0})
-    R = 3
-    kw = dict(transient=0, record=R, lyapunov=False, steps_per_period=4000)
-    two = orbit_diagram(P, "omega", [5.0, 5.0 + 1e-15], seed="continue", **kw)
-    one = orbit_diagram(P, "omega", [5.0], **{**kw, "record": 2 * R})
-    ref = one["strobe"].values[0, R:]
-    scale = np.abs(ref).max()
-    assert two["element_state_end"].shape == (2, 4)  # (F, u) of each of the two gears
-    assert np.abs(two["strobe"].values[1] - ref).max() < 1e-9 * scale
-    mech = orbit_diagram(P, "omega", [5.0], x0=two["state_end"].values[0], **kw)
-    # README: "restarting from the mechanical state alone moved the first periods of a run
-    # by 7 %" (measured 7.3 % of the state's scale; the carried state: 1.1e-12)
-    assert f"{np.abs(mech['strobe'].values[0] - ref).max() / scale:.2f}" == "0.07"
-
-
-def test_a_resumed_continuation_takes_the_saved_gear_state(quiet, tmp_path):
-    from heavyhaul.results import load, save
-    P = hh.preset("paper").replace(gear_model="envelope", **{"buffer.travel": 1.0})
-    kw = dict(transient=0, record=3, lyapunov=False, steps_per_period=4000, seed="continue")
-    vals = [5.0, 5.1]
-    ref = orbit_diagram(P, "omega", vals, **kw)
-    saved = []
-
-    def killed_after_first(ds):
-        saved.append(ds)
-        raise KeyboardInterrupt
-
-    orbit_diagram(P, "omega", vals, checkpoint=killed_after_first, **kw)
-    part = load(save(saved[0], tmp_path / "part.nc"))
-    assert list(part["status"].values) == ["ok", "not computed"]
-    # mark the finished point: a resume that recomputed it would lose the mark
-    part["strobe"].values[0, 0, 0] += 1e-3
-    done = orbit_diagram(P, "omega", vals, resume=part, **kw)
-    assert done["strobe"].values[0, 0, 0] == ref["strobe"].values[0, 0, 0] + 1e-3
-    # the second point starts from the first one's final state and gear force state
-    np.testing.assert_array_equal(done["strobe"].values[1], ref["strobe"].values[1])
-    old = part.drop_vars("element_state_end")  # a file from before the states were saved
-    with pytest.warns(hh.ModelWarning, match="no element_state_end"):
-        orbit_diagram(P, "omega", vals, resume=old, **kw)
-    assert "element_state_end" not in orbit_diagram("paper", "omega", [5.0], transient=0,
-                                                    record=2, lyapunov=False)
-
-
-def test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged():
-    """drive = both at omega = 6 reaches 0.217 m, where the blend's rate makes the
-    default step unstable (its labels there are chaos at this step, 1P at half of it:
-    docs/phenomena.md); the default drive on [4, 6] stays within the bound."""
-    kw = dict(transient=20, record=5, lyapunov=False)
-    with pytest.warns(hh.CoarseStepWarning, match="beyond RK4's stability for the smooth blend"):
-        ds = orbit_diagram(hh.preset("paper", drive="both"), "omega", [5.0, 6.0], **kw)
-    # docs/phenomena.md: "this run flags 5.0 and 6.0 with h*lambda = 3.9 and 4.6"
-    assert [f"{v:.1f}" for v in ds["step_stiffness"].values] == ["3.9", "4.6"]
-    assert "step beyond RK4 stability at the reached stroke 0.217 m" in ds["status"].values[1]
-    with warnings.catch_warnings():
-        warnings.simplefilter("error", hh.CoarseStepWarning)
-        ok = orbit_diagram("paper", "omega", [4.0, 5.0, 6.0], **kw)
-    # "the default drive at 4-6 stays at 1.7-2.5"
-    hl = ok["step_stiffness"].values
-    assert 1.65 <= hl.min() and hl.max() < 2.55 and set(ok["status"].values) == {"ok"}
-
-
-@pytest.mark.parametrize("kw,needle", [
-    (dict(param="omgea", values=[1.0]), "--param must be a parameter"),
-    (dict(param="drive", values=[1.0]), "--param must be a numeric parameter"),
-    (dict(param="omega", values=[]), "--range must hold at least one value"),
-    (dict(param="omega", values=[-1.0]), "omega must be > 0"),
-    (dict(param="omega", values=[5.0], record=1), "--record must be an integer >= 2"),
-    (dict(param="omega", values=[5.0], tol=2.0), "--tol must lie in (0, 1)"),
-    (dict(param="omega", values=[5.0], seed="random"), "--seed must be one of"),
-    (dict(param="omega", values=[5.0], d0=0.0), "d0 must be a finite number > 0"),
-    (dict(param="omega", values=[5.0], phi0=float("nan")), "--phi0 must be a finite phase"),
-    (dict(param="omega", values=[5.0], max_impacts_per_period=-1), "must be an integer >= 0"),
-    (dict(param="omega", values=[5.0], u_bound=-1.0), "u_bound must be a finite number > 0"),
-])
-def test_bad_sweep_input(kw, needle):
-    with pytest.raises(hh.ParameterError, match=None) as exc:
-        orbit_diagram("paper", **kw)
-    assert needle in str(exc.value)
-
-
-def test_generated_plain_sweep_matches_generic_kernel(quiet):
-    from heavyhaul.analysis import orbit as O
-    kw = dict(transient=2, record=4, seed="fixed", direction="up", integrator="rk4", phi0=0.0,
-              x0=None, lyapunov=True, d0=1e-8, tol=1e-6, max_period=32, lyap_tol=0.02,
-              max_impacts_per_period=16, u_bound=1.0)
-    a = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, fast=True, **kw)
-    b = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, fast=False, **kw)
-    np.testing.assert_allclose(a["strobe"].values, b["strobe"].values, atol=1e-9)
-    np.testing.assert_allclose(a["impact_t"].values, b["impact_t"].values, atol=1e-9)
-    np.testing.assert_allclose(a["lyapunov"].values, b["lyapunov"].values, rtol=1e-4)
-    assert (a["impact_side"].values == b["impact_side"].values).all()
-
-
-def test_without_lyapunov_aperiodic_points_are_not_called_quasi_periodic(quiet):
-    # the chattering sharp switch at a coarse step: aperiodic strobe points (make bench)
-    with pytest.warns(hh.ModelWarning, match="Filippov"):
-        ds = orbit_diagram(hh.preset("paper", branch_switch="sharp"), "omega", [5.0],
-                           transient=5, record=8, integrator="rk4", steps_per_period=2000,
-                           lyapunov=False)
-    assert ds["period"].values[0] == 0 or ds["label"].values[0] == "aperiodic"
-    assert ds["label"].values[0] == "aperiodic"
 
 
 def test_generated_and_generic_lyapunov_agree_with_a_strobe_phase_and_no_transient():

@@ -1,12 +1,16 @@
-"""heavyhaul.sweep: the two-parameter stack, and where the points run."""
+"""heavyhaul.sweep: where the points run (threads, continuation), resume, the two-parameter
+stack."""
 
+import numba
 import numpy as np
 import pytest
 
 import heavyhaul as hh
+from heavyhaul.analysis.orbit import orbit_diagram
 from heavyhaul.sweep import orbit_stack
 
 from test_model import forced
+
 
 KW = dict(transient=20, record=40, steps_per_period=200, u_bound=1e3)
 
@@ -44,3 +48,45 @@ def test_a_stack_refuses_resume_and_an_unknown_second_parameter():
         orbit_stack(forced(), "omega", [5.0], "k.k", [1.0], resume=None, **KW)
     with pytest.raises(hh.ParameterError, match="element.field"):
         orbit_stack(forced(), "omega", [5.0], "stiffness", [1.0], **KW)
+
+
+def test_parallel_sweep_equals_serial():
+    vals = np.linspace(4.5, 5.5, 4)
+    kw = dict(transient=3, record=4, steps_per_period=40000)
+    par = orbit_diagram("paper", "omega", vals, **kw)
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        ser = orbit_diagram("paper", "omega", vals, **kw)
+    finally:
+        numba.set_num_threads(threads)
+    np.testing.assert_array_equal(par["strobe"].values, ser["strobe"].values)
+    np.testing.assert_array_equal(par["lyapunov"].values, ser["lyapunov"].values)
+
+
+def test_a_resumed_continuation_takes_the_saved_gear_state(quiet, tmp_path):
+    from heavyhaul.results import load, save
+    P = hh.preset("paper").replace(gear_model="envelope", **{"buffer.travel": 1.0})
+    kw = dict(transient=0, record=3, lyapunov=False, steps_per_period=4000, seed="continue")
+    vals = [5.0, 5.1]
+    ref = orbit_diagram(P, "omega", vals, **kw)
+    saved = []
+
+    def killed_after_first(ds):
+        saved.append(ds)
+        raise KeyboardInterrupt
+
+    orbit_diagram(P, "omega", vals, checkpoint=killed_after_first, **kw)
+    part = load(save(saved[0], tmp_path / "part.nc"))
+    assert list(part["status"].values) == ["ok", "not computed"]
+    # mark the finished point: a resume that recomputed it would lose the mark
+    part["strobe"].values[0, 0, 0] += 1e-3
+    done = orbit_diagram(P, "omega", vals, resume=part, **kw)
+    assert done["strobe"].values[0, 0, 0] == ref["strobe"].values[0, 0, 0] + 1e-3
+    # the second point starts from the first one's final state and gear force state
+    np.testing.assert_array_equal(done["strobe"].values[1], ref["strobe"].values[1])
+    old = part.drop_vars("element_state_end")  # a file from before the states were saved
+    with pytest.warns(hh.ModelWarning, match="no element_state_end"):
+        orbit_diagram(P, "omega", vals, resume=old, **kw)
+    assert "element_state_end" not in orbit_diagram("paper", "omega", [5.0], transient=0,
+                                                    record=2, lyapunov=False)

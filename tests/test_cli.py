@@ -9,6 +9,7 @@ import pytest
 from heavyhaul.analysis.orbit import orbit_diagram
 from heavyhaul.results import load
 
+
 HH = [sys.executable, "-m", "heavyhaul"]
 
 
@@ -189,3 +190,17 @@ def test_resume_and_dask_from_the_command_line(tmp_path):
     dk = load(tmp_path / "dask.nc")
     np.testing.assert_array_equal(dk["strobe"].values, full["strobe"].values)
     assert list(dk["label"].values) == list(full["label"].values)
+
+
+def test_cli_simulate_params_plot(tmp_path):
+    hh_cmd = [sys.executable, "-m", "heavyhaul"]
+    r = subprocess.run(hh_cmd + ["simulate", "--t-end", "1", "--set", "omega=5.2",
+                                 "--set", "Ft=4e5", "--out", "run.nc"],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    r = subprocess.run(hh_cmd + ["plot", "run.nc"], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert (tmp_path / "run_time.png").stat().st_size > 10000
+    assert (tmp_path / "run_phase.png").stat().st_size > 10000
+    r = subprocess.run(hh_cmd + ["params", "--preset", "twocar"], capture_output=True, text=True)
+    assert r.returncode == 0 and "K_train" in r.stdout and "paper Table 1" in r.stdout

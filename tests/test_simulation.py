@@ -1,0 +1,78 @@
+"""simulate (heavyhaul.simulation): every preset's outputs and files, faults, chunks, the
+reached stroke."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+import heavyhaul as hh
+from heavyhaul.results import load, save
+from heavyhaul.simulation import VARIABLES, params_of
+
+
+def test_divergence_is_reported_not_written(quiet):
+    P = hh.preset("paper", Ft=5e9)
+    with pytest.raises(hh.DivergenceError, match=r"diverged at t = .* s"):
+        hh.simulate(P, t_end=2.0, dt=2e-5)
+    ds = hh.simulate(P, t_end=2.0, dt=2e-5, throw=False)
+    assert ds.attrs["status"] == "diverged"
+    assert ds.sizes["t"] >= 1 and np.isfinite(ds["q"].values).all()
+
+
+def test_run_checks_the_reached_stroke_against_the_step():
+    # drive = both pushes the gears to 0.22 m, deeper than the stroke the default step
+    # assumes (docs/phenomena.md): the run says so, with the time; the default drive
+    # stays within RK4's stability and says nothing.
+    P = hh.preset("paper", drive="both", omega=5.9)
+    with pytest.warns(hh.CoarseStepWarning, match=r"reaches a stroke of 0\.2\d* m at t = ") as rec:
+        ds = hh.simulate(P, t_end=4.0, integrator="rk4")
+    assert ds.attrs["step_stiffness"] > 2.78 and "h*lambda" in ds.attrs["notes"]
+    msg = str(next(w.message for w in rec if "reaches a stroke" in str(w.message)))
+    t = float(msg.split(" at t = ")[1].split(" s")[0])
+    stroke = np.maximum(abs(ds["X1"]), abs(ds["X2"]))
+    assert t == pytest.approx(float(ds.t[int(stroke.argmax())]), abs=1e-5)
+    assert f"stroke of {float(stroke.max()):.3g} m" in msg
+    # docs/phenomena.md: "0.219 m at t = 3.27 s, with h*lambda = 4.76"
+    assert (f"{float(stroke.max()):.3g}", f"{t:.3g}", f"{ds.attrs['step_stiffness']:.2f}") == (
+        "0.219", "3.27", "4.76")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", hh.CoarseStepWarning)
+        ok = hh.simulate("paper", t_end=4.0, integrator="rk4")
+    assert f"{ok.attrs['step_stiffness']:.2f}" == "2.51"  # "the default preset gives 2.51"
+
+
+def test_chunked_run_equals_single_call(monkeypatch):
+    import heavyhaul.simulation as S
+    a = hh.simulate("paper", t_end=0.4, dt=2e-5, save_every=7)
+    monkeypatch.setattr(S, "CHUNK_STEPS", 500)
+    b = hh.simulate("paper", t_end=0.4, dt=2e-5, save_every=7)
+    np.testing.assert_array_equal(a["q"].values, b["q"].values)
+    np.testing.assert_array_equal(a.attrs["x_end"], b.attrs["x_end"])
+    assert a.attrs["n_events"] == b.attrs["n_events"]
+
+
+@pytest.mark.parametrize("name", list(hh.PRESETS))
+@pytest.mark.parametrize("integrator", ["rk4", "rk4_event"])
+def test_preset_conformance(name, integrator, tmp_path):
+    ds = hh.simulate(name, t_end=0.5, integrator=integrator)
+    n = len(hh.PRESETS[name].x0) // 2
+    assert ds["q"].shape == (ds.sizes["t"], n) and ds.sizes["t"] > 100
+    for k, (long_name, unit) in VARIABLES.items():
+        assert ds[k].dims == ("t",) and ds[k].attrs["units"] == unit
+        assert np.isfinite(ds[k].values).all()
+    assert ds["t"].attrs["units"] == "s"
+    assert ds.attrs["status"] == "ok" and ds.attrs["heavyhaul_version"]
+    np.testing.assert_allclose(ds["Y"], ds["X1"] - ds["X2"] if name == "paper" else
+                               ds["q"][:, 1] - ds["q"][:, 2])
+    assert params_of(ds) == hh.Params(name)
+    # NetCDF keeps everything, CSV the time history
+    back = load(save(ds, tmp_path / "r.nc"))
+    np.testing.assert_array_equal(back["X1"].values, ds["X1"].values)
+    assert params_of(back) == hh.Params(name)
+    save(ds, tmp_path / "r.csv")
+    lines = (tmp_path / "r.csv").read_text().splitlines()
+    body = [ln for ln in lines if not ln.startswith("#")]
+    assert body[0].startswith("t [s],X1 [m]")
+    table = np.loadtxt(body[1:], delimiter=",")
+    np.testing.assert_allclose(table[:, 1], ds["X1"].values, rtol=1e-9)
