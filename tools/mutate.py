@@ -140,8 +140,8 @@ MUTATIONS = [
     M("step-stiff-factor", "integrate/step.py",
       "STIFF_FACTOR = 2.0", "STIFF_FACTOR = 2.5", ("test_step.py::test_default_step_by_hand",),
       "default step off the stated rule"),
-    M("a-car", "simulation.py",
-      '"a_car": F[:, bl] / (2 * P["Mv"]),', '"a_car": F[:, bl] / P["Mv"],',
+    M("a-car", "models/chain.py",
+      '2 * P["Mv"] if name == "a_car" else 1.0', 'P["Mv"] if name == "a_car" else 1.0',
       ("test_energy.py::test_the_laws_here_are_the_laws_the_code_reports",), "Eq. 9 without its 2"),
     M("impact-reduced-mass", "analysis/impact.py",
       'mu = P["Mv"] if target == "barrier" else P["Mv"] * mt / (P["Mv"] + mt)', 'mu = P["Mv"]',
@@ -219,10 +219,6 @@ MUTATIONS = [
       "            if t == t_start:", "            if False:",
       ("test_model.py::test_three_masses_with_slack_agree_with_the_reference",),
       "the reference misses a switch back within its first step after a restart"),
-    M("model-observable-scale", "models/chain.py",
-      '2 * P["Mv"] if name == "a_car" else 1.0', '1.0',
-      ("test_energy.py::test_the_laws_here_are_the_laws_the_code_reports",),
-      "a preset's a_car written without its car mass"),
 ]
 
 

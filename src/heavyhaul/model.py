@@ -135,6 +135,15 @@ class Model:
             raise ParameterError("--param", "must be a numeric parameter", param,
                                  "sweep a number such as omega, Ft, Mv or buffer.loading.xmax")
 
+    def sweep_values(self, param: str, values, option: str, example: str) -> np.ndarray:
+        """``values`` of a swept ``param`` as floats, refused if the parameter cannot be
+        swept or there are none (``option`` and ``example`` name the flag in errors)."""
+        self.check_param(param)
+        values = np.asarray(values, dtype=np.float64).ravel()
+        if values.size == 0:
+            raise ParameterError(option, "must hold at least one value", list(values), example)
+        return values
+
     def param_info(self, param: str) -> tuple[str, str]:
         """(unit, description) of a parameter."""
         if self.params is not None:

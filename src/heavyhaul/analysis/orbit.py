@@ -138,11 +138,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     -3 chaotic, -4 unresolved), ``label`` (:func:`label_text`), ``impacts_per_period``, ``dt`` and ``status``.
     """
     model = as_model(params)
-    model.check_param(param)
-    values = np.asarray(values, dtype=np.float64).ravel()
-    if values.size == 0:
-        raise ParameterError("--range", "must hold at least one value", list(values),
-                             "e.g. --range 4:5.7 --n 400")
+    values = model.sweep_values(param, values, "--range", "e.g. --range 4:5.7 --n 400")
     if seed not in SEEDS:
         raise ParameterError("--seed", f"must be one of {', '.join(SEEDS)}", seed, "use fixed")
     if direction not in ("up", "down"):

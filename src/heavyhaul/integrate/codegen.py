@@ -76,10 +76,7 @@ def _source(struct) -> str:
         u, w = uw(a, b)
         body.append(f"    u{e} = {u}")
         body.append(f"    w{e} = {w}")
-        call = {el.EQ8: f"eq8_force_natural(p, {o}, u{e}, w{e})",
-                el.CONTACT: f"contact_force_natural(p, {o}, u{e}, w{e})",
-                el.SPRING: f"spring_force(p, {o}, u{e}, w{e})",
-                el.HARMONIC: f"harmonic_force(p, {o}, t)"}[k]
+        call = el.KINDS[k].law.format(o=o, u=f"u{e}", w=f"w{e}")
         body.append(f"    f{e} = {call}")
     for e, (k, a, b, o) in enumerate(elems):
         u, w = uw(a, b)
@@ -285,8 +282,8 @@ def _source(struct) -> str:
         "",
         "import numpy as np",
         "from numba import njit, prange",
-        "from heavyhaul.models.elements import (contact_force_natural, eq8_force_natural,",
-        "                                       harmonic_force, spring_force)",
+        "from heavyhaul.models.elements import "
+        + ", ".join(sorted({k.law.split("(")[0] for k in el.KINDS if k.law})),
         "from heavyhaul.integrate.kernels import Chain",
         "from heavyhaul.integrate.sections import Orbit, Sections",
         "",
@@ -388,7 +385,9 @@ def plain_sweep(pk):
 
 
 def usable(pk, method) -> bool:
-    """True if the accelerator takes this packed chain and method: plain RK4, no element
-    state, at most ``MAX_MASSES`` masses."""
+    """True if the accelerator takes this packed chain and method: plain RK4, at most
+    ``MAX_MASSES`` masses, every element of a kind with a one-pass law to call
+    (``elements.KINDS[kind].law``; a stateful kind has none)."""
     from .kernels import RK4
-    return method == RK4 and not pk.has_state and len(pk.minv) <= MAX_MASSES
+    return (method == RK4 and len(pk.minv) <= MAX_MASSES
+            and all(el.KINDS[k].law for k in pk.kind))

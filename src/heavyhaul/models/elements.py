@@ -618,6 +618,7 @@ class Kind(NamedTuple):
     state: tuple[str, ...] = ()  # internal state, in the state vector beside y
     switches: int = 0  # switching functions (see ``switching``)
     step: Callable | None = None  # (p, o, fmax) -> StepStiffness; None: no stiffness
+    law: str = ""  # its one-pass law as a call, for generated code ("": stateful, none)
     doc: str = ""
 
 
@@ -626,12 +627,15 @@ _EQ8_FIELDS = (tuple(f"loading.{k}" for k in _BRANCH) + tuple(f"unloading.{k}" f
                + ("g3", "vmax", "r", "switch", "v_eps", "travel", "K_solid"))
 KINDS = (
     Kind(SPRING, "spring", ("k", "c", "k3"), step=lambda p, o, fmax: StepStiffness(p[o]),
-         doc="F = k u + k3 u^3 + c w"),
+         law="spring_force(p, {o}, {u}, {w})", doc="F = k u + k3 u^3 + c w"),
     Kind(CONTACT, "contact", ("Kn", "Cc", "d", "cospsi", "musin", "no_adhesion",
                               "friction_mode", "friction_eps"), switches=2, step=_step_contact,
+         law="contact_force_natural(p, {o}, {u}, {w})",
          doc="coupler slack contact, paper Eqs. 4-7 (Kn = Kc/cos psi, musin = mu sin psi)"),
-    Kind(EQ8, "eq8", _EQ8_FIELDS, switches=2, step=_step_gear, doc="draft gear, paper Eq. 8"),
-    Kind(HARMONIC, "harmonic", ("Ft", "omega", "phi"), doc="F = Ft sin(omega t + phi), Eq. 3"),
+    Kind(EQ8, "eq8", _EQ8_FIELDS, switches=2, step=_step_gear,
+         law="eq8_force_natural(p, {o}, {u}, {w})", doc="draft gear, paper Eq. 8"),
+    Kind(HARMONIC, "harmonic", ("Ft", "omega", "phi"), law="harmonic_force(p, {o}, t)",
+         doc="F = Ft sin(omega t + phi), Eq. 3"),
     Kind(ENVELOPE, "envelope", _EQ8_FIELDS + ("K_lock",), state=("F", "u"), step=_step_envelope,
          doc="draft gear: force state clipped between the Eq. 8 envelopes"),
 )

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
-import numpy as np
 import xarray as xr
 
 from ..errors import ParameterError
@@ -30,11 +29,7 @@ def orbit_stack(params, param: str, values: Sequence[float], param2: str,
         raise ParameterError("--resume", "works for one swept parameter", param2,
                              "rerun the stacked diagram without --resume")
     model = as_model(params)
-    model.check_param(param2)
-    values2 = np.asarray(values2, dtype=np.float64).ravel()
-    if values2.size == 0:
-        raise ParameterError("--values2", "must hold at least one value", list(values2),
-                             "e.g. --values2 1e5,2e5,3e5")
+    values2 = model.sweep_values(param2, values2, "--values2", "e.g. --values2 1e5,2e5,3e5")
     results = []
     for v2 in values2:
         ds = orbit_diagram(model.at(param2, float(v2)), param, values,
