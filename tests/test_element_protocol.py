@@ -248,3 +248,30 @@ def test_state_survives_save_and_restart_bit_for_bit():
                     K.plan(10_000, 2e-5, 10_000, 1, 1, 0, method, 1.0),
                     pk.kernel(), rest, ylast, stat)
         assert rest[0].tobytes() == whole[1].tobytes(), method
+
+
+def test_a_new_kind_is_one_declaration():
+    # the dispatchers and the rhs loops are written from the registry: a kind declared
+    # with its laws appears in each function it declares, and the others take defaults
+    from heavyhaul.models import _generate as G
+    probe = el.Kind(len(el.KINDS), "probe", ("a",), switches=1,
+                    laws=dict(force="probe_force(p, o, u, w, mode)",
+                              force_natural="probe_natural(p, o, u, w)",
+                              natural_mode="probe_mode(u)",
+                              switching="probe_switching(u, k)"))
+    old = el.KINDS
+    try:
+        el.KINDS = old + (probe,)
+        src = G.source()
+    finally:
+        el.KINDS = old
+    for fn in ("force", "force_natural", "natural_mode", "switching"):
+        body = src.split(f"def {fn}(")[1].split("\n\n\n")[0]
+        assert "if kind == PROBE:" in body or "return probe_" in body, fn
+    for fn in ("transition", "inside", "stored_energy", "partials"):
+        assert "PROBE" not in src.split(f"def {fn}(")[1].split("\n\n\n")[0], fn
+    loops = src.split("def element_forces(")[1]
+    assert "ch.kstart[PROBE]" in loops and "probe_force(p, o, u, w, modes[e])" in loops
+    assert "probe_natural" in src.split("from .elements import (")[1].split(")")[0]
+    # and the file in the package is the registry's
+    assert G.TARGET.read_text() == G.source()

@@ -16,7 +16,8 @@ from pathlib import Path
 
 from ..models import elements
 
-SOURCES = (Path(elements.__file__), Path(__file__).with_name("kernels.py"))
+SOURCES = (Path(elements.__file__), Path(elements.__file__).with_name("_dispatch.py"),
+           Path(__file__).with_name("kernels.py"))
 
 
 def sources_digest() -> str:

@@ -50,9 +50,9 @@ from numba import njit
 
 from ._cache import guard
 from ..models import elements as el
-from ..models.elements import (C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, commit_state,
-                               force, force_natural, init_state, natural_mode, switching,
-                               transition)
+from ..models.elements import (C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, _uw, commit_state,
+                               element_forces, force, force_natural, init_state, natural_mode,
+                               switching, transition)
 from ..models.elements import inside as _inside
 
 guard(__file__)
@@ -112,55 +112,17 @@ def rec_add(rec, t, y, side):
         ri[R_LOST] += 1
 
 
-@njit(inline="always")
-def _uw(y, n, ai, bi):
-    u = 0.0
-    w = 0.0
-    if ai >= 0:
-        u += y[ai]
-        w += y[n + ai]
-    if bi >= 0:
-        u -= y[bi]
-        w -= y[n + bi]
-    return u, w
-
-
 @njit(**HOT)
 def rhs(t, y, s, ch, wk, frozen, dy):
     """dy = f(t, y) of the chain; branches from ``wk.modes`` if ``frozen``.
 
-    One loop per element kind, calling that kind's law directly (a run-time
-    switch on the kind inside one loop measured 1.5x slower per step), the
-    forces summed onto the masses in element order."""
+    The element forces come from ``elements.element_forces``, one loop per element
+    kind calling that kind's law directly (a run-time switch on the kind inside one
+    loop measured 1.5x slower per step), written from the registry; they are summed
+    onto the masses in element order."""
     n = ch.minv.shape[0]
-    p = ch.p
     fe = wk.fe
-    off = ch.off
-    for j in range(ch.kstart[el.SPRING], ch.kstart[el.SPRING + 1]):
-        e = ch.order[j]
-        u, w = _uw(y, n, ch.a[e], ch.b[e])
-        fe[e] = el.spring_force(p, off[e], u, w)
-    for j in range(ch.kstart[el.CONTACT], ch.kstart[el.CONTACT + 1]):
-        e = ch.order[j]
-        u, w = _uw(y, n, ch.a[e], ch.b[e])
-        if frozen:
-            fe[e] = el.contact_force(p, off[e], u, w, wk.modes[e])
-        else:
-            fe[e] = el.contact_force_natural(p, off[e], u, w)
-    for j in range(ch.kstart[el.EQ8], ch.kstart[el.EQ8 + 1]):
-        e = ch.order[j]
-        u, w = _uw(y, n, ch.a[e], ch.b[e])
-        if frozen:
-            fe[e] = el.eq8_force(p, off[e], u, w, wk.modes[e])
-        else:
-            fe[e] = el.eq8_force_natural(p, off[e], u, w)
-    for j in range(ch.kstart[el.HARMONIC], ch.kstart[el.HARMONIC + 1]):
-        e = ch.order[j]
-        fe[e] = el.harmonic_force(p, off[e], t)
-    for j in range(ch.kstart[el.ENVELOPE], ch.kstart[el.ENVELOPE + 1]):
-        e = ch.order[j]
-        u, w = _uw(y, n, ch.a[e], ch.b[e])
-        fe[e] = el.envelope_force(p, off[e], s, ch.soff[e], u, w)
+    element_forces(t, y, s, ch, fe, wk.modes, frozen)
     for i in range(n):
         dy[i] = y[n + i]
         dy[n + i] = 0.0

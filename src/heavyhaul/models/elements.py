@@ -101,6 +101,21 @@ def _solid(p, o, s):
 
 
 @njit(inline="always")
+def _uw(y, n, ai, bi):
+    """Elongation ``u = x_a - x_b`` and rate ``w = v_a - v_b`` of an element between
+    nodes ``ai`` and ``bi`` (-1: the ground) of the state ``y = [x, v]`` of ``n`` masses."""
+    u = 0.0
+    w = 0.0
+    if ai >= 0:
+        u += y[ai]
+        w += y[n + ai]
+    if bi >= 0:
+        u -= y[bi]
+        w -= y[n + bi]
+    return u, w
+
+
+@njit(inline="always")
 def eq8_force(p, o, u, w, mode):
     """Draft-gear force of paper Eq. 8 on the branch ``mode``.
 
@@ -165,10 +180,10 @@ def envelope_force(p, o, s, so, u, w):
 
 
 @njit(inline="always")
-def init_state(kind, p, o, s, so, u, w):
-    """Give a stateful element its initial state if it has none (nan): the
-    envelope gear starts as if locked from zero force at u = 0."""
-    if kind == ENVELOPE and not (s[so + ES_U] == s[so + ES_U]):
+def envelope_init(p, o, s, so, u, w):
+    """The envelope gear's initial state if it has none (nan): as if locked from zero
+    force at u = 0."""
+    if not (s[so + ES_U] == s[so + ES_U]):
         s[so + ES_F] = 0.0
         s[so + ES_U] = 0.0
         f = envelope_force(p, o, s, so, u, w)
@@ -177,21 +192,18 @@ def init_state(kind, p, o, s, so, u, w):
 
 
 @njit(inline="always")
-def commit_state(kind, p, o, s, so, u, w):
-    """After an accepted step at (u, w): the element's new state."""
-    if kind == ENVELOPE:
-        f = envelope_force(p, o, s, so, u, w)
-        s[so + ES_F] = f
-        s[so + ES_U] = u
+def envelope_commit(p, o, s, so, u, w):
+    """After an accepted step at (u, w): the force it ended with and that elongation."""
+    f = envelope_force(p, o, s, so, u, w)
+    s[so + ES_F] = f
+    s[so + ES_U] = u
 
 
 @njit(inline="always")
-def state_scale(kind, p, o, i):
-    """The length (m) that one unit of state ``i`` stands for, so that a separation in
-    the element's state counts like one in the elongations (the force over the
-    locked stiffness for the envelope gear). 0 marks a state that records the
-    element's elongation (the envelope's ``u``): a perturbed copy sets it to its own."""
-    if kind == ENVELOPE and i == ES_F:
+def envelope_state_scale(p, o, i):
+    """The force state counts as a length over the locked stiffness; the stored
+    elongation (0) is set to the copy's own."""
+    if i == ES_F:
         return 1.0 / p[o + E_KLOCK]
     return 0.0
 
@@ -267,106 +279,53 @@ def harmonic_force(p, o, t):
 
 
 @njit(inline="always")
-def force_natural(kind, p, o, s, so, u, w, t):
-    """Force of element ``kind`` on the branch the state is on (plain RK4), in one pass."""
-    if kind == CONTACT:
-        return contact_force_natural(p, o, u, w)
-    if kind == EQ8:
-        return eq8_force_natural(p, o, u, w)
-    if kind == SPRING:
-        return spring_force(p, o, u, w)
-    if kind == ENVELOPE:
-        return envelope_force(p, o, s, so, u, w)
-    return harmonic_force(p, o, t)
+def contact_mode(p, o, u, w):
+    """The contact's branch at (u, w): free in the slack, buff or draft beyond it
+    (clipped where ``no_adhesion`` and the normal force pulls)."""
+    d = p[o + C_D]
+    if u >= d:
+        if p[o + C_NOADH] != 0.0 and p[o + C_KN] * (u - d) + p[o + C_CC] * w < 0.0:
+            return BUFF_CLIPPED
+        return BUFF
+    if u <= -d:
+        if p[o + C_NOADH] != 0.0 and p[o + C_KN] * (u + d) + p[o + C_CC] * w > 0.0:
+            return DRAFT_CLIPPED
+        return DRAFT
+    return FREE
 
 
 @njit(inline="always")
-def force(kind, p, o, s, so, u, w, t, mode):
-    """Force of element ``kind`` on branch ``mode`` (see the module docstring for its
-    sign); ``s[so:]`` is the element's state (stateful kinds only)."""
-    if kind == EQ8:
-        return eq8_force(p, o, u, w, mode)
-    if kind == CONTACT:
-        return contact_force(p, o, u, w, mode)
-    if kind == SPRING:
-        return spring_force(p, o, u, w)
-    if kind == ENVELOPE:
-        return envelope_force(p, o, s, so, u, w)
-    return harmonic_force(p, o, t)
-
-
-@njit(inline="always")
-def natural_mode(kind, p, o, u, w):
-    """The branch the element is on at elongation ``u`` and rate ``w``."""
-    if kind == EQ8:
-        return eq8_mode(u, w)
-    if kind == CONTACT:
-        d = p[o + C_D]
-        if u >= d:
-            if p[o + C_NOADH] != 0.0 and p[o + C_KN] * (u - d) + p[o + C_CC] * w < 0.0:
-                return BUFF_CLIPPED
-            return BUFF
-        if u <= -d:
-            if p[o + C_NOADH] != 0.0 and p[o + C_KN] * (u + d) + p[o + C_CC] * w > 0.0:
-                return DRAFT_CLIPPED
-            return DRAFT
-        return FREE
-    return 0
-
-
-@njit(inline="always")
-def switching(kind, p, o, u, w, mode, k):
-    """Switching function ``k`` (0 or 1) that bounds branch ``mode``.
-
-    Its sign change marks where the element leaves the branch. Returns
-    ``nan`` where the branch has no such surface. Every function is linear
-    in the state, so it can be located on an interpolant of the step.
-    """
-    if kind == EQ8:
-        return u if k == 0 else w
-    if kind == CONTACT:
-        d = p[o + C_D]
-        noadh = p[o + C_NOADH] != 0.0
-        if mode == FREE:
-            return u - d if k == 0 else u + d
-        if mode == BUFF or mode == BUFF_CLIPPED:
-            if k == 0:
-                return u - d
-            return p[o + C_KN] * (u - d) + p[o + C_CC] * w if noadh else math.nan
+def contact_switching(p, o, u, w, mode, k):
+    """The contact's surfaces: ``u -+ d`` (k = 0), and with ``no_adhesion`` the zero of
+    the normal force (k = 1; from the free slack, the other edge)."""
+    d = p[o + C_D]
+    noadh = p[o + C_NOADH] != 0.0
+    if mode == FREE:
+        return u - d if k == 0 else u + d
+    if mode == BUFF or mode == BUFF_CLIPPED:
         if k == 0:
-            return u + d
-        return p[o + C_KN] * (u + d) + p[o + C_CC] * w if noadh else math.nan
-    return math.nan
+            return u - d
+        return p[o + C_KN] * (u - d) + p[o + C_CC] * w if noadh else math.nan
+    if k == 0:
+        return u + d
+    return p[o + C_KN] * (u + d) + p[o + C_CC] * w if noadh else math.nan
 
 
 @njit(inline="always")
-def transition(kind, mode, k):
-    """The branch entered when switching function ``k`` of ``mode`` crosses zero."""
-    if kind == EQ8:
-        return mode ^ (2 if k == 0 else 1)
-    if kind == CONTACT:
-        if mode == FREE:
-            return BUFF if k == 0 else DRAFT
-        if mode == BUFF:
-            return FREE if k == 0 else BUFF_CLIPPED
-        if mode == BUFF_CLIPPED:
-            return FREE if k == 0 else BUFF
-        if mode == DRAFT:
-            return FREE if k == 0 else DRAFT_CLIPPED
-        return FREE if k == 0 else DRAFT
-    return mode
+def contact_transition(mode, k):
+    if mode == FREE:
+        return BUFF if k == 0 else DRAFT
+    if mode == BUFF:
+        return FREE if k == 0 else BUFF_CLIPPED
+    if mode == BUFF_CLIPPED:
+        return FREE if k == 0 else BUFF
+    if mode == DRAFT:
+        return FREE if k == 0 else DRAFT_CLIPPED
+    return FREE if k == 0 else DRAFT
 
 
 @njit(inline="always")
-def inside(kind, mode, k):
-    """Sign of switching function k on the inside of branch ``mode`` (0 for a kind
-    without switching functions)."""
-    if kind == EQ8:
-        if k == 0:
-            return 1.0 if mode & 2 else -1.0
-        return 1.0 if mode & 1 else -1.0
-    if kind != CONTACT:
-        return 0.0
+def contact_inside(mode, k):
     if mode == FREE:
         return -1.0 if k == 0 else 1.0
     if mode == BUFF:
@@ -376,6 +335,24 @@ def inside(kind, mode, k):
     if mode == DRAFT:
         return -1.0
     return -1.0 if k == 0 else 1.0  # DRAFT_CLIPPED
+
+
+@njit(inline="always")
+def eq8_switching(u, w, k):
+    """The gear's surfaces: X = 0 (k = 0), V = 0 (k = 1)."""
+    return u if k == 0 else w
+
+
+@njit(inline="always")
+def eq8_transition(mode, k):
+    return mode ^ (2 if k == 0 else 1)
+
+
+@njit(inline="always")
+def eq8_inside(mode, k):
+    if k == 0:
+        return 1.0 if mode & 2 else -1.0
+    return 1.0 if mode & 1 else -1.0
 
 
 @njit(inline="always")
@@ -482,25 +459,19 @@ def _contact_partials(p, o, u, w, mode, d):
 
 
 @njit(inline="always")
-def partials(kind, p, o, s, so, u, w, t, mode, d):
-    """Partial derivatives of ``force`` on branch ``mode``: ``d[0] = dF/du`` (N/m),
-    ``d[1] = dF/dw`` (N s/m) and ``d[2 + i] = dF/ds_i`` for the element's state
-    (``d`` holds at least ``2 + MAX_STATE`` numbers). Within a branch every law is
-    smooth except where a sign is taken (``|w|`` at w = 0, the Coulomb sign at N = 0)."""
-    for i in range(MAX_STATE):
-        d[2 + i] = 0.0
-    if kind == EQ8:
-        mode_sx = 1.0 if mode & 2 else -1.0
-        _eq8_partials(p, o, u, w, mode_sx, 1.0 if mode & 1 else -1.0, d)
-    elif kind == CONTACT:
-        _contact_partials(p, o, u, w, mode, d)
-    elif kind == SPRING:
-        d[0] = p[o] + 3.0 * p[o + 2] * u * u
-        d[1] = p[o + 1]
-    elif kind == ENVELOPE:
-        _envelope_partials(p, o, s, so, u, w, d)
-    else:
-        d[0], d[1] = 0.0, 0.0
+def eq8_partials(p, o, u, w, mode, d):
+    _eq8_partials(p, o, u, w, 1.0 if mode & 2 else -1.0, 1.0 if mode & 1 else -1.0, d)
+
+
+@njit(inline="always")
+def spring_partials(p, o, u, d):
+    d[0] = p[o] + 3.0 * p[o + 2] * u * u
+    d[1] = p[o + 1]
+
+
+@njit(inline="always")
+def no_partials(d):
+    d[0], d[1] = 0.0, 0.0
 
 
 @njit(inline="always")
@@ -510,41 +481,39 @@ def _penetration(p, o, u):
 
 
 @njit(inline="always")
-def stored_energy(kind, p, o, u):
-    """Energy (J) the element stores at elongation ``u``: the spring's, and the
-    contact's elastic part (with the share of the printed friction, which is
-    proportional to the stiff force and so conservative). The gears and the
-    excitation store none: their whole work counts in ``dissipation``."""
-    if kind == SPRING:
-        return (0.5 * p[o] + 0.25 * p[o + 2] * u * u) * u * u
-    if kind == CONTACT:
-        pen = _penetration(p, o, u)
-        c = p[o + C_COS] + (p[o + C_MUSIN] if p[o + C_FMODE] == 0.0 else 0.0)
-        return 0.5 * c * p[o + C_KN] * pen * pen
-    return 0.0
+def spring_energy(p, o, u):
+    """The spring's energy ``k u^2/2 + k3 u^4/4`` (J)."""
+    return (0.5 * p[o] + 0.25 * p[o + 2] * u * u) * u * u
 
 
 @njit(inline="always")
-def dissipation(kind, p, o, s, so, u, w, t, mode):
-    """Power (W) the element takes out of the chain beyond what it stores:
-    ``F w - d(stored)/dt``. The damper's ``c w^2``; the contact's damping and
-    sliding friction (and, on a clipped branch, the stored energy it lets go); the
-    gears' whole ``F w``; the excitation's ``F w``, minus the power it feeds in."""
-    if kind == SPRING:
-        return p[o + 1] * w * w
-    if kind == CONTACT:
-        if mode == FREE:
-            return 0.0
-        printed = p[o + C_FMODE] == 0.0
-        c = p[o + C_COS] + (p[o + C_MUSIN] if printed else 0.0)
-        if mode == BUFF_CLIPPED or mode == DRAFT_CLIPPED:
-            return -c * p[o + C_KN] * _penetration(p, o, u) * w
-        if printed:
-            return c * p[o + C_CC] * w * w
-        n = p[o + C_KN] * (u - p[o + C_D] if mode == BUFF else u + p[o + C_D]) + p[o + C_CC] * w
-        return (p[o + C_COS] * p[o + C_CC] * w * w
-                + p[o + C_MUSIN] * abs(n) * math.tanh(w / p[o + C_EPS]) * w)
-    return force(kind, p, o, s, so, u, w, t, mode) * w
+def contact_energy(p, o, u):
+    """The contact's elastic energy, with the share of the printed friction (which is
+    proportional to the stiff force and so conservative)."""
+    pen = _penetration(p, o, u)
+    c = p[o + C_COS] + (p[o + C_MUSIN] if p[o + C_FMODE] == 0.0 else 0.0)
+    return 0.5 * c * p[o + C_KN] * pen * pen
+
+
+@njit(inline="always")
+def spring_dissipation(p, o, w):
+    return p[o + 1] * w * w
+
+
+@njit(inline="always")
+def contact_dissipation(p, o, u, w, mode):
+    """Damping and sliding friction; on a clipped branch the stored energy it lets go."""
+    if mode == FREE:
+        return 0.0
+    printed = p[o + C_FMODE] == 0.0
+    c = p[o + C_COS] + (p[o + C_MUSIN] if printed else 0.0)
+    if mode == BUFF_CLIPPED or mode == DRAFT_CLIPPED:
+        return -c * p[o + C_KN] * _penetration(p, o, u) * w
+    if printed:
+        return c * p[o + C_CC] * w * w
+    n = p[o + C_KN] * (u - p[o + C_D] if mode == BUFF else u + p[o + C_D]) + p[o + C_CC] * w
+    return (p[o + C_COS] * p[o + C_CC] * w * w
+            + p[o + C_MUSIN] * abs(n) * math.tanh(w / p[o + C_EPS]) * w)
 
 
 # Step-rule stiffness, per kind (plain Python, once per run): the tangent stiffness
@@ -570,13 +539,13 @@ def gear_branch(p, o, s, branch):
     rate, on the loading (0) or unloading (1) branch: plain Python, for the step rule."""
     q = o + (Q_LOAD if branch == 0 else Q_UNLOAD)
     F0, F1, F2, F3, F4, g1, g2, xm, pp = p[q:q + BRANCH_SIZE]
-    force = F0 + F1 * _exp(g1 * s) + F2 * _exp(g2 * s) + F3 + F4 * (s / xm) ** pp
+    f = F0 + F1 * _exp(g1 * s) + F2 * _exp(g2 * s) + F3 + F4 * (s / xm) ** pp
     slope = F1 * g1 * _exp(g1 * s) + F2 * g2 * _exp(g2 * s)
     slope += F4 * pp * (s / xm) ** (pp - 1) / xm if s > 0 else 0.0
     if s > p[o + Q_TRAVEL]:  # solid beyond the travel
-        force += p[o + Q_KSOLID] * (s - p[o + Q_TRAVEL])
+        f += p[o + Q_KSOLID] * (s - p[o + Q_TRAVEL])
         slope += p[o + Q_KSOLID]
-    return force, slope
+    return f, slope
 
 
 def blend_c(p, o, s):
@@ -619,6 +588,7 @@ class Kind(NamedTuple):
     switches: int = 0  # switching functions (see ``switching``)
     step: Callable | None = None  # (p, o, fmax) -> StepStiffness; None: no stiffness
     law: str = ""  # its one-pass law as a call, for generated code ("": stateful, none)
+    laws: dict = {}  # protocol function -> its call (see models/_generate.py); else default
     doc: str = ""
 
 
@@ -627,17 +597,38 @@ _EQ8_FIELDS = (tuple(f"loading.{k}" for k in _BRANCH) + tuple(f"unloading.{k}" f
                + ("g3", "vmax", "r", "switch", "v_eps", "travel", "K_solid"))
 KINDS = (
     Kind(SPRING, "spring", ("k", "c", "k3"), step=lambda p, o, fmax: StepStiffness(p[o]),
-         law="spring_force(p, {o}, {u}, {w})", doc="F = k u + k3 u^3 + c w"),
+         law="spring_force(p, {o}, {u}, {w})", doc="F = k u + k3 u^3 + c w",
+         laws=dict(force="spring_force(p, o, u, w)", partials="spring_partials(p, o, u, d)",
+                   stored_energy="spring_energy(p, o, u)",
+                   dissipation="spring_dissipation(p, o, w)")),
     Kind(CONTACT, "contact", ("Kn", "Cc", "d", "cospsi", "musin", "no_adhesion",
                               "friction_mode", "friction_eps"), switches=2, step=_step_contact,
          law="contact_force_natural(p, {o}, {u}, {w})",
-         doc="coupler slack contact, paper Eqs. 4-7 (Kn = Kc/cos psi, musin = mu sin psi)"),
+         doc="coupler slack contact, paper Eqs. 4-7 (Kn = Kc/cos psi, musin = mu sin psi)",
+         laws=dict(force="contact_force(p, o, u, w, mode)",
+                   force_natural="contact_force_natural(p, o, u, w)",
+                   partials="_contact_partials(p, o, u, w, mode, d)",
+                   natural_mode="contact_mode(p, o, u, w)",
+                   switching="contact_switching(p, o, u, w, mode, k)",
+                   transition="contact_transition(mode, k)", inside="contact_inside(mode, k)",
+                   stored_energy="contact_energy(p, o, u)",
+                   dissipation="contact_dissipation(p, o, u, w, mode)")),
     Kind(EQ8, "eq8", _EQ8_FIELDS, switches=2, step=_step_gear,
-         law="eq8_force_natural(p, {o}, {u}, {w})", doc="draft gear, paper Eq. 8"),
+         law="eq8_force_natural(p, {o}, {u}, {w})", doc="draft gear, paper Eq. 8",
+         laws=dict(force="eq8_force(p, o, u, w, mode)",
+                   force_natural="eq8_force_natural(p, o, u, w)",
+                   partials="eq8_partials(p, o, u, w, mode, d)", natural_mode="eq8_mode(u, w)",
+                   switching="eq8_switching(u, w, k)", transition="eq8_transition(mode, k)",
+                   inside="eq8_inside(mode, k)")),
     Kind(HARMONIC, "harmonic", ("Ft", "omega", "phi"), law="harmonic_force(p, {o}, t)",
-         doc="F = Ft sin(omega t + phi), Eq. 3"),
+         doc="F = Ft sin(omega t + phi), Eq. 3", laws=dict(force="harmonic_force(p, o, t)")),
     Kind(ENVELOPE, "envelope", _EQ8_FIELDS + ("K_lock",), state=("F", "u"), step=_step_envelope,
-         doc="draft gear: force state clipped between the Eq. 8 envelopes"),
+         doc="draft gear: force state clipped between the Eq. 8 envelopes",
+         laws=dict(force="envelope_force(p, o, s, so, u, w)",
+                   partials="_envelope_partials(p, o, s, so, u, w, d)",
+                   init_state="envelope_init(p, o, s, so, u, w)",
+                   commit_state="envelope_commit(p, o, s, so, u, w)",
+                   state_scale="envelope_state_scale(p, o, i)")),
 )
 assert all(k.code == i for i, k in enumerate(KINDS))
 assert [len(k.fields) for k in KINDS] == [SPRING_SIZE, CONTACT_SIZE, EQ8_SIZE, HARMONIC_SIZE,
@@ -647,3 +638,15 @@ N_KINDS = len(KINDS)
 BLOCK_SIZES = {k.code: len(k.fields) for k in KINDS}
 STATE_SIZES = {k.code: len(k.state) for k in KINDS}
 KIND_CODES = {k.name: k.code for k in KINDS}
+
+# The dispatchers over kinds (force, force_natural, partials, natural_mode, switching,
+# transition, inside, stored_energy, dissipation, init_state, commit_state, state_scale)
+# and the right-hand side's loops over kinds (element_forces) are written from
+# ``KINDS[...].laws`` by models/_generate.py into models/_dispatch.py, which is
+# rewritten here whenever the registry changes.
+from ._generate import ensure as _ensure_dispatch  # noqa: E402
+
+_ensure_dispatch()
+from ._dispatch import (commit_state, dissipation, element_forces, force,  # noqa: E402
+                        force_natural, init_state, inside, natural_mode, partials, state_scale,
+                        stored_energy, switching, transition)
