@@ -101,3 +101,21 @@ def test_impact_test_and_gear_info_commands(tmp_path):
     assert r.returncode == 0, r.stderr  # its figures: test_gears.py, from closed forms
     r = subprocess.run(exe + ["impact-test", "--model", "wedge"], capture_output=True, text=True)
     assert r.returncode == 2 and "gear_model" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_a_user_models_gear_takes_the_same_impact_test():
+    # a Model with a wagon on a gear element runs the impact test as the preset does
+    from heavyhaul.models import elements as el
+    from heavyhaul.models.chain import gear_element
+    P = hh.preset("paper", gear="mt2", gear_model="eq8_solid")
+    kind, block = gear_element(P)
+    k = el.KINDS[kind]
+    mdl = hh.Model.build({"car": P["Mv"]}, [("dg", k.name, "car", None, dict(zip(k.fields, block)))],
+                         name="one car")
+    a = impact_test(P, v0=(5, 9), check_step=False)
+    b = impact_test(mdl, v0=(5, 9), check_step=False)
+    for var in ("peak_force", "absorbed", "x", "F", "solid"):
+        np.testing.assert_array_equal(a[var].values, b[var].values)
+    assert b.attrs["preset"] == "one car"
+    with pytest.raises(hh.ParameterError, match="draft-gear element"):
+        impact_test(mdl, gear="buffer")

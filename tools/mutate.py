@@ -144,7 +144,7 @@ MUTATIONS = [
       '2 * P["Mv"] if name == "a_car" else 1.0', 'P["Mv"] if name == "a_car" else 1.0',
       ("test_energy.py::test_the_laws_here_are_the_laws_the_code_reports",), "Eq. 9 without its 2"),
     M("impact-reduced-mass", "analysis/impact.py",
-      'mu = P["Mv"] if target == "barrier" else P["Mv"] * mt / (P["Mv"] + mt)', 'mu = P["Mv"]',
+      'mu = Mv if target == "barrier" else Mv * mt / (Mv + mt)', 'mu = Mv',
       ("test_impact.py::test_impact_energy_goes_into_the_gear_and_the_loop_follows_the_characteristic",),
       "wagon-to-wagon energy with the full mass"),
     M("cache-guard-user-dir", "integrate/_cache.py",

@@ -33,14 +33,25 @@ TARGETS = ("barrier", "wagon")
 CHUNK = 20_000  # steps per kernel call while waiting for the wagons to part
 
 
-def _model(P, target, target_mass) -> Model:
+def _gear_of(source: Model, gear: str | None):
+    """(kind, block, wagon mass) of the gear element ``gear`` of a Model (default: its
+    first Eq. 8 or envelope gear); the wagon is the mass on the gear's first node."""
+    gears = [e for e in source.chain.elements if e.kind in (el.EQ8, el.ENVELOPE)]
+    names = [e.name for e in gears]
+    if not gears or (gear is not None and gear not in names):
+        raise ParameterError("gear", "must name a draft-gear element (eq8 or envelope) of the "
+                             "model", gear, f"one of {names}" if names else "add a gear")
+    e = gears[names.index(gear) if gear else 0]
+    node = e.a if e.a >= 0 else e.b
+    return e.kind, e.params, source.chain.masses[node]
+
+
+def _model(kind, block, Mv, target, target_mass) -> Model:
     """The wagon (mass ``Mv``) on its draft gear against a barrier or a standing wagon."""
-    kind, block = gear_element(P)
     k = el.KINDS[kind]
     gear = ("gear", k.name, "wagon", None if target == "barrier" else "target",
             dict(zip(k.fields, block)))
-    masses = {"wagon": P["Mv"]} if target == "barrier" else {"wagon": P["Mv"],
-                                                            "target": target_mass}
+    masses = {"wagon": Mv} if target == "barrier" else {"wagon": Mv, "target": target_mass}
     return Model.build(masses, [gear], name=f"impact on a {target}")
 
 
@@ -85,13 +96,23 @@ def _figures(u, F):
 
 def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
                 target: str = "barrier", target_mass: float | None = None,
-                dt: float = 1e-5, t_max: float = 5.0, check_step: bool = True) -> xr.Dataset:
+                dt: float = 1e-5, t_max: float = 5.0, check_step: bool = True,
+                gear: str | None = None) -> xr.Dataset:
     """Run the impact test at the speeds ``v0`` (km/h); one Dataset over ``v0``.
 
-    ``target``: ``"barrier"`` (rigid) or ``"wagon"`` (standing, mass
-    ``target_mass``, default ``Mv``). ``dt``: RK4 step (s), event-aware.
+    ``params``: a preset's parameters (its draft gear, wagon mass ``Mv``) or a
+    :class:`heavyhaul.Model` (its gear element ``gear``, default the first, and the
+    mass on that element's first node as the wagon). ``target``: ``"barrier"``
+    (rigid) or ``"wagon"`` (standing, mass ``target_mass``, default the wagon's).
+    ``dt``: RK4 step (s), event-aware.
     """
-    P = as_params(params)
+    if isinstance(params, Model):
+        kind, block, Mv = _gear_of(params, gear)
+        source, attrs = params.name, params.attrs()
+    else:
+        P = as_params(params)
+        (kind, block), Mv = gear_element(P), P["Mv"]
+        source, attrs = P.preset.name, P.to_attrs()
     if target not in TARGETS:
         raise ParameterError("target", f"must be one of {', '.join(TARGETS)}", target,
                              "use --target barrier or --target wagon")
@@ -103,12 +124,12 @@ def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
         if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
             raise ParameterError(name, "must be a finite number > 0 (s)", val,
                                  "e.g. --dt 1e-5")
-    mt = P["Mv"] if target_mass is None else target_mass
+    mt = Mv if target_mass is None else target_mass
     if not (isinstance(mt, (int, float)) and math.isfinite(mt) and mt > 0):
         raise ParameterError("target_mass", "must be a finite mass > 0 (kg)", mt,
                              "e.g. --target-mass 1e5")
-    model = _model(P, target, mt)
-    mu = P["Mv"] if target == "barrier" else P["Mv"] * mt / (P["Mv"] + mt)
+    model = _model(kind, block, Mv, target, mt)
+    mu = Mv if target == "barrier" else Mv * mt / (Mv + mt)
     loops, rows = [], []
     for v in speeds:
         vs = v / 3.6
@@ -122,7 +143,7 @@ def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
         rows.append(dict(peak_force=peak, max_travel=travel, energy_in=0.5 * mu * vs**2,
                          work_loading=work_in, absorbed=absorbed,
                          ratio=absorbed / work_in if work_in > 0 else math.nan,
-                         solid=bool(P["gear_model"] != "eq8" and travel > P["buffer.travel"]),
+                         solid=bool(travel > block[el.Q_TRAVEL]),
                          peak_change_half_step=change, status=status))
     n = max(len(lp[0]) for lp in loops)
     pad = lambda k: np.array([np.pad(lp[k], (0, n - len(lp[k])), constant_values=np.nan)
@@ -145,6 +166,6 @@ def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
     ds = xr.Dataset(data, coords={"v0": ("v0", speeds, {"units": "km/h",
                                                         "long_name": "impact speed"})})
     ds.attrs.update(kind="impact_test", target=target, target_mass=float(mt), dt=float(dt),
-                    integrator="rk4_event", preset=P.preset.name, heavyhaul_version=__version__,
-                    **P.to_attrs())
+                    integrator="rk4_event", preset=source, heavyhaul_version=__version__,
+                    **attrs)
     return ds
