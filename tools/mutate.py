@@ -219,6 +219,20 @@ MUTATIONS = [
       "            if t == t_start:", "            if False:",
       ("test_model.py::test_three_masses_with_slack_agree_with_the_reference",),
       "the reference misses a switch back within its first step after a restart"),
+    # --- result files and figures ---------------------------------------------------------
+    M("results-mode", "results.py", "        os.chmod(tmp, 0o666 & ~umask)",
+      "        os.chmod(tmp, 0o600)", ("test_results.py::test_results_get_the_umasks_permissions",),
+      "results written private whatever the umask"),
+    M("results-stale-part", "results.py", "    _sweep_stale(path)\n", "",
+      ("test_results.py::test_a_write_killed_midway_leaves_nothing_the_next_write_keeps",),
+      "a killed write's temporary file stays forever"),
+    M("results-csv-digits", "results.py", 'fmt="%.17g"', 'fmt="%.10g"',
+      ("test_results.py::test_csv_numbers_read_back_exactly",), "CSV rounds the doubles"),
+    M("plot-always-saves", "plot.py", "    if path is not None:\n        fig.savefig",
+      "    if True:\n        fig.savefig",
+      ("test_plot.py::test_a_figure_is_returned_and_written_only_with_a_path",),
+      "a figure without a path cannot be drawn"),
+
 ]
 
 

@@ -1,22 +1,27 @@
-"""Figures in the paper's style: time history and phase planes (Figs. 8, 13, 14)."""
+"""Figures in the paper's style: time history and phase planes (Figs. 8, 13, 14), orbit
+diagrams, Poincare maps, impact loops, gear fits.
+
+Every function returns its matplotlib Figure (a notebook shows it inline) and writes it
+to ``path`` (PNG) only when one is given. The command line draws with the file-only
+Agg backend; from Python the session's backend is used.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import xarray as xr  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+import xarray as xr
+from matplotlib.figure import Figure
 
 
-def _finish(fig, path, dpi: int = 130) -> Path:
-    """Write the figure and free it."""
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
-    return Path(path)
+def _finish(fig, path, dpi: int = 130) -> Figure:
+    """Write the figure to ``path`` if given (and free pyplot's hold on it); return it."""
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+        plt.close(fig)
+    return fig
 
 
 def _gear(a) -> str:
@@ -44,7 +49,7 @@ def _limits(ax, ds, names, scale, t_from):
     ax.set_ylim(lo - pad, hi + pad)
 
 
-def time_history(ds: xr.Dataset, path: str | Path) -> Path:
+def time_history(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     """X1, X2 and Y; the forces; the car acceleration, against time.
 
     The axes are scaled to the motion after the first tenth of the run: the
@@ -76,7 +81,8 @@ def time_history(ds: xr.Dataset, path: str | Path) -> Path:
     return _finish(fig, path, 120)
 
 
-def phase_planes(ds: xr.Dataset, path: str | Path, t_from: float | None = None) -> Path:
+def phase_planes(ds: xr.Dataset, path: str | Path | None = None,
+                 t_from: float | None = None) -> Figure:
     """Phase planes Y-Ydot (with the slack band) and X1-V1 for ``t >= t_from``.
 
     ``t_from`` defaults to the middle of the run, so that the start transient
@@ -115,7 +121,8 @@ def _label_colour(label: str, periods: list[str]):
     return cmap(0.35 + 0.6 * i / max(1, len(periods) - 1))
 
 
-def orbit(ds: xr.Dataset, path: str | Path, coord: str = "X1", section: str = "strobe") -> Path:
+def orbit(ds: xr.Dataset, path: str | Path | None = None, coord: str = "X1",
+          section: str = "strobe") -> Figure:
     """Orbit diagram: section points of ``coord`` against the swept parameter (paper Figs. 6, 10),
     with the motion's label as a colour band and the largest Lyapunov exponent beneath."""
     import numpy as np
@@ -198,7 +205,8 @@ def _require_impacts(ds):
                              "use --section strobe, or a larger Ft or smaller d")
 
 
-def poincare(ds: xr.Dataset, path: str | Path, j: int = 0, section: str = "both") -> Path:
+def poincare(ds: xr.Dataset, path: str | Path | None = None, j: int = 0,
+             section: str = "both") -> Figure:
     """Poincare maps of point ``j`` of an orbit-diagram result (paper Figs. 7, 9, 11):
     the stroboscopic section in (X1, V1) and/or the impact section in (phase, Ydot)
     (``section`` = ``both``, ``strobe`` or ``impact``)."""
@@ -256,8 +264,9 @@ def _poincare_title(fig, pt, param):
                  f"{float(pt['impacts_per_period']):.3g} impacts per period", fontsize=10)
 
 
-def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path, coord: str = "X1",
-                section: str = "strobe") -> Path:
+def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path | None = None,
+                coord: str = "X1",
+                section: str = "strobe") -> Figure:
     """'3-D' diagram (paper Figs. 15, 19): orbit diagrams over one parameter stacked
     along a second one."""
     import numpy as np
@@ -276,7 +285,7 @@ def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path, coord: str
     return _finish(fig, path, 130)
 
 
-def impact_loops(ds: xr.Dataset, path: str | Path) -> Path:
+def impact_loops(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     """Force-displacement loops of an impact test, one per speed (paper Fig. 5)."""
     fig, ax = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True,
                            gridspec_kw={"width_ratios": [3, 2]})
@@ -308,7 +317,7 @@ def impact_loops(ds: xr.Dataset, path: str | Path) -> Path:
     return _finish(fig, path, 120)
 
 
-def gear_fit(fit, path: str | Path) -> Path:
+def gear_fit(fit, path: str | Path | None = None) -> Figure:
     """A fitted gear model against its record: loops, and residuals along the stroke."""
     rec = fit.record
     fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True, constrained_layout=True,

@@ -1,13 +1,16 @@
 """Writing and reading results: NetCDF for any result, CSV for a single run.
 
-Files are written atomically: into a temporary file beside the target, then
-renamed, so a crash never leaves a half-written result under the real name.
+Files are written atomically: into a temporary file beside the target
+(``.<name>.<pid>.part``), then renamed, so a crash never leaves a half-written
+result under the real name; a temporary file left by a process that no longer runs
+(``kill -9`` mid-write) is removed by the next write of the same result. Results
+get the permissions of any new file (``0666`` less the umask). CSV numbers are
+written with 17 significant digits, so they read back as the same doubles.
 """
 
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -18,15 +21,36 @@ from .errors import ParameterError
 FORMATS = (".nc", ".csv")
 
 
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OSError):
+        return True  # someone else's, or cannot tell: leave it
+    return True
+
+
+def _sweep_stale(path: Path) -> None:
+    """Remove ``.<name>.<pid>.part`` files of ``path`` whose writer is gone."""
+    for part in path.parent.glob(f".{path.name}.*.part"):
+        pid = part.name[len(path.name) + 2:-len(".part")]
+        if pid.isdigit() and int(pid) != os.getpid() and not _alive(int(pid)):
+            part.unlink(missing_ok=True)
+
+
 def _atomic(path: Path, write) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
-    os.close(fd)
+    _sweep_stale(path)
+    tmp = path.parent / f".{path.name}.{os.getpid()}.part"
+    umask = os.umask(0)
+    os.umask(umask)
     try:
-        write(tmp)
+        write(str(tmp))
+        os.chmod(tmp, 0o666 & ~umask)
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     return path
 
@@ -60,7 +84,7 @@ def save(ds: xr.Dataset, path: str | Path) -> Path:
         with open(tmp, "w") as f:
             f.write("\n".join(h.replace("\n", " | ") for h in head) + "\n")
             f.write(",".join(units) + "\n")
-            np.savetxt(f, np.column_stack(cols), delimiter=",", fmt="%.10g")
+            np.savetxt(f, np.column_stack(cols), delimiter=",", fmt="%.17g")
 
     return _atomic(path, write_csv)
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import typer
+
+os.environ.setdefault("MPLBACKEND", "Agg")  # the commands write figures, they show none
 
 from ..errors import HeavyhaulError
 

@@ -36,9 +36,10 @@ def analyse_cmd(
     for w in {str(w.message) for w in caught}:
         typer.echo(f"warning: {w}", err=True)
     files = [save(run, out_dir / "run.nc"), save(sec, out_dir / "sections.nc"),
-             PL.time_history(run, out_dir / "time.png"),
-             PL.phase_planes(run, out_dir / "phase.png", t_from=float(run["t"][0])),
-             PL.poincare(sec, out_dir / "poincare.png")]
+             out_dir / "time.png", out_dir / "phase.png", out_dir / "poincare.png"]
+    PL.time_history(run, files[2])
+    PL.phase_planes(run, files[3], t_from=float(run["t"][0]))
+    PL.poincare(sec, files[4])
     typer.echo(f"omega = {P['omega']:g} rad/s, Ft = {P['Ft']:g} N: {sec['label'].values[0]}, "
                f"largest Lyapunov exponent {sec['lyapunov'].values[0]:.4g} 1/s, "
                f"{sec['impacts_per_period'].values[0]:.3g} impacts per period")

@@ -54,7 +54,8 @@ def impact_cmd(
     P = _params(preset, config, set_, gear, model)
     ds = impact_test(P, _floats(v0, "--v0"), target=target, target_mass=target_mass, dt=dt)
     save(ds, out)
-    fig = PL.impact_loops(ds, plot or out.with_suffix(".png"))
+    fig = plot or out.with_suffix(".png")
+    PL.impact_loops(ds, fig)
     table = Table(title=f"impact test: gear {P['gear']} ({P['gear_model']}), Mv = "
                         f"{P['Mv']:.4g} kg into a {target}")
     for col in ("v0 km/h", "F max MN", "x max mm", "E in kJ", "E abs kJ", "ratio %", "solid",
@@ -127,7 +128,8 @@ def fit_cmd(
     rec = fit.record
     np.savetxt(resid, np.c_[rec.x, rec.F, fit.predicted, fit.residuals], delimiter=",",
                header="x [m],F [N],F_fit [N],F_fit - F [N]", comments="", fmt="%.6e")
-    fig = PL.gear_fit(fit, plot or out.with_suffix(".png"))
+    fig = plot or out.with_suffix(".png")
+    PL.gear_fit(fit, fig)
     table = Table(title=f"{model} fit: {len(fit.record.x)} points, residual rms "
                         f"{fit.rms:.4g} N")
     for col in ("parameter", "value", "± 1 sigma (local)"):

@@ -173,4 +173,5 @@ def poincare_cmd(
                f"{ds['lyapunov'].values[0]:.4g} 1/s, {ds['impacts_per_period'].values[0]:.3g} "
                f"impacts per period -> {out}")
     if plot:
-        typer.echo(f"wrote {PL.poincare(ds, plot, section=section)}")
+        PL.poincare(ds, plot, section=section)
+        typer.echo(f"wrote {plot}")

@@ -19,6 +19,6 @@ def plot_cmd(run: Path = typer.Argument(..., help="a run written by `heavyhaul s
     ds = load(run)
     folder = out_dir or run.parent
     folder.mkdir(parents=True, exist_ok=True)
-    for f in (P.time_history(ds, folder / f"{run.stem}_time.png"),
-              P.phase_planes(ds, folder / f"{run.stem}_phase.png")):
-        typer.echo(f"wrote {f}")
+    for draw, name in ((P.time_history, "time"), (P.phase_planes, "phase")):
+        draw(ds, folder / f"{run.stem}_{name}.png")
+        typer.echo(f"wrote {folder / f'{run.stem}_{name}.png'}")

@@ -59,6 +59,7 @@ def simulate_cmd(
                f"dt = {a['dt']:.4g} s ({a['integrator']}, {a['n_events']} switch events, "
                f"{a['n_chatter_steps']} chattering steps) -> {out_path}")
     if plot:
-        for f in (P.time_history(ds, out_path.with_name(out_path.stem + "_time.png")),
-                  P.phase_planes(ds, out_path.with_name(out_path.stem + "_phase.png"))):
+        for draw, name in ((P.time_history, "_time.png"), (P.phase_planes, "_phase.png")):
+            f = out_path.with_name(out_path.stem + name)
+            draw(ds, f)
             typer.echo(f"wrote {f}")
