@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -63,6 +64,9 @@ def test_orbit_diagram_cli_over_a_buffer_parameter_and_a_second_parameter(tmp_pa
     (["--param", "drive", "--values", "1"], "--param must be a numeric parameter"),
     (["--section", "both", "--values", "5"], "--section must be strobe or impact"),
     (["--values", "5", "--record", "1"], "--record must be an integer >= 2"),
+    (["--range", "5:4"], "--range must be A:B with A < B"),
+    (["--range", "4:inf"], "--range must be A:B with finite A and B"),
+    (["--values", "4,nan"], "--values must be finite numbers"),
 ])
 def test_orbit_diagram_cli_errors(args, needle, tmp_path):
     r = run(["orbit-diagram", *args], tmp_path)
@@ -146,14 +150,19 @@ def test_a_killed_sweep_resumes_from_its_file(killed_sweep):
     assert list(full["label"].values) == list(ref["label"].values)
 
 
-@pytest.mark.parametrize("change", [
-    dict(values=np.linspace(4.0, 6.0, 3)), dict(values=np.linspace(4.0, 6.5, 6)),
-    dict(transient=2), dict(record=3), dict(integrator="rk4"), dict(lyapunov=True),
-    dict(seed="continue"), dict(direction="down"), dict(steps_per_period=30000)])
-def test_resume_refuses_a_different_sweep(killed_sweep, change):
+@pytest.mark.parametrize("change,option", [
+    (dict(values=np.linspace(4.0, 6.0, 3)), "--range/--n/--values"),
+    (dict(values=np.linspace(4.0, 6.5, 6)), "--range/--n/--values"),
+    (dict(transient=2), "--transient"), (dict(record=3), "--record"),
+    (dict(integrator="rk4"), "--integrator"), (dict(lyapunov=True), "--no-lyapunov"),
+    (dict(seed="continue"), "--seed"), (dict(direction="down"), "--direction"),
+    (dict(steps_per_period=30000), "--steps-per-period")])
+def test_resume_refuses_a_different_sweep(killed_sweep, change, option):
+    # and names the option that differs, with both values
     vals, path, ref = killed_sweep
     kw = {**KILL_KW, "values": vals, **change}
-    with pytest.raises(Exception, match="--resume needs a partial result of the same sweep"):
+    with pytest.raises(Exception, match="--resume needs a partial result of the same sweep: "
+                       + option.replace("/", "/") + " was .* there, is .* now"):
         orbit_diagram("paper", "omega", resume=load(path), **kw)
 
 
@@ -204,3 +213,40 @@ def test_cli_simulate_params_plot(tmp_path):
     assert (tmp_path / "run_phase.png").stat().st_size > 10000
     r = subprocess.run(hh_cmd + ["params", "--preset", "twocar"], capture_output=True, text=True)
     assert r.returncode == 0 and "K_train" in r.stdout and "paper Table 1" in r.stdout
+
+
+BAD_OUTPUTS = [  # (command, what makes the output bad); each would compute for minutes
+    (["simulate", "--t-end", "200"], "--out", "x.nc"),
+    (["orbit-diagram", "--n", "400"], "--out", "x.nc"),
+    (["orbit-diagram", "--n", "400", "--out", "ok.nc"], "--plot", "x.png"),
+    (["poincare", "--record", "2000"], "--plot", "x.png"),
+    (["impact-test", "--v0", "1,2,3,4,5,6,7,8,9", "--dt", "1e-7"], "--out", "x.nc"),
+    (["fit-gear", str(Path(__file__).parents[1] / "examples" / "gear_mt2_synthetic.csv")], "--out",
+     "x.toml"),
+]
+
+
+@pytest.mark.parametrize("where", ["a-file", "proc", "a-folder"])
+@pytest.mark.parametrize("cmd,option,name", BAD_OUTPUTS, ids=[f"{c[0][0]}{c[1]}" for c in BAD_OUTPUTS])
+def test_a_bad_output_path_is_refused_before_any_work(tmp_path, cmd, option, name, where):
+    # parent is a file / a folder nobody may write / the output is a folder: one line, exit
+    # 2, at once (the jobs above would each run for minutes: the timeout catches a check
+    # that comes after the work)
+    (tmp_path / "afile").write_text("")
+    (tmp_path / "x.nc").mkdir()
+    (tmp_path / "x.png").mkdir()
+    (tmp_path / "x.toml").mkdir()
+    target = {"a-file": f"afile/{name}", "proc": f"/proc/{name}", "a-folder": name}[where]
+    r = subprocess.run(HH + cmd + [option, target], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2, (r.stdout, r.stderr)
+    assert r.stderr.startswith(f"error: {option}") and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("cmd", [["plot", "run.nc"], ["analyse"]])
+def test_a_bad_output_folder_is_refused_before_any_work(tmp_path, cmd):
+    (tmp_path / "afile").write_text("")
+    r = subprocess.run(HH + cmd + ["--out-dir", "afile"], cwd=tmp_path, capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and r.stderr.startswith("error: --out-dir must be a folder")

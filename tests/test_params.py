@@ -64,7 +64,7 @@ def test_config_file_flattens_and_cli_overrides(tmp_path):
     (["--set", "cospsi=1.5"], "cospsi must be in (0, 1]"),
     (["--preset", "papr"], "preset must be one of"),
     (["--set", "omega"], "--set takes KEY=VALUE"),
-    (["--x0", "1,2"], "x0 must have 4 numbers"),
+    (["--x0", "1,2"], "x0 must have 4 numbers [X1, X2, V1, V2] (m, m, m/s, m/s), paper Section 3.1; got [1.0, 2.0]."),
     (["--integrator", "euler"], "integrator must be one of"),
     (["--out", "x.txt", "--t-end", "0.01"], "--out must end in"),
 ])

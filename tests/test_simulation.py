@@ -76,3 +76,30 @@ def test_preset_conformance(name, integrator, tmp_path):
     assert body[0].startswith("t [s],X1 [m]")
     table = np.loadtxt(body[1:], delimiter=",")
     np.testing.assert_allclose(table[:, 1], ds["X1"].values, rtol=1e-9)
+
+
+def test_ctrl_c_keeps_the_rows_computed_and_exits_130(tmp_path):
+    # a 5000 s run (minutes) interrupted after its first chunks: exit 130, one line, and
+    # the file holds the rows before the interrupt, marked as such
+    import signal
+    import subprocess
+    import sys
+    import time
+    # the same command briefly first: compiled and cached, so the long one is computing
+    # (not compiling) when the interrupt comes
+    subprocess.run([sys.executable, "-m", "heavyhaul", "simulate", "--t-end", "0.1",
+                    "--integrator", "rk4", "--out", "warm.nc"], cwd=tmp_path, check=True,
+                   capture_output=True)
+    proc = subprocess.Popen([sys.executable, "-m", "heavyhaul", "simulate", "--t-end", "5000",
+                             "--integrator", "rk4", "--out", "r.nc"], cwd=tmp_path,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(8)
+    assert proc.poll() is None, proc.communicate()
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, (out, err)
+    assert err.strip().splitlines()[-1].startswith("interrupted at t = ")
+    ds = load(tmp_path / "r.nc")
+    assert ds.attrs["status"] == "interrupted" and 0 < ds.attrs["t_last"] < 5000
+    assert ds.sizes["t"] > 1 and np.isfinite(ds["X1"].values).all()
+    assert ds["t"].values[-1] == pytest.approx(ds.attrs["t_last"])

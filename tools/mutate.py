@@ -171,11 +171,11 @@ MUTATIONS = [
       ("test_sweep.py::test_a_resumed_continuation_takes_the_saved_gear_state",),
       "resume drops the gear force state"),
     M("resume-steps-check", "sweep/resume.py",
-      'and np.array_equal(old["steps_per_period"].values, nper)', "and True",
+      'and np.array_equal(old["steps_per_period"].values, nper)),', "and True),",
       ("test_cli.py::test_resume_refuses_a_different_sweep",),
       "resume accepts a sweep at another step"),
     M("resume-check-deleted", "sweep/resume.py",
-      "    if not same:", "    if False:",
+      "        if not equal:", "        if False:",
       ("test_cli.py::test_resume_refuses_a_different_sweep",),
       "resume takes any partial result"),
     M("checkpoint-skipped", "sweep/local.py",
@@ -232,6 +232,22 @@ MUTATIONS = [
       "    if True:\n        fig.savefig",
       ("test_plot.py::test_a_figure_is_returned_and_written_only_with_a_path",),
       "a figure without a path cannot be drawn"),
+
+    M("fit-out-checked-late", "cli/gears.py",
+      '    out = check_output(out or Path(data.stem + "_fit.toml"), "--out", (".toml",))',
+      '    out = out or Path(data.stem + "_fit.toml")',
+      ("test_cli.py::test_a_bad_output_path_is_refused_before_any_work[fit-gear--out-proc]",),
+      "fit-gear fits for seconds and then fails to write with a traceback"),
+    M("probe-skipped", "results.py", "        fd, name = tempfile.mkstemp(prefix=\".heavyhaul-probe.\", dir=probe)",
+      "        raise OSError",
+      ("test_results.py::test_csv_numbers_read_back_exactly",),
+      "every folder counts as unwritable"),
+
+    M("interrupt-loses-rows", "simulation.py",
+      "    except KeyboardInterrupt:\n        row, step = counts[2], counts[3]",
+      "    except ZeroDivisionError:\n        row, step = counts[2], counts[3]",
+      ("test_simulation.py::test_ctrl_c_keeps_the_rows_computed_and_exits_130",),
+      "Ctrl-C on simulate loses every row computed"),
 
 ]
 

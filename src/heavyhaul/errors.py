@@ -10,7 +10,17 @@ class ParameterError(HeavyhaulError, ValueError):
 
     def __init__(self, name: str, rule: str, value, fix: str):
         self.name, self.rule, self.value, self.fix = name, rule, value, fix
-        super().__init__(f"{name} {rule}; got {value!r}. Fix: {fix}.")
+        super().__init__(f"{name} {rule}; got {_shown(value)}. Fix: {fix}.")
+
+
+def _shown(value) -> str:
+    """A value as a user typed it: numpy scalars and arrays as plain numbers."""
+    if hasattr(value, "tolist"):  # numpy scalar or array
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_shown(v).strip("'") if not isinstance(v, str) else repr(v)
+                               for v in value) + "]"
+    return repr(value)
 
 
 class DivergenceError(HeavyhaulError, ArithmeticError):

@@ -11,6 +11,7 @@ written with 17 significant digits, so they read back as the same doubles.
 from __future__ import annotations
 
 import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -55,6 +56,53 @@ def _atomic(path: Path, write) -> Path:
     return path
 
 
+def _writable_folder(folder: Path, option: str, value) -> None:
+    """Refuse ``folder`` unless it is, or can be made, a folder this process can write
+    into: tried with a probe file in its nearest existing ancestor."""
+    probe = folder
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if not probe.is_dir():
+        raise ParameterError(option, f"needs a folder, but {probe} is a file", str(value),
+                             "choose a path whose folders are folders")
+    try:
+        fd, name = tempfile.mkstemp(prefix=".heavyhaul-probe.", dir=probe)
+        os.close(fd)
+        os.unlink(name)
+    except OSError as exc:
+        raise ParameterError(option, f"must be writable, but {probe} is not ({exc.strerror})",
+                             str(value), "choose a folder you can write to") from None
+
+
+def check_output(path: str | Path, option: str = "--out",
+                 suffixes: tuple[str, ...] = FORMATS) -> Path:
+    """Check an output file before any work starts: its suffix, not a folder, its folder
+    writable (or creatable). Returns it as a Path; raises :class:`ParameterError`."""
+    path = Path(path)
+    if suffixes and path.suffix not in suffixes:
+        raise ParameterError(option, f"must end in {' or '.join(suffixes)}", str(path),
+                             f"e.g. {option} result{suffixes[0]}")
+    if path.is_dir():
+        raise ParameterError(option, "must be a file, not a folder", str(path),
+                             f"e.g. {option} {path / ('result' + (suffixes or ('',))[0])}")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise ParameterError(option, "must be writable", str(path), "choose another file")
+    _writable_folder(path.parent, option, path)
+    return path
+
+
+def check_folder(path: str | Path, option: str = "--out-dir") -> Path:
+    """Check an output folder before any work starts: a folder (or creatable), writable."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ParameterError(option, "must be a folder, not a file", str(path),
+                             "choose a folder")
+    _writable_folder(path, option, path)
+    return path
+
+
 def _netcdf_attrs(ds: xr.Dataset) -> xr.Dataset:
     ds = ds.copy()
     for k, v in list(ds.attrs.items()):
@@ -67,10 +115,7 @@ def _netcdf_attrs(ds: xr.Dataset) -> xr.Dataset:
 
 def save(ds: xr.Dataset, path: str | Path) -> Path:
     """Write ``ds`` to ``path`` (``.nc`` NetCDF-4, or ``.csv`` for a time history)."""
-    path = Path(path)
-    if path.suffix not in FORMATS:
-        raise ParameterError("--out", f"must end in {' or '.join(FORMATS)}", str(path),
-                             "e.g. --out run.nc")
+    path = check_output(path)
     if path.suffix == ".nc":
         return _atomic(path, lambda tmp: _netcdf_attrs(ds).to_netcdf(tmp, engine="netcdf4"))
 

@@ -71,7 +71,9 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     t_save_from : drop output before this time (s), e.g. a transient.
     u_bound : an element elongation (m) beyond which the run counts as diverged.
     throw : raise :class:`DivergenceError` on divergence; if False return the rows
-        computed before it with ``attrs["status"] = "diverged"``.
+        computed before it with ``attrs["status"] = "diverged"``. Ctrl-C (between
+        chunks of about ``CHUNK_STEPS`` steps) returns the rows before it with
+        ``attrs["status"] = "interrupted"``.
     progress : called with the fraction done, between chunks of a long run.
 
     An envelope gear's force state starts as if locked from zero force at zero
@@ -135,9 +137,14 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     ylast = np.empty(2 * chain.n)
     stat = np.zeros(5, dtype=np.int64)
     n_tail = n_steps - n_skip - (n_save - 1) * save_every
-    n_ok = _run_chunks(y0, float(dt), n_skip, n_save, int(save_every), n_tail,
-                       K.METHODS[integrator], float(u_bound), pk, out, ylast, stat, progress)
+    n_ok, interrupted = _run_chunks(y0, float(dt), n_skip, n_save, int(save_every), n_tail,
+                                    K.METHODS[integrator], float(u_bound), pk, out, ylast,
+                                    stat, progress)
     status = "ok"
+    if interrupted:
+        status = "interrupted"
+        notes.append(f"interrupted (Ctrl-C) at t = {stat[K.S_STEP] * dt:.6g} s of {t_end:g} s: "
+                     f"the {n_ok} rows before it are kept")
     if stat[K.S_STATUS] != K.OK:
         t_fail = stat[K.S_STEP] * dt
         msg = (f"integration diverged at t = {t_fail:.6g} s (step {stat[K.S_STEP]} of "
@@ -178,7 +185,9 @@ CHUNK_STEPS = 2_000_000  # a long run is cut into kernel calls of about this man
 
 def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk, out, ylast,
                 stat, progress, fast=True):
-    """Run the kernel in chunks (for progress); return the number of rows saved.
+    """Run the kernel in chunks (for progress); return the number of rows saved and
+    whether Ctrl-C stopped it (between chunks: the rows before it are kept, ``ylast``
+    and ``stat[S_STEP]`` are those of the last kept row).
 
     Every method runs in the generic core (:func:`heavyhaul.integrate.kernels.integrate`);
     plain RK4 on a small stateless chain runs in the accelerator generated for its
@@ -196,6 +205,25 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
     s = pk.state0()
     rows_per_chunk = max(1, CHUNK_STEPS // save_every)
     y = y0.copy()
+    counts = [0, 0, 0, 0]
+    try:
+        row = _chunks(kern, y, s, ch, dt, n_skip, n_save, save_every, n_tail, method, u_bound,
+                      out, ylast, stat, progress, total, rows_per_chunk, counts)
+    except KeyboardInterrupt:
+        row, step = counts[2], counts[3]
+        if row:
+            ylast[:] = out[row - 1, :y.size]
+        stat[K.S_STATUS] = K.OK
+        stat[K.S_STEP] = step
+        stat[K.S_EVENTS], stat[K.S_CHATTER] = counts[0], counts[1]
+        return row, True
+    return row, False
+
+
+def _chunks(kern, y, s, ch, dt, n_skip, n_save, save_every, n_tail, method, u_bound, out, ylast,
+            stat, progress, total, rows_per_chunk, counts):
+    """The chunk loop of :func:`_run_chunks`; ``counts`` = [events, chatter, rows kept, steps
+    kept], up to date after every chunk."""
     step = 0
     row = 0
     events = chatter = 0
@@ -214,6 +242,7 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
             break
         step += stat[K.S_STEP]
         row += done
+        counts[:] = [events, chatter, row, step]
         y = ylast.copy()
         if progress is not None:
             progress(step / max(total, 1))

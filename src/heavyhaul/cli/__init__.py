@@ -25,14 +25,16 @@ from . import simulate as _simulate  # noqa: E402,F401
 def main() -> None:
     """Entry point: a HeavyhaulError becomes one line on stderr and exit code 2."""
     try:
-        app(standalone_mode=False)
+        code = app(standalone_mode=False)  # a typer.Exit inside returns its code here
+        if isinstance(code, int) and code:
+            sys.exit(code)
     except HeavyhaulError as exc:
         typer.echo(f"error: {exc}", err=True)
         sys.exit(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
-    except typer.Abort:
-        typer.echo("aborted", err=True)
+    except (typer.Abort, KeyboardInterrupt):
+        typer.echo("interrupted: nothing was saved", err=True)
         sys.exit(130)
     except Exception as exc:  # usage errors of the click that typer carries
         show, code = getattr(exc, "show", None), getattr(exc, "exit_code", None)

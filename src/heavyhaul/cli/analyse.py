@@ -9,7 +9,7 @@ import typer
 
 from .. import plot as PL
 from ..analysis.orbit import orbit_diagram
-from ..results import save
+from ..results import check_folder, save
 from ..simulation import simulate
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
@@ -24,6 +24,7 @@ def analyse_cmd(
     out_dir: Path = typer.Option(Path("analysis"), "--out-dir", help="folder for data and figures"),
 ):
     """One parameter set, four views: time history, phase planes, Poincare maps, label."""
+    check_folder(out_dir)
     P, _ = resolve(preset, config, set_)
     out_dir.mkdir(parents=True, exist_ok=True)
     T = 2 * 3.141592653589793 / P["omega"]

@@ -13,7 +13,7 @@ from .. import plot as PL
 from ..analysis.impact import impact_test
 from ..errors import ParameterError
 from ..gears import RATED, characteristics
-from ..results import save
+from ..results import check_output, save
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
@@ -51,6 +51,8 @@ def impact_cmd(
     preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
 ):
     """Wagon of mass Mv into a standing wagon or a barrier through the gear: loops and energies."""
+    check_output(out, "--out", (".nc",))
+    check_output(plot or out.with_suffix(".png"), "--plot", (".png",))
     P = _params(preset, config, set_, gear, model)
     ds = impact_test(P, _floats(v0, "--v0"), target=target, target_mass=target_mass, dt=dt)
     save(ds, out)
@@ -105,7 +107,8 @@ def fit_cmd(
     weight: str = typer.Option("uniform", "--weight", help="uniform or relative"),
     f_scale: float = typer.Option(None, "--f-scale", help="robust loss scale, N [default: 1 % of the peak force]"),
     fix: list[str] = typer.Option(None, "--fix", help="hold a free parameter, KEY=VALUE (repeatable)"),
-    out: Path = typer.Option(None, "--out", help="preset file to write [default: <data>_fit.toml]"),
+    out: Path = typer.Option(None, "--out", help="preset file to write [default: <data>_fit.toml "
+                             "in the current folder]"),
     plot: Path = typer.Option(None, "--plot", help="figure [default: beside --out]"),
     preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
 ):
@@ -113,6 +116,8 @@ def fit_cmd(
     from ..analysis.fit import fit_gear
     from ..params import parse_assignments
 
+    out = check_output(out or Path(data.stem + "_fit.toml"), "--out", (".toml",))
+    check_output(plot or out.with_suffix(".png"), "--plot", (".png",))
     P = resolve(preset, config, set_)[0]
     held = {}
     for k, v in parse_assignments(fix or []).items():
@@ -122,7 +127,6 @@ def fit_cmd(
             raise ParameterError("--fix", "takes KEY=NUMBER", f"{k}={v}",
                                  "e.g. --fix buffer.loading.p=1") from None
     fit = fit_gear(data, model, P, loss=loss, weight=weight, f_scale=f_scale, fix=held)
-    out = out or data.with_name(data.stem + "_fit.toml")
     out.write_text(fit.preset_toml())
     resid = out.with_name(out.stem + "_residuals.csv")
     rec = fit.record

@@ -13,7 +13,7 @@ from .. import plot as PL
 from ..analysis.orbit import orbit_diagram
 from ..sweep import dask_client, orbit_stack
 from ..errors import ParameterError
-from ..results import save
+from ..results import check_output, save
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
@@ -22,20 +22,29 @@ def parse_values(rng: str | None, n: int | None, values: str | None, name: str =
     """Values from ``A:B`` with ``--n`` points, or a comma list."""
     if values:
         try:
-            return np.array([float(v) for v in values.split(",")])
+            vals = np.array([float(v) for v in values.split(",")])
         except ValueError:
             raise ParameterError("--values", "must be comma-separated numbers", values,
                                  "e.g. --values 4.0,4.5,5.0") from None
+        if not np.all(np.isfinite(vals)):
+            raise ParameterError("--values", "must be finite numbers", values,
+                                 "e.g. --values 4.0,4.5,5.0")
+        return vals
     if rng is None:
         raise ParameterError(name, "is required (or --values)", None, "e.g. --range 4:5.7 --n 400")
     try:
         lo, hi = (float(v) for v in rng.split(":"))
     except ValueError:
         raise ParameterError(name, "must be A:B", rng, "e.g. --range 4:5.7") from None
+    if not (np.isfinite(lo) and np.isfinite(hi)):
+        raise ParameterError(name, "must be A:B with finite A and B", rng, "e.g. --range 4:5.7")
     if not (n and n >= 1):
         raise ParameterError("--n", "must be an integer >= 1", n, "e.g. --n 400")
     if n > 1 and lo == hi:
         raise ParameterError(name, "must not be empty (A = B)", rng, "e.g. --range 4:5.7")
+    if lo > hi:
+        raise ParameterError(name, "must be A:B with A < B (the order of the sweep is "
+                             "--direction's)", rng, f"use --range {hi:g}:{lo:g} --direction down")
     return np.linspace(lo, hi, n)
 
 
@@ -93,6 +102,9 @@ def orbit_cmd(
         raise ParameterError("--section", "must be strobe or impact", section, "use strobe")
     if coord not in ("X1", "X2", "V1", "V2", "Y", "Ydot"):
         raise ParameterError("--coord", "must be one of X1 X2 V1 V2 Y Ydot", coord, "use X1")
+    check_output(out, "--out", (".nc",))
+    if plot:
+        check_output(plot, "--plot", (".png",))
     P, _ = resolve(preset, config, set_)
     vals = parse_values(rng, n, values)
     if param2 and not values2:
@@ -164,6 +176,9 @@ def poincare_cmd(
     if section not in ("strobe", "impact", "both"):
         raise ParameterError("--section", "must be strobe, impact or both", section,
                              "use --section both")
+    check_output(out, "--out", (".nc",))
+    if plot:
+        check_output(plot, "--plot", (".png",))
     P, _ = resolve(preset, config, set_)
     ds = orbit_diagram(P, "omega", [P["omega"]], transient=transient, record=record,
                        integrator=integrator, steps_per_period=steps, phi0=phi0,

@@ -10,7 +10,7 @@ from rich.progress import Progress
 
 from .. import plot as P
 from ..errors import ParameterError
-from ..results import save
+from ..results import check_output, save
 from ..simulation import simulate
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
@@ -46,7 +46,7 @@ def simulate_cmd(
         except ValueError:
             raise ParameterError("--x0", "must be comma-separated numbers", opts["x0"],
                                  "e.g. --x0 0.05,-0.05,0.01,0.05") from None
-    out_path = Path(opts.pop("out", "run.nc"))
+    out_path = check_output(opts.pop("out", "run.nc"))  # before any work
     with warnings.catch_warnings(record=True) as caught, Progress(transient=True) as bar:
         warnings.simplefilter("always")
         task = bar.add_task("integrating", total=1.0)
@@ -54,6 +54,10 @@ def simulate_cmd(
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)
     save(ds, out_path)
+    if ds.attrs["status"] == "interrupted":
+        typer.echo(f"interrupted at t = {ds.attrs['t_last']:.6g} s: the {ds.sizes['t']} rows "
+                   f"before it are saved in {out_path}", err=True)
+        raise typer.Exit(130)
     a = ds.attrs
     typer.echo(f"{a['preset']}: {ds.sizes['t']} rows, t = 0..{a['t_end']:.4g} s, "
                f"dt = {a['dt']:.4g} s ({a['integrator']}, {a['n_events']} switch events, "

@@ -12,18 +12,34 @@ from ..errors import ModelWarning, ParameterError
 def resume_into(old, out, done, param, values, nper, transient, record, integrator, seed,
             direction, lyapunov):
     """Take the finished points of a partial result ``old`` of the same sweep."""
-    same = (param in old.dims and old.sizes[param] == len(values)
-            and np.allclose(old[param].values, values, rtol=1e-12, atol=0)
-            and "kernel_result" in old
-            and np.array_equal(old["steps_per_period"].values, nper)
-            and (old.attrs.get("transient_periods"), old.attrs.get("record_periods"),
-                 old.attrs.get("integrator"), old.attrs.get("seed"), old.attrs.get("direction"),
-                 old.attrs.get("lyapunov")) == (transient, record, integrator, seed, direction,
-                                                int(lyapunov)))
-    if not same:
-        raise ParameterError("--resume", "needs a partial result of the same sweep (parameter, "
-                             "values, steps, periods, integrator, seed)", param,
-                             "rerun without --resume or with the original options")
+    a = old.attrs
+    same_values = (param in old.dims and old.sizes[param] == len(values)
+                   and np.allclose(old[param].values, values, rtol=1e-12, atol=0))
+    checks = [  # option, the file's, this sweep's, equal
+        ("--param", a.get("swept"), param, param in old.dims),
+        ("--range/--n/--values", _span(old[param].values) if param in old.dims else None,
+         _span(values), same_values),
+        ("--steps-per-period", _span(old["steps_per_period"].values)
+         if "steps_per_period" in old else None, _span(nper),
+         "steps_per_period" in old and same_values
+         and np.array_equal(old["steps_per_period"].values, nper)),
+        ("--transient", a.get("transient_periods"), transient,
+         a.get("transient_periods") == transient),
+        ("--record", a.get("record_periods"), record, a.get("record_periods") == record),
+        ("--integrator", a.get("integrator"), integrator, a.get("integrator") == integrator),
+        ("--seed", a.get("seed"), seed, a.get("seed") == seed),
+        ("--direction", a.get("direction"), direction, a.get("direction") == direction),
+        ("--no-lyapunov", not a.get("lyapunov"), not lyapunov,
+         a.get("lyapunov") == int(lyapunov)),
+    ]
+    if "kernel_result" not in old:
+        raise ParameterError("--resume", "needs a partial orbit-diagram result in --out",
+                             a.get("kind", "another result"), "rerun without --resume")
+    for option, was, now, equal in checks:
+        if not equal:
+            raise ParameterError("--resume", f"needs a partial result of the same sweep: {option} "
+                                 f"was {was} there, is {now} now", option,
+                                 f"rerun with the file's {option} or without --resume")
     keep = old["status"].values.astype(str) != "not computed"
     cap = out["rt"].shape[1]
     m = out["strobe"].shape[2]
@@ -42,3 +58,11 @@ def resume_into(old, out, done, param, values, nper, transient, record, integrat
         if "element_state_end" in old:
             out["yend"][j, m:] = old["element_state_end"].values[j]
         done[j] = True
+
+
+def _span(v) -> str:
+    """A short text for an array of sweep values: ``n values a..b``."""
+    v = np.asarray(v)
+    if v.size == 0:
+        return "no values"
+    return f"{v.size} values {v.min():g}..{v.max():g}" if v.size > 1 else f"{v[0]:g}"
