@@ -1,5 +1,7 @@
 """Draft-gear presets (MT-2, MT-3) and the three gear models."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -169,3 +171,11 @@ def test_gear_info_prints_the_closed_form_figures():
     assert out.returncode == 0, out.stderr
     for text in (f"{f / 1e6:.3f}", f"{w / 1e3:.1f}", f"{100 * r:.1f}", "<= 2.27", ">= 50"):
         assert text in out.stdout, text
+
+
+@pytest.mark.parametrize("travel", ["-1", "0", "nan"])
+def test_gear_info_refuses_a_travel_that_is_no_stroke(travel):
+    # --travel -1 printed an absorption ratio of -39223591.6 % with exit 0; 0 gave nan
+    out = subprocess.run([sys.executable, "-m", "heavyhaul", "gear-info", "--gear", "mt2",
+                          "--travel", travel], capture_output=True, text=True)
+    assert out.returncode == 2 and out.stderr.startswith("error: travel must be a finite stroke")

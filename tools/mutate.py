@@ -249,6 +249,12 @@ MUTATIONS = [
       ("test_simulation.py::test_ctrl_c_keeps_the_rows_computed_and_exits_130",),
       "Ctrl-C on simulate loses every row computed"),
 
+    M("gear-travel-check", "gears.py",
+      "    if travel is not None and not (isinstance(travel, (int, float)) and math.isfinite(travel)",
+      "    if False and not (isinstance(travel, (int, float)) and math.isfinite(travel)",
+      ("test_gears.py::test_gear_info_refuses_a_travel_that_is_no_stroke",),
+      "gear-info prints an absorption ratio for a negative travel"),
+
 ]
 
 

@@ -40,6 +40,8 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from .errors import ParameterError
+
 RATED = {  # published figures (model-spec.md section 3): travel m, max force N, capacity J
     "mt2": dict(travel=0.083, force=2.27e6, capacity=50e3, ratio=0.80),
     "mt3": dict(travel=0.083, force=2.0e6, capacity=45e3, ratio=0.80),
@@ -97,6 +99,10 @@ def characteristics(params, travel: float | None = None, n: int = 2001) -> Chara
     from .models.chain import gear_element
     from .integrate.kernels import drive_element
 
+    if travel is not None and not (isinstance(travel, (int, float)) and math.isfinite(travel)
+                                   and travel > 0):
+        raise ParameterError("travel", "must be a finite stroke > 0 (m)", travel,
+                             "e.g. --travel 0.083")
     travel = float(params["buffer.travel"] if travel is None else travel)
     x = np.linspace(0.0, travel, n)
     kind, block = gear_element(params, sharp=True)
