@@ -250,3 +250,16 @@ def test_a_bad_output_folder_is_refused_before_any_work(tmp_path, cmd):
     r = subprocess.run(HH + cmd + ["--out-dir", "afile"], cwd=tmp_path, capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and r.stderr.startswith("error: --out-dir must be a folder")
+
+
+def test_help_says_what_it_means_and_there_is_a_version():
+    # rich markup ate "[params] and [run]" and "[default: ...]"; flags showed <bool>
+    r = subprocess.run(HH + ["simulate", "--help"], capture_output=True, text=True)
+    assert r.returncode == 0
+    for text in ("TOML file with preset, [params] and [run]", "[default: run.nc]",
+                 "[default: from the stiffest scale]", "[default: 50 forcing periods]",
+                 "--set KEY=VALUE"):
+        assert text in r.stdout, text
+    assert "<bool>" not in r.stdout
+    r = subprocess.run(HH + ["--version"], capture_output=True, text=True)
+    assert r.returncode == 0 and r.stdout.startswith("heavyhaul ")

@@ -255,6 +255,11 @@ MUTATIONS = [
       ("test_gears.py::test_gear_info_refuses_a_travel_that_is_no_stroke",),
       "gear-info prints an absorption ratio for a negative travel"),
 
+    M("help-markup", "cli/__init__.py",
+      "                  rich_markup_mode=None,  # help texts say [params], [default: x] literally\n",
+      "", ("test_cli.py::test_help_says_what_it_means_and_there_is_a_version",),
+      "help texts lose their [params] and [default: ...] to rich markup"),
+
 ]
 
 

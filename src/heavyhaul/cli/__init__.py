@@ -12,7 +12,21 @@ os.environ.setdefault("MPLBACKEND", "Agg")  # the commands write figures, they s
 from ..errors import HeavyhaulError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  rich_markup_mode=None,  # help texts say [params], [default: x] literally
                   help="Nonlinear longitudinal dynamics of heavy-haul train couplers (SI units).")
+
+def _version(value: bool) -> None:
+    if value:
+        from .. import __version__
+        typer.echo(f"heavyhaul {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", is_eager=True, callback=_version,
+                                       help="print the version and exit")) -> None:
+    """Nonlinear longitudinal dynamics of heavy-haul train couplers (SI units)."""
+
 
 from . import analyse as _analyse  # noqa: E402,F401
 from . import gears as _gears  # noqa: E402,F401
@@ -39,7 +53,6 @@ def main() -> None:
     except Exception as exc:  # usage errors of the click that typer carries
         show, code = getattr(exc, "show", None), getattr(exc, "exit_code", None)
         if callable(show) and isinstance(code, int):
-            if type(exc).__name__ != "NoArgsIsHelpError":  # that one printed the help already
-                show()
+            show()  # a usage error, or the help (no arguments)
             sys.exit(code)
         raise

@@ -8,9 +8,12 @@ import typer
 
 from ..params import Params, load_config, parse_assignments
 
-PresetOpt = typer.Option(None, "--preset", help="model preset: paper, twocar [default: paper]")
-ConfigOpt = typer.Option(None, "--config", help="TOML file with preset, [params] and [run]")
-SetOpt = typer.Option(None, "--set", help="parameter override KEY=VALUE (repeatable)")
+PresetOpt = typer.Option(None, "--preset", metavar="NAME",
+                         help="model preset: paper, twocar [default: paper]")
+ConfigOpt = typer.Option(None, "--config", metavar="FILE",
+                         help="TOML file with preset, [params] and [run]")
+SetOpt = typer.Option(None, "--set", metavar="KEY=VALUE",
+                      help="parameter override (repeatable)")
 
 
 def resolve(preset: str | None, config: str | None, sets: list[str] | None
