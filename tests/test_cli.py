@@ -263,3 +263,28 @@ def test_help_says_what_it_means_and_there_is_a_version():
     assert "<bool>" not in r.stdout
     r = subprocess.run(HH + ["--version"], capture_output=True, text=True)
     assert r.returncode == 0 and r.stdout.startswith("heavyhaul ")
+
+
+def test_plot_draws_any_result_and_refuses_anything_else(tmp_path):
+    # plot junk.nc gave a ValueError, plot orbit.nc a KeyError 't', plot impact.nc a
+    # TypeError: every heavyhaul result draws, anything else is one line, exit 2
+    import xarray as xr
+    for args in (["poincare", "--transient", "2", "--record", "3", "--out", "p.nc"],
+                 ["orbit-diagram", "--values", "5,5.5", "--transient", "2", "--record", "3",
+                  "--no-lyapunov", "--out", "o.nc"],
+                 ["impact-test", "--v0", "5", "--out", "i.nc"],
+                 ["simulate", "--t-end", "0.3", "--out", "r.nc"]):
+        assert run(args, tmp_path).returncode == 0
+    for name, figs in (("p", ["poincare"]), ("o", ["orbit"]), ("i", ["loops"]),
+                       ("r", ["time", "phase"])):
+        r = run(["plot", f"{name}.nc"], tmp_path)
+        assert r.returncode == 0, r.stderr
+        for f in figs:
+            assert (tmp_path / f"{name}_{f}.png").read_bytes()[:4] == b"\x89PNG"
+    (tmp_path / "junk.nc").write_text("not a result")
+    xr.Dataset({"a": ("x", [1.0])}).to_netcdf(tmp_path / "other.nc")
+    for bad, needle in (("junk.nc", "file must be a NetCDF result"),
+                        ("other.nc", "file must be a heavyhaul result")):
+        r = run(["plot", bad], tmp_path)
+        assert r.returncode == 2 and r.stderr.startswith(f"error: {needle}"), r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1

@@ -260,6 +260,10 @@ MUTATIONS = [
       "", ("test_cli.py::test_help_says_what_it_means_and_there_is_a_version",),
       "help texts lose their [params] and [default: ...] to rich markup"),
 
+    M("plot-impact-refused", "cli/plot.py", '    if a.get("kind") == "impact_test":',
+      "    if False:", ("test_cli.py::test_plot_draws_any_result_and_refuses_anything_else",),
+      "plot refuses an impact-test result"),
+
 ]
 
 

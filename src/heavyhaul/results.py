@@ -142,5 +142,9 @@ def load(path: str | Path) -> xr.Dataset:
     if path.suffix != ".nc":
         raise ParameterError("file", "must be a NetCDF result (.nc)", str(path),
                              "write the run with --out run.nc")
-    with xr.open_dataset(path) as ds:
-        return ds.load()
+    try:
+        with xr.open_dataset(path) as ds:
+            return ds.load()
+    except (OSError, ValueError) as exc:
+        raise ParameterError("file", "must be a NetCDF result", str(path),
+                             f"give a file heavyhaul wrote ({type(exc).__name__})") from None
