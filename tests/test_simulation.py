@@ -22,11 +22,12 @@ def test_divergence_is_reported_not_written(quiet):
 
 def test_run_checks_the_reached_stroke_against_the_step():
     # drive = both pushes the gears to 0.22 m, deeper than the stroke the default step
-    # assumes (docs/phenomena.md): the run says so, with the time; the default drive
-    # stays within RK4's stability and says nothing.
+    # assumes (docs/phenomena.md): at that step the run says so, with the time; by default
+    # the step is refined instead; the default drive stays within RK4's stability.
     P = hh.preset("paper", drive="both", omega=5.9)
+    dt = hh.simulate(P, t_end=0.01, integrator="rk4").attrs["dt_default"]
     with pytest.warns(hh.CoarseStepWarning, match=r"reaches a stroke of 0\.2\d* m at t = ") as rec:
-        ds = hh.simulate(P, t_end=4.0, integrator="rk4")
+        ds = hh.simulate(P, t_end=4.0, dt=dt, integrator="rk4")
     assert ds.attrs["step_stiffness"] > 2.78 and "h*lambda" in ds.attrs["notes"]
     msg = str(next(w.message for w in rec if "reaches a stroke" in str(w.message)))
     t = float(msg.split(" at t = ")[1].split(" s")[0])
@@ -38,8 +39,11 @@ def test_run_checks_the_reached_stroke_against_the_step():
         "0.219", "3.27", "4.76")
     with warnings.catch_warnings():
         warnings.simplefilter("error", hh.CoarseStepWarning)
+        refined = hh.simulate(P, t_end=4.0, integrator="rk4")
         ok = hh.simulate("paper", t_end=4.0, integrator="rk4")
+    assert refined.attrs["dt"] < dt and refined.attrs["step_stiffness"] <= 2.78
     assert f"{ok.attrs['step_stiffness']:.2f}" == "2.51"  # "the default preset gives 2.51"
+    assert ok.attrs["dt"] == ok.attrs["dt_default"]
 
 
 def test_chunked_run_equals_single_call(monkeypatch):
@@ -103,3 +107,18 @@ def test_ctrl_c_keeps_the_rows_computed_and_exits_130(tmp_path):
     assert ds.attrs["status"] == "interrupted" and 0 < ds.attrs["t_last"] < 5000
     assert ds.sizes["t"] > 1 and np.isfinite(ds["X1"].values).all()
     assert ds["t"].values[-1] == pytest.approx(ds.attrs["t_last"])
+
+
+def test_a_default_step_never_warns_about_itself():
+    # simulate --preset twocar warned that its own default step was unstable (h*lambda
+    # 2.99 > 2.78 at the stroke its transient reaches): the default is refined and rerun
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", hh.CoarseStepWarning)
+        ds = hh.simulate("twocar")
+    assert ds.attrs["dt"] < ds.attrs["dt_default"] and ds.attrs["step_stiffness"] <= 2.78
+    assert ds.attrs["notes"].startswith("default step refined from")
+    T = 2 * np.pi / ds.attrs["param_omega"]
+    assert T / ds.attrs["dt"] == pytest.approx(round(T / ds.attrs["dt"]), abs=1e-6)
+    # a given step still warns where it is beyond RK4's stability
+    with pytest.warns(hh.CoarseStepWarning, match="beyond RK4's stability"):
+        hh.simulate("twocar", dt=ds.attrs["dt_default"], t_end=1.0)

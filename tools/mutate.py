@@ -264,6 +264,12 @@ MUTATIONS = [
       "    if False:", ("test_cli.py::test_plot_draws_any_result_and_refuses_anything_else",),
       "plot refuses an impact-test result"),
 
+    M("default-step-not-refined", "simulation.py",
+      "    if (default_dt and rate * dt > RK4_STABILITY and status == \"ok\" and len(_refined) < 3",
+      "    if (default_dt and rate * dt > RK4_STABILITY and status == \"ok\" and len(_refined) < 0",
+      ("test_simulation.py::test_a_default_step_never_warns_about_itself",),
+      "the default step warns about itself (twocar)"),
+
 ]
 
 

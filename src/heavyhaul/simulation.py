@@ -53,7 +53,8 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
              x0: Sequence[float] | None = None, *, integrator: str = "rk4_event",
              save_every: int | None = None, t_save_from: float = 0.0,
              u_bound: float = U_BOUND, throw: bool = True,
-             progress: Callable[[float], None] | None = None) -> xr.Dataset:
+             progress: Callable[[float], None] | None = None,
+             _refined: tuple[float, ...] = ()) -> xr.Dataset:
     """Integrate a model with fixed-step RK4 and return its time history.
 
     Parameters
@@ -62,8 +63,10 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
         (``{"preset": "paper", "omega": 5.2}``).
     t_end : end time (s); default ``DEFAULT_PERIODS`` forcing periods.
     dt : step (s); default from the stiffest scale with an integer number of steps
-        per forcing period (:func:`heavyhaul.integrate.step.default_step`). A coarse
-        step warns (:class:`CoarseStepWarning`).
+        per forcing period (:func:`heavyhaul.integrate.step.default_step`), refined
+        and rerun (up to three times, said in ``attrs["notes"]``) where the run's gear
+        strokes go deeper than that rule assumes, so a default never warns about
+        itself. A coarse given step warns (:class:`CoarseStepWarning`).
     x0 : initial state, the model's order (``[X1, X2, V1, V2]`` for ``paper``).
     integrator : ``"rk4"`` (the paper's plain RK4) or ``"rk4_event"`` (split at
         switching surfaces, fourth order).
@@ -102,8 +105,11 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
                              "give dt, t_end and save_every")
     period = 2 * math.pi / model.omega if forced else math.inf
     notes = []
+    default_dt = dt is None or bool(_refined)
     if dt is None:
         dt = default_step(chain, model.drive)
+    elif _refined:
+        pass  # a default step refined for the stroke the run reached (below)
     else:
         notes += check_step(dt, chain, model.drive if forced else {"Ft": 0.0, "omega": 1.0})
     if t_end is None:
@@ -115,6 +121,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
             and 0 <= t_save_from <= t_end):
         raise ParameterError("t_save_from", "must lie in [0, t_end]", t_save_from,
                              f"give a time between 0 and {t_end}")
+    save_given = save_every is not None
     if save_every is None:
         save_every = max(1, round(period / POINTS_PER_PERIOD / dt))
     if isinstance(save_every, bool) or not (isinstance(save_every, (int, np.integer))
@@ -159,6 +166,20 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     # The default step takes the blend's stiffness where the loading branch carries Ft;
     # a motion that goes deeper can leave RK4's stability: say so, with where.
     rate, reach, row = blend_rate_at(chain, out[:n_ok, :2 * chain.n])
+    if (default_dt and rate * dt > RK4_STABILITY and status == "ok" and len(_refined) < 3
+            and not interrupted):
+        # the default step never warns about itself: rerun at the step the reached
+        # stroke asks for (an integer number per forcing period)
+        finer = period / math.ceil(period / (STIFF_FACTOR / rate))
+        ds = simulate(model, t_end, finer, x0, integrator=integrator,
+                      save_every=save_every if save_given else None, t_save_from=t_save_from,
+                      u_bound=u_bound, throw=throw, progress=progress,
+                      _refined=_refined + (float(dt),))
+        ds.attrs["notes"] = "\n".join(
+            [f"default step refined from {dt:.4g} s to {finer:.4g} s: the gear reaches a stroke "
+             f"of {reach:.3g} m (t = {t[row]:.6g} s), where the smooth blend's rate is "
+             f"{rate:.3g} 1/s"] + ([ds.attrs["notes"]] if ds.attrs["notes"] else []))
+        return ds
     if rate * dt > RK4_STABILITY and status == "ok":  # a divergence is reported already
         msg = (f"the gear reaches a stroke of {reach:.3g} m at t = {t[row]:.6g} s, where the "
                f"smooth blend's rate is {rate:.3g} 1/s and the step is beyond RK4's stability "
@@ -173,6 +194,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
         save_every=int(save_every), t_save_from=float(t_save_from), u_bound=float(u_bound),
         x0=y0, x_end=ylast.copy(), t_last=float(stat[K.S_STEP] * dt), status=status, n_events=int(stat[K.S_EVENTS]),
         n_chatter_steps=int(stat[K.S_CHATTER]), step_stiffness=float(rate * dt),
+        dt_default=float(_refined[0]) if _refined else float(dt) if default_dt else float("nan"),
         notes="\n".join(notes),
         heavyhaul_version=__version__,
         **model.attrs(),
