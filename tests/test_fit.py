@@ -92,3 +92,20 @@ def test_fit_gear_command_writes_a_preset_the_other_commands_accept(tmp_path):
     r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--fix", "buffer.loading.q=1"],
                        capture_output=True, text=True)
     assert r.returncode == 2 and "--fix" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_header_units_are_read_and_unknown_ones_refused(tmp_path):
+    # "x [mm],F [kN]" was fitted as metres and newtons (rms 2e10 N, every sigma inf)
+    rec = read_record(EXAMPLE)
+    lines = [ln for ln in EXAMPLE.read_text().splitlines() if ln and not ln.startswith("#")]
+    body = [ln.split(",") for ln in lines[1:]]
+    scaled = tmp_path / "mm_kN.csv"
+    scaled.write_text("x [mm],F [kN],branch\n" + "\n".join(
+        f"{float(x) * 1e3!r},{float(F) / 1e3!r},{b}" for x, F, b in body) + "\n")
+    back = read_record(scaled)
+    np.testing.assert_allclose(back.x, rec.x, rtol=1e-12)
+    np.testing.assert_allclose(back.F, rec.F, rtol=1e-12)
+    bad = tmp_path / "inch.csv"
+    bad.write_text("x [in],F [N]\n0,0\n")
+    with pytest.raises(hh.ParameterError, match="x \\[in\\] has a unit heavyhaul does not read"):
+        read_record(bad)

@@ -270,6 +270,11 @@ MUTATIONS = [
       ("test_simulation.py::test_a_default_step_never_warns_about_itself",),
       "the default step warns about itself (twocar)"),
 
+    M("fit-header-units", "analysis/fit.py", '"x": {"m": 1.0, "mm": 1e-3, "cm": 1e-2}',
+      '"x": {"m": 1.0, "mm": 1.0, "cm": 1e-2}',
+      ("test_fit.py::test_header_units_are_read_and_unknown_ones_refused",),
+      "a record in mm is fitted as metres"),
+
 ]
 
 

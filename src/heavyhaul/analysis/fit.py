@@ -61,8 +61,29 @@ def _bad(rule, value, fix):
     return ParameterError("data", rule, value, fix)
 
 
+UNITS = {"x": {"m": 1.0, "mm": 1e-3, "cm": 1e-2}, "f": {"n": 1.0, "kn": 1e3, "mn": 1e6},
+         "v": {"m/s": 1.0, "mm/s": 1e-3}}
+
+
+def _unit_scale(header: str, name: str) -> float:
+    """The factor to SI of a column header such as ``x [mm]`` or ``F (kN)`` (no unit: SI);
+    refuses a unit it does not know."""
+    m = re.search(r"[\[(]\s*([^\])]*?)\s*[\])]", header)
+    if not m:
+        return 1.0
+    unit = m.group(1).strip().lower()
+    if unit not in UNITS[name]:
+        known = ", ".join(u if u != "n" else "N" for u in UNITS[name]).replace("kn", "kN")
+        raise _bad(f"column {header.strip()} has a unit heavyhaul does not read", unit,
+                   f"use one of {known.replace('mn', 'MN')}")
+    return UNITS[name][unit]
+
+
 def read_record(path: str | Path) -> Record:
-    """Read a CSV record (columns x, F, optional v or branch; '#' lines are comments)."""
+    """Read a CSV record (columns x, F, optional v or branch; '#' lines are comments).
+
+    Units from the header (``x [mm]``, ``F [kN]``, ``v [m/s]``: m, mm, cm; N, kN, MN;
+    m/s, mm/s), SI where none is given; an unknown unit is refused."""
     path = Path(path)
     try:
         lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
@@ -76,6 +97,8 @@ def read_record(path: str | Path) -> Record:
     if "x" not in col or "f" not in col:
         raise _bad("needs columns named x (m) and F (N)", ",".join(rows[0]),
                    "write a header line such as: x,F,v")
+    scale = {name: _unit_scale(rows[0][col[name]], name) for name in ("x", "f", "v")
+             if name in col}
     body = rows[1:]
 
     def column(name, conv=float):
@@ -88,7 +111,7 @@ def read_record(path: str | Path) -> Record:
                            "fix or remove that row") from None
         return np.array(out)
 
-    x, F = column("x"), column("f")
+    x, F = column("x") * scale["x"], column("f") * scale["f"]
     for name, arr in (("x", x), ("F", F)):
         bad = np.nonzero(~np.isfinite(arr))[0]
         if bad.size:
@@ -104,7 +127,7 @@ def read_record(path: str | Path) -> Record:
             raise ValueError(s)
         w = column("branch", branch) * np.where(x >= 0, 1.0, -1.0)
     elif "v" in col:
-        v = column("v")
+        v = column("v") * scale["v"]
         if not np.all(np.isfinite(v)):
             raise _bad("column v must be finite", "NaN/inf", "remove those rows")
         w = np.where(v > 0, 1.0, np.where(v < 0, -1.0, 0.0))

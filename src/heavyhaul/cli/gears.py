@@ -100,8 +100,9 @@ def gear_info_cmd(
 
 @app.command("fit-gear")
 def fit_cmd(
-    data: Path = typer.Argument(..., help="CSV record: columns x (m), F (N), optional v (m/s) "
-                                          "or branch (load/unload), in the order measured"),
+    data: Path = typer.Argument(..., help="CSV record: columns x, F, optional v or branch "
+                                          "(load/unload), in the order measured; units in "
+                                          "the header (x [mm], F [kN]; SI if none)"),
     model: str = typer.Option("eq8", "--model", help="eq8 or envelope"),
     loss: str = typer.Option("soft_l1", "--loss", help="soft_l1 (robust), linear, huber, cauchy, arctan"),
     weight: str = typer.Option("uniform", "--weight", help="uniform or relative"),
