@@ -40,3 +40,18 @@ def test_a_figure_is_returned_and_written_only_with_a_path(results, name, tmp_pa
     assert isinstance(fig, Figure)
     assert (tmp_path / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert np.all([ax.has_data() for ax in fig.axes[:1]])
+
+
+def test_an_orbit_diagram_of_few_points_is_legible(results):
+    # one-pixel markers vanished at small n; the white "not computed" swatch was blank
+    od = results[1].copy()
+    status = od["label"].values.astype(object)
+    status[1] = "not computed"
+    od["label"] = ("omega", status)
+    fig = PL.orbit(od)
+    dots = fig.axes[0].lines[0]
+    assert dots.get_markersize() >= 3
+    legend = fig.axes[1].get_legend()
+    patches = {t.get_text(): p for t, p in zip(legend.get_texts(), legend.get_patches())}
+    assert "not computed" in patches
+    assert patches["not computed"].get_edgecolor()[3] > 0 and patches["not computed"].get_linewidth() > 0

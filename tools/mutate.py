@@ -275,6 +275,11 @@ MUTATIONS = [
       ("test_fit.py::test_header_units_are_read_and_unknown_ones_refused",),
       "a record in mm is fitted as metres"),
 
+    M("orbit-markers-tiny", "plot.py",
+      "    ms = float(np.clip(40.0 / np.sqrt(max(len(x), 1)), 1.2, 4.0))", "    ms = 1.2",
+      ("test_plot.py::test_an_orbit_diagram_of_few_points_is_legible",),
+      "an orbit diagram of a few values draws one-pixel dots"),
+
 ]
 
 

@@ -137,7 +137,9 @@ def orbit(ds: xr.Dataset, path: str | Path | None = None, coord: str = "X1",
     xs = np.repeat(x, pts.shape[1])
     fig, ax = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True, constrained_layout=True,
                            gridspec_kw=dict(height_ratios=[5, 0.5, 2]))
-    ax[0].plot(xs, pts.ravel(), ".", color="k", markersize=1.2, alpha=0.5)
+    # dots that stay visible at a few values and do not blot at thousands
+    ms = float(np.clip(40.0 / np.sqrt(max(len(x), 1)), 1.2, 4.0))
+    ax[0].plot(xs, pts.ravel(), ".", color="k", markersize=ms, alpha=0.5 if ms < 2 else 0.8)
     ax[0].set_ylabel(f"{coord} at {section} section ({var.attrs.get('units', '')})")
     labels = [str(v) for v in ds["label"].values]
     periods = sorted({lb for lb in labels if lb.endswith("P")}, key=lambda s: int(s[:-1]))
@@ -152,7 +154,8 @@ def orbit(ds: xr.Dataset, path: str | Path | None = None, coord: str = "X1",
     ax[1].set_yticks([])
     ax[1].set_ylabel("motion", rotation=0, ha="right", va="center")
     seen = list(dict.fromkeys(periods + [lb for lb in labels if not lb.endswith("P")]))
-    handles = [Patch(color=_label_colour(lb, periods), label=lb) for lb in seen]
+    handles = [Patch(facecolor=_label_colour(lb, periods), edgecolor="0.45", lw=0.6, label=lb)
+               for lb in seen]  # an edge, so that the white of "not computed" shows
     if changed is not None and changed.any():
         handles.append(Patch(facecolor="none", edgecolor="k", hatch="////",
                              label="changes at dt/2"))
