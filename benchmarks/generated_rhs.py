@@ -93,7 +93,8 @@ def main():
         for switch in ("sharp", "smooth"):
             P = hh.preset("paper", branch_switch=switch, omega=5.0)
             pk = build_chain(P).pack()
-            gen = generated(pk, Path(tmp) / switch) if (Path(tmp) / switch).mkdir() is None else None
+            (Path(tmp) / switch).mkdir()
+            gen = generated(pk, Path(tmp) / switch)
             y0 = np.array(P.preset.x0)
             for name in ("rk4", "rk4_event"):
                 n = 30_000 if (switch, name) == ("sharp", "rk4_event") else 300_000

@@ -28,6 +28,7 @@ from __future__ import annotations
 import hashlib
 import importlib.util
 import os
+import re
 import sys
 from pathlib import Path
 
@@ -76,7 +77,8 @@ def _source(struct) -> str:
         u, w = uw(a, b)
         body.append(f"    u{e} = {u}")
         body.append(f"    w{e} = {w}")
-        call = el.KINDS[k].law.format(o=o, u=f"u{e}", w=f"w{e}")
+        names = {"o": str(o), "u": f"u{e}", "w": f"w{e}"}
+        call = re.sub(r"\b[ouw]\b", lambda m: names[m.group()], el.one_pass_law(k))
         body.append(f"    f{e} = {call}")
     for e, (k, a, b, o) in enumerate(elems):
         u, w = uw(a, b)
@@ -283,7 +285,8 @@ def _source(struct) -> str:
         "import numpy as np",
         "from numba import njit, prange",
         "from heavyhaul.models.elements import "
-        + ", ".join(sorted({k.law.split("(")[0] for k in el.KINDS if k.law})),
+        + ", ".join(sorted({el.one_pass_law(k.code).split("(")[0] for k in el.KINDS
+                            if el.one_pass_law(k.code)})),
         "from heavyhaul.integrate.kernels import Chain",
         "from heavyhaul.integrate.sections import Orbit, Sections",
         "",
@@ -387,7 +390,7 @@ def plain_sweep(pk):
 def usable(pk, method) -> bool:
     """True if the accelerator takes this packed chain and method: plain RK4, at most
     ``MAX_MASSES`` masses, every element of a kind with a one-pass law to call
-    (``elements.KINDS[kind].law``; a stateful kind has none)."""
+    (``elements.one_pass_law``; a stateful kind has none)."""
     from .kernels import RK4
     return (method == RK4 and len(pk.minv) <= MAX_MASSES
-            and all(el.KINDS[k].law for k in pk.kind))
+            and all(el.one_pass_law(k) for k in pk.kind))

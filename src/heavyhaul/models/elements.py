@@ -21,6 +21,7 @@ All quantities SI.
 """
 
 import math
+import re
 from typing import Callable, NamedTuple
 
 from numba import njit
@@ -587,7 +588,6 @@ class Kind(NamedTuple):
     state: tuple[str, ...] = ()  # internal state, in the state vector beside y
     switches: int = 0  # switching functions (see ``switching``)
     step: Callable | None = None  # (p, o, fmax) -> StepStiffness; None: no stiffness
-    law: str = ""  # its one-pass law as a call, for generated code ("": stateful, none)
     laws: dict = {}  # protocol function -> its call (see models/_generate.py); else default
     doc: str = ""
 
@@ -597,13 +597,12 @@ _EQ8_FIELDS = (tuple(f"loading.{k}" for k in _BRANCH) + tuple(f"unloading.{k}" f
                + ("g3", "vmax", "r", "switch", "v_eps", "travel", "K_solid"))
 KINDS = (
     Kind(SPRING, "spring", ("k", "c", "k3"), step=lambda p, o, fmax: StepStiffness(p[o]),
-         law="spring_force(p, {o}, {u}, {w})", doc="F = k u + k3 u^3 + c w",
+         doc="F = k u + k3 u^3 + c w",
          laws=dict(force="spring_force(p, o, u, w)", partials="spring_partials(p, o, u, d)",
                    stored_energy="spring_energy(p, o, u)",
                    dissipation="spring_dissipation(p, o, w)")),
     Kind(CONTACT, "contact", ("Kn", "Cc", "d", "cospsi", "musin", "no_adhesion",
                               "friction_mode", "friction_eps"), switches=2, step=_step_contact,
-         law="contact_force_natural(p, {o}, {u}, {w})",
          doc="coupler slack contact, paper Eqs. 4-7 (Kn = Kc/cos psi, musin = mu sin psi)",
          laws=dict(force="contact_force(p, o, u, w, mode)",
                    force_natural="contact_force_natural(p, o, u, w)",
@@ -614,13 +613,13 @@ KINDS = (
                    stored_energy="contact_energy(p, o, u)",
                    dissipation="contact_dissipation(p, o, u, w, mode)")),
     Kind(EQ8, "eq8", _EQ8_FIELDS, switches=2, step=_step_gear,
-         law="eq8_force_natural(p, {o}, {u}, {w})", doc="draft gear, paper Eq. 8",
+         doc="draft gear, paper Eq. 8",
          laws=dict(force="eq8_force(p, o, u, w, mode)",
                    force_natural="eq8_force_natural(p, o, u, w)",
                    partials="eq8_partials(p, o, u, w, mode, d)", natural_mode="eq8_mode(u, w)",
                    switching="eq8_switching(u, w, k)", transition="eq8_transition(mode, k)",
                    inside="eq8_inside(mode, k)")),
-    Kind(HARMONIC, "harmonic", ("Ft", "omega", "phi"), law="harmonic_force(p, {o}, t)",
+    Kind(HARMONIC, "harmonic", ("Ft", "omega", "phi"),
          doc="F = Ft sin(omega t + phi), Eq. 3", laws=dict(force="harmonic_force(p, o, t)")),
     Kind(ENVELOPE, "envelope", _EQ8_FIELDS + ("K_lock",), state=("F", "u"), step=_step_envelope,
          doc="draft gear: force state clipped between the Eq. 8 envelopes",
@@ -650,3 +649,12 @@ _ensure_dispatch()
 from ._dispatch import (commit_state, dissipation, element_forces, force,  # noqa: E402
                         force_natural, init_state, inside, natural_mode, partials, state_scale,
                         stored_energy, switching, transition)
+
+
+def one_pass_law(kind: int) -> str:
+    """The kind's one-pass law as a call in ``p, o, u, w, t`` (its ``force_natural``, else
+    its ``force``), for generated code; "" for a law that needs the element's state or
+    branch, which generated code does not carry."""
+    laws = KINDS[kind].laws
+    call = laws.get("force_natural", laws["force"])
+    return "" if re.search(r"\b(s|so|mode)\b", call) else call
