@@ -11,7 +11,7 @@ $(STAMP): pyproject.toml
 	  { echo "heavyhaul needs Python >= 3.11; $(PY) is older: run e.g. make PY=python3.11 test"; exit 1; }
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[test,dask]'
+	$(BIN)/python -m pip install -q -e '.[test,dask,docs]'
 	touch $(STAMP)
 
 setup: $(STAMP)
