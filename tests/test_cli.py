@@ -151,18 +151,18 @@ def test_a_killed_sweep_resumes_from_its_file(killed_sweep):
 
 
 @pytest.mark.parametrize("change,option", [
-    (dict(values=np.linspace(4.0, 6.0, 3)), "--range/--n/--values"),
-    (dict(values=np.linspace(4.0, 6.5, 6)), "--range/--n/--values"),
-    (dict(transient=2), "--transient"), (dict(record=3), "--record"),
-    (dict(integrator="rk4"), "--integrator"), (dict(lyapunov=True), "--no-lyapunov"),
-    (dict(seed="continue"), "--seed"), (dict(direction="down"), "--direction"),
-    (dict(steps_per_period=30000), "--steps-per-period")])
+    (dict(values=np.linspace(4.0, 6.0, 3)), "values"),
+    (dict(values=np.linspace(4.0, 6.5, 6)), "values"),
+    (dict(transient=2), "transient"), (dict(record=3), "record"),
+    (dict(integrator="rk4"), "integrator"), (dict(lyapunov=True), "lyapunov"),
+    (dict(seed="continue"), "seed"), (dict(direction="down"), "direction"),
+    (dict(steps_per_period=30000), "steps_per_period")])
 def test_resume_refuses_a_different_sweep(killed_sweep, change, option):
-    # and names the option that differs, with both values
+    # and names the argument that differs, with both values
     vals, path, ref = killed_sweep
     kw = {**KILL_KW, "values": vals, **change}
-    with pytest.raises(Exception, match="--resume needs a partial result of the same sweep: "
-                       + option.replace("/", "/") + " was .* there, is .* now"):
+    with pytest.raises(Exception, match="resume needs a partial result of the same sweep: "
+                       f"the file has {option}=.*, this sweep {option}="):
         orbit_diagram("paper", "omega", resume=load(path), **kw)
 
 
@@ -192,7 +192,9 @@ def test_resume_and_dask_from_the_command_line(tmp_path):
     assert res["strobe"].values[0, 0, 0] == full["strobe"].values[0, 0, 0] + 1e-3
     np.testing.assert_array_equal(res["strobe"].values[[1, 2, 3]], full["strobe"].values[[1, 2, 3]])
     r = run(args + ["--transient", "2", "--out", "part.nc", "--resume"], tmp_path)
-    assert r.returncode == 2 and "--resume needs a partial result" in r.stderr
+    # the same refusal in the command line's words: the flag that differs, both values
+    assert r.returncode == 2 and ("--resume needs a partial result of the same sweep: the "
+                                  "file has --transient 1, this sweep --transient 2") in r.stderr
     # the same sweep on local Dask worker processes
     r = run(args + ["--dask", "local", "--out", "dask.nc"], tmp_path)
     assert r.returncode == 0, r.stderr

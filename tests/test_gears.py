@@ -178,4 +178,4 @@ def test_gear_info_refuses_a_travel_that_is_no_stroke(travel):
     # --travel -1 printed an absorption ratio of -39223591.6 % with exit 0; 0 gave nan
     out = subprocess.run([sys.executable, "-m", "heavyhaul", "gear-info", "--gear", "mt2",
                           "--travel", travel], capture_output=True, text=True)
-    assert out.returncode == 2 and out.stderr.startswith("error: travel must be a finite stroke")
+    assert out.returncode == 2 and out.stderr.startswith("error: --travel must be a finite stroke")

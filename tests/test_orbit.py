@@ -70,15 +70,15 @@ def test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged():
 
 
 @pytest.mark.parametrize("kw,needle", [
-    (dict(param="omgea", values=[1.0]), "--param must be a parameter"),
-    (dict(param="drive", values=[1.0]), "--param must be a numeric parameter"),
-    (dict(param="omega", values=[]), "--range must hold at least one value"),
+    (dict(param="omgea", values=[1.0]), "param must be a parameter"),
+    (dict(param="drive", values=[1.0]), "param must be a numeric parameter"),
+    (dict(param="omega", values=[]), "values must hold at least one value"),
     (dict(param="omega", values=[-1.0]), "omega must be > 0"),
-    (dict(param="omega", values=[5.0], record=1), "--record must be an integer >= 2"),
-    (dict(param="omega", values=[5.0], tol=2.0), "--tol must lie in (0, 1)"),
-    (dict(param="omega", values=[5.0], seed="random"), "--seed must be one of"),
+    (dict(param="omega", values=[5.0], record=1), "record must be an integer >= 2"),
+    (dict(param="omega", values=[5.0], tol=2.0), "tol must lie in (0, 1)"),
+    (dict(param="omega", values=[5.0], seed="random"), "seed must be one of"),
     (dict(param="omega", values=[5.0], d0=0.0), "d0 must be a finite number > 0"),
-    (dict(param="omega", values=[5.0], phi0=float("nan")), "--phi0 must be a finite phase"),
+    (dict(param="omega", values=[5.0], phi0=float("nan")), "phi0 must be a finite phase"),
     (dict(param="omega", values=[5.0], max_impacts_per_period=-1), "must be an integer >= 0"),
     (dict(param="omega", values=[5.0], u_bound=-1.0), "u_bound must be a finite number > 0"),
 ])

@@ -280,6 +280,21 @@ MUTATIONS = [
       ("test_plot.py::test_an_orbit_diagram_of_few_points_is_legible",),
       "an orbit diagram of a few values draws one-pixel dots"),
 
+    M("cli-eager-imports", "cli/simulate.py", "from ..errors import ParameterError\n",
+      "from ..errors import ParameterError\nfrom ..simulation import simulate  # noqa\n",
+      ("test_errors.py::test_help_and_params_start_without_the_numerical_stack",),
+      "every command pays two seconds of Numba, xarray and matplotlib before --help"),
+    M("cli-flags-untranslated", "cli/common.py",
+      '            flags[longs[0][2:].replace("-", "_")] = longs[0]', "            pass",
+      ("test_errors.py::test_the_command_line_shows_its_own_flags",
+       "test_errors.py::test_a_command_line_error_names_the_flag"),
+      "the command line tells its user to type Python arguments"),
+    M("python-error-names-flag", "simulation.py", '"give the end time in s, e.g. t_end=20"',
+      '"give the end time in s, e.g. --t-end 20"',
+      ("test_errors.py::test_python_errors_name_the_python_argument",
+       "test_errors.py::test_library_messages_name_python_arguments_not_flags"),
+      "a Python caller is told to type a command-line flag"),
+
 ]
 
 

@@ -36,11 +36,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping
-
-import numpy as np
+from typing import TYPE_CHECKING, Any, Mapping
 
 from .errors import ParameterError
+
+if TYPE_CHECKING:  # numpy loads with characteristics(), not with the gear table
+    import numpy as np
 
 RATED = {  # published figures (model-spec.md section 3): travel m, max force N, capacity J
     "mt2": dict(travel=0.083, force=2.27e6, capacity=50e3, ratio=0.80),
@@ -102,8 +103,10 @@ def characteristics(params, travel: float | None = None, n: int = 2001) -> Chara
     if travel is not None and not (isinstance(travel, (int, float)) and math.isfinite(travel)
                                    and travel > 0):
         raise ParameterError("travel", "must be a finite stroke > 0 (m)", travel,
-                             "e.g. --travel 0.083")
+                             "e.g. travel=0.083")
     travel = float(params["buffer.travel"] if travel is None else travel)
+    import numpy as np
+
     x = np.linspace(0.0, travel, n)
     kind, block = gear_element(params, sharp=True)
     p = np.asarray(block, dtype=np.float64)

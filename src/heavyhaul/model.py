@@ -129,10 +129,10 @@ class Model:
             self.slots(param)
             return
         if param not in P:
-            raise ParameterError("--param", f"must be a parameter of preset '{P.preset.name}'",
+            raise ParameterError("param", f"must be a parameter of preset '{P.preset.name}'",
                                  param, f"see `heavyhaul params --preset {P.preset.name}`")
         if P.spec(param).rule in ("choice", "bool"):
-            raise ParameterError("--param", "must be a numeric parameter", param,
+            raise ParameterError("param", "must be a numeric parameter", param,
                                  "sweep a number such as omega, Ft, Mv or buffer.loading.xmax")
 
     def sweep_values(self, param: str, values, option: str, example: str) -> np.ndarray:
@@ -212,7 +212,7 @@ class Model:
         y = np.asarray(self.x0 if x0 is None else x0, dtype=np.float64).ravel()
         if y.shape != (2 * self.chain.n,):
             raise ParameterError("x0", f"must have {2 * self.chain.n} numbers {doc}",
-                                 list(np.atleast_1d(x0)), f"e.g. --x0 {','.join(map(str, example))}")
+                                 list(np.atleast_1d(x0)), f"e.g. x0=[{', '.join(map(str, example))}]")
         if not np.all(np.isfinite(y)):
             raise ParameterError("x0", "must be finite", list(y), "give finite numbers")
         return y

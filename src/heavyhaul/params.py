@@ -41,7 +41,7 @@ class Param:
             if not isinstance(value, str) or value not in self.choices:
                 raise ParameterError(
                     self.name, f"must be one of {', '.join(self.choices)}", value,
-                    f"use e.g. --set {self.name}={self.choices[0]}")
+                    f"use e.g. {self.name}='{self.choices[0]}'")
             return value
         if self.rule == "bool":
             if isinstance(value, bool):
@@ -51,17 +51,17 @@ class Param:
             if isinstance(value, (int, float)) and value in (0, 1):
                 return bool(value)
             raise ParameterError(self.name, "must be true or false", value,
-                                 f"use --set {self.name}=true or false")
+                                 f"use {self.name}=true or false")
         try:
             if isinstance(value, bool):
                 raise TypeError
             x = float(value)
         except (TypeError, ValueError):
             raise ParameterError(self.name, f"must be a number in {self.unit or '1'}", value,
-                                 f"give a number, e.g. --set {self.name}={self.default}") from None
+                                 f"give a number, e.g. {self.name}={self.default}") from None
         if not math.isfinite(x):
             raise ParameterError(self.name, "must be finite", value,
-                                 f"give a finite number, e.g. {self.default}")
+                                 f"give a finite number, e.g. {self.name}={self.default}")
         bad = {
             "positive": x <= 0,
             "nonnegative": x < 0,
@@ -207,7 +207,7 @@ class Params(Mapping[str, Any]):
     def __init__(self, preset: str = "paper", values: Mapping[str, Any] | None = None):
         if preset not in PRESETS:
             raise ParameterError("preset", f"must be one of {', '.join(PRESETS)}", preset,
-                                 "use --preset paper")
+                                 "use preset='paper'")
         self.preset = PRESETS[preset]
         specs = {p.name: p for p in self.preset.params}
         vals = {name: p.default for name, p in specs.items()}
@@ -278,17 +278,6 @@ def _did_you_mean(key: str, names) -> str:
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 
-def parse_assignments(items: list[str]) -> dict[str, str]:
-    """Parse ``KEY=VALUE`` strings of the command line's ``--set``."""
-    out = {}
-    for item in items:
-        if "=" not in item:
-            raise ParameterError("--set", "takes KEY=VALUE", item, "e.g. --set omega=5.2")
-        key, value = item.split("=", 1)
-        out[key.strip()] = value.strip()
-    return out
-
-
 def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     out = {}
     for key, value in table.items():
@@ -310,13 +299,13 @@ def load_config(path: str | Path) -> dict[str, Any]:
     try:
         data = tomllib.loads(path.read_text())
     except FileNotFoundError:
-        raise ParameterError("--config", "must name an existing file", str(path),
+        raise ParameterError("config", "must name an existing file", str(path),
                              "check the path") from None
     except tomllib.TOMLDecodeError as exc:
-        raise ParameterError("--config", "must be valid TOML", str(path), str(exc)) from None
+        raise ParameterError("config", "must be valid TOML", str(path), str(exc)) from None
     unknown = set(data) - {"preset", "params", "run"}
     if unknown:
-        raise ParameterError("--config", "has only the keys preset, [params], [run]",
+        raise ParameterError("config", "has only the keys preset, [params], [run]",
                              ", ".join(sorted(unknown)), "move parameters under [params]")
     return {
         "preset": data.get("preset"),

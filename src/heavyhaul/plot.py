@@ -203,9 +203,9 @@ def _require_impacts(ds):
     from .errors import ParameterError
 
     if not np.isfinite(ds["impact_t"].values).any():
-        raise ParameterError("--section", "impact needs contact entries (Y = +-d crossed), and "
+        raise ParameterError("section", "impact needs contact entries (Y = +-d crossed), and "
                              "this record has none", "0 crossings",
-                             "use --section strobe, or a larger Ft or smaller d")
+                             "use section='strobe', or a larger Ft or smaller d")
 
 
 def poincare(ds: xr.Dataset, path: str | Path | None = None, j: int = 0,

@@ -13,11 +13,12 @@ from __future__ import annotations
 import os
 import tempfile
 from pathlib import Path
-
-import numpy as np
-import xarray as xr
+from typing import TYPE_CHECKING
 
 from .errors import ParameterError
+
+if TYPE_CHECKING:
+    import xarray as xr
 
 FORMATS = (".nc", ".csv")
 
@@ -104,6 +105,8 @@ def check_folder(path: str | Path, option: str = "--out-dir") -> Path:
 
 
 def _netcdf_attrs(ds: xr.Dataset) -> xr.Dataset:
+    import numpy as np
+
     ds = ds.copy()
     for k, v in list(ds.attrs.items()):
         if isinstance(v, bool):
@@ -115,6 +118,8 @@ def _netcdf_attrs(ds: xr.Dataset) -> xr.Dataset:
 
 def save(ds: xr.Dataset, path: str | Path) -> Path:
     """Write ``ds`` to ``path`` (``.nc`` NetCDF-4, or ``.csv`` for a time history)."""
+    import numpy as np
+
     path = check_output(path)
     if path.suffix == ".nc":
         return _atomic(path, lambda tmp: _netcdf_attrs(ds).to_netcdf(tmp, engine="netcdf4"))
@@ -136,12 +141,14 @@ def save(ds: xr.Dataset, path: str | Path) -> Path:
 
 def load(path: str | Path) -> xr.Dataset:
     """Read a NetCDF result fully into memory."""
+    import xarray as xr
+
     path = Path(path)
     if not path.exists():
         raise ParameterError("file", "must exist", str(path), "check the path")
     if path.suffix != ".nc":
         raise ParameterError("file", "must be a NetCDF result (.nc)", str(path),
-                             "write the run with --out run.nc")
+                             "save the run as NetCDF, e.g. run.nc")
     try:
         with xr.open_dataset(path) as ds:
             return ds.load()

@@ -95,7 +95,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     model = as_model(params)
     if integrator not in K.METHODS:
         raise ParameterError("integrator", f"must be one of {', '.join(K.METHODS)}", integrator,
-                             "use --integrator rk4_event (or rk4 for the paper's plain RK4)")
+                             "use integrator='rk4_event' (or 'rk4' for the paper's plain RK4)")
     chain = model.chain
     y0 = model.initial(x0)
     forced = any(e.kind == HARMONIC for e in chain.elements)
@@ -114,7 +114,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
         notes += check_step(dt, chain, model.drive if forced else {"Ft": 0.0, "omega": 1.0})
     if t_end is None:
         t_end = DEFAULT_PERIODS * period
-    _positive("t_end", t_end, "give the end time in s, e.g. --t-end 20")
+    _positive("t_end", t_end, "give the end time in s, e.g. t_end=20")
     _positive("u_bound", u_bound, f"the default is {U_BOUND} m")
     t_save_from = 0.0 if t_save_from is None else t_save_from
     if not (isinstance(t_save_from, (int, float)) and math.isfinite(t_save_from)
@@ -127,7 +127,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     if isinstance(save_every, bool) or not (isinstance(save_every, (int, np.integer))
                                             and save_every >= 1):
         raise ParameterError("save_every", "must be an integer >= 1", save_every,
-                             "e.g. --save-every 10")
+                             "e.g. save_every=10")
     if model.sharp_switch:
         msg = ("branch_switch = 'sharp' is a Filippov system: where the gear should stick, "
                "fixed-step RK4 chatters across V = 0 and the result depends on the step "

@@ -78,7 +78,7 @@ def _run(model, v0, dt, t_max):
                 break
     except DivergenceError as exc:
         raise DivergenceError(f"impact at v0 = {v0:.4g} m/s diverged at t = {exc.t + dt:.4g} s "
-                              "(gear stroke beyond 10 m or non-finite state); use a smaller --dt",
+                              "(gear stroke beyond 10 m or non-finite state); use a smaller dt",
                               exc.t, exc.state) from None
     ys = np.concatenate(rows)
     out = model.outputs(dt * np.arange(len(ys)), ys)
@@ -115,19 +115,19 @@ def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
         source, attrs = P.preset.name, P.to_attrs()
     if target not in TARGETS:
         raise ParameterError("target", f"must be one of {', '.join(TARGETS)}", target,
-                             "use --target barrier or --target wagon")
+                             "use target='barrier' or target='wagon'")
     speeds = np.asarray(list(v0), dtype=float)
     if speeds.size == 0 or not np.all(np.isfinite(speeds) & (speeds > 0)):
         raise ParameterError("v0", "must be one or more impact speeds > 0 (km/h)", list(v0),
-                             "e.g. --v0 3,5,7,9")
+                             "e.g. v0=[3, 5, 7, 9]")
     for name, val in (("dt", dt), ("t_max", t_max)):
         if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
             raise ParameterError(name, "must be a finite number > 0 (s)", val,
-                                 "e.g. --dt 1e-5")
+                                 f"e.g. {name}={dict(dt=1e-5, t_max=2.0)[name]}")
     mt = Mv if target_mass is None else target_mass
     if not (isinstance(mt, (int, float)) and math.isfinite(mt) and mt > 0):
         raise ParameterError("target_mass", "must be a finite mass > 0 (kg)", mt,
-                             "e.g. --target-mass 1e5")
+                             "e.g. target_mass=1e5")
     model = _model(kind, block, Mv, target, mt)
     mu = Mv if target == "barrier" else Mv * mt / (Mv + mt)
     loops, rows = [], []

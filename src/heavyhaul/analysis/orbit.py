@@ -138,14 +138,14 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     -3 chaotic, -4 unresolved), ``label`` (:func:`label_text`), ``impacts_per_period``, ``dt`` and ``status``.
     """
     model = as_model(params)
-    values = model.sweep_values(param, values, "--range", "e.g. --range 4:5.7 --n 400")
+    values = model.sweep_values(param, values, "values", "e.g. values=numpy.linspace(4, 5.7, 400)")
     if seed not in SEEDS:
-        raise ParameterError("--seed", f"must be one of {', '.join(SEEDS)}", seed, "use fixed")
+        raise ParameterError("seed", f"must be one of {', '.join(SEEDS)}", seed, "use seed='fixed'")
     if direction not in ("up", "down"):
-        raise ParameterError("--direction", "must be up or down", direction, "use up")
+        raise ParameterError("direction", "must be up or down", direction, "use direction='up'")
     if integrator not in K.METHODS:
-        raise ParameterError("--integrator", f"must be one of {', '.join(K.METHODS)}",
-                             integrator, "use rk4_event")
+        raise ParameterError("integrator", f"must be one of {', '.join(K.METHODS)}",
+                             integrator, "use integrator='rk4_event'")
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
@@ -163,26 +163,51 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     return ds
 
 
+def poincare(params="paper", *, transient: int = 300, record: int = 100,
+             integrator: str = "rk4_event", steps_per_period: int | None = None,
+             phi0: float = 0.0, x0=None, lyapunov: bool = True, tol: float = 1e-6,
+             max_period: int = 32) -> xr.Dataset:
+    """Poincare sections of one parameter set: the stroboscopic section (one point a
+    forcing period, at phase ``phi0``) and the impact section (each crossing of the
+    coupler's contact surface ``|Y| = d``), with the motion's label and its largest
+    Lyapunov exponent (1/s).
+
+    ``params``: a :class:`heavyhaul.Model`, or a preset's Params, name or mapping; the
+    other arguments are those of :func:`orbit_diagram` (``transient`` and ``record`` in
+    forcing periods). Returns :func:`orbit_diagram`'s Dataset at the one value of
+    ``omega`` (rad/s) of ``params``; ``heavyhaul.plot.poincare`` draws it.
+
+    >>> import heavyhaul as hh
+    >>> sec = hh.poincare(hh.preset("paper", omega=5.654), record=60)  # doctest: +SKIP
+    >>> str(sec["label"].values[0]), float(sec["lyapunov"].values[0])  # doctest: +SKIP
+    """
+    model = as_model(params)
+    return orbit_diagram(model, "omega", [model.omega], transient=transient, record=record,
+                         integrator=integrator, steps_per_period=steps_per_period, phi0=phi0,
+                         x0=x0, lyapunov=lyapunov, tol=tol, max_period=max_period)
+
+
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
            max_impacts_per_period, u_bound, fast=True, checkpoint=None, resume=None,
            client=None):
     model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
-    _check_int("--transient", transient, 0, "e.g. --transient 300")
-    _check_int("--record", record, 2, "e.g. --record 100")
-    _check_int("--max-period", max_period, 1, "e.g. --max-period 32")
+    _check_int("transient", transient, 0, "e.g. transient=300")
+    _check_int("record", record, 2, "e.g. record=100")
+    _check_int("max_period", max_period, 1, "e.g. max_period=32")
     if not (0 < tol < 1):
-        raise ParameterError("--tol", "must lie in (0, 1)", tol, "e.g. --tol 1e-6")
-    _check_int("--max-impacts-per-period", max_impacts_per_period, 0, "e.g. 16")
-    for name, v, fix in (("d0", d0, "e.g. 1e-8"), ("u_bound", u_bound, "e.g. 1.0 m")):
+        raise ParameterError("tol", "must lie in (0, 1)", tol, "e.g. tol=1e-6")
+    _check_int("max_impacts_per_period", max_impacts_per_period, 0,
+               "e.g. max_impacts_per_period=16")
+    for name, v, fix in (("d0", d0, "e.g. d0=1e-8"), ("u_bound", u_bound, "e.g. u_bound=1.0 (m)")):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
             raise ParameterError(name, "must be a finite number > 0", v, fix)
     if not (isinstance(phi0, (int, float)) and math.isfinite(phi0)):
-        raise ParameterError("--phi0", "must be a finite phase in rad", phi0, "e.g. --phi0 0")
+        raise ParameterError("phi0", "must be a finite phase in rad", phi0, "e.g. phi0=0")
     if steps_per_period is not None:
         for v in np.atleast_1d(steps_per_period):
-            _check_int("--steps-per-period", v, 4, "e.g. --steps-per-period 20000")
+            _check_int("steps_per_period", v, 4, "e.g. steps_per_period=20000")
     order = np.argsort(values, kind="stable")
     if direction == "down":
         order = order[::-1]
@@ -195,7 +220,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     for pk in packs[1:]:
         if not (np.array_equal(pk.kind, ref.kind) and np.array_equal(pk.a, ref.a)
                 and np.array_equal(pk.off, ref.off)):
-            raise ParameterError("--range", f"must keep the chain's structure ({param} = 0 "
+            raise ParameterError("values", f"must keep the chain's structure ({param} = 0 "
                                  "removes an element)", param, "sweep over non-zero values")
     y0 = model.initial(x0)
     m = y0.size
@@ -266,7 +291,7 @@ def _reached_stiffness(chains, pts, out, done, H):
         warnings.warn(f"{bad.size} point(s) reach a gear stroke where the step is beyond RK4's "
                       f"stability for the smooth blend (worst: stroke {hl[j, 1]:.3g} m, h*lambda "
                       f"= {hl[j, 0]:.2f} > {RK4_STABILITY}); their labels may be artefacts of "
-                      "the step: rerun with --check-step or more --steps-per-period",
+                      "the step: rerun with check_step=True or more steps_per_period",
                       CoarseStepWarning, stacklevel=4)
     return hl
 

@@ -9,7 +9,7 @@ import typer
 
 os.environ.setdefault("MPLBACKEND", "Agg")  # the commands write figures, they show none
 
-from ..errors import HeavyhaulError
+from ..errors import HeavyhaulError, ParameterError
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
                   rich_markup_mode=None,  # help texts say [params], [default: x] literally
@@ -36,6 +36,18 @@ from . import plot as _plot  # noqa: E402,F401
 from . import simulate as _simulate  # noqa: E402,F401
 
 
+def _message(exc: HeavyhaulError) -> str:
+    """An error in the words of the command that ran (its flags, not Python arguments)."""
+    from .common import command_flags, in_cli_words
+
+    if not isinstance(exc, ParameterError):
+        return str(exc)
+    names = [a for a in sys.argv[1:] if not a.startswith("-")]
+    group = typer.main.get_command(app)
+    command = group.commands.get(names[0]) if names else None
+    return in_cli_words(exc, command_flags(command))
+
+
 def main() -> None:
     """Entry point: a HeavyhaulError becomes one line on stderr and exit code 2."""
     try:
@@ -43,7 +55,7 @@ def main() -> None:
         if isinstance(code, int) and code:
             sys.exit(code)
     except HeavyhaulError as exc:
-        typer.echo(f"error: {exc}", err=True)
+        typer.echo(f"error: {_message(exc)}", err=True)
         sys.exit(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)

@@ -7,10 +7,6 @@ from pathlib import Path
 
 import typer
 
-from .. import plot as PL
-from ..analysis.orbit import orbit_diagram
-from ..results import check_folder, save
-from ..simulation import simulate
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
@@ -24,6 +20,11 @@ def analyse_cmd(
     out_dir: Path = typer.Option(Path("analysis"), "--out-dir", help="folder for data and figures"),
 ):
     """One parameter set, four views: time history, phase planes, Poincare maps, label."""
+    from .. import plot as PL
+    from ..analysis.orbit import orbit_diagram
+    from ..results import check_folder, save
+    from ..simulation import simulate
+
     check_folder(out_dir)
     P, _ = resolve(preset, config, set_)
     out_dir.mkdir(parents=True, exist_ok=True)

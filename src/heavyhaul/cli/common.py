@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import re
 from typing import Any
 
 import typer
 
-from ..params import Params, load_config, parse_assignments
+from ..errors import ParameterError, _shown
+from ..params import Params, load_config
 
 PresetOpt = typer.Option(None, "--preset", metavar="NAME",
                          help="model preset: paper, twocar [default: paper]")
@@ -16,6 +18,18 @@ SetOpt = typer.Option(None, "--set", metavar="KEY=VALUE",
                       help="parameter override (repeatable)")
 
 
+def parse_assignments(items: list[str], option: str = "--set",
+                      example: str = "omega=5.2") -> dict[str, str]:
+    """Parse the ``KEY=VALUE`` strings of a repeatable option (``--set``, ``--fix``)."""
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise ParameterError(option, "takes KEY=VALUE", item, f"e.g. {option} {example}")
+        key, value = item.split("=", 1)
+        out[key.strip()] = value.strip()
+    return out
+
+
 def resolve(preset: str | None, config: str | None, sets: list[str] | None
             ) -> tuple[Params, dict[str, Any]]:
     """Parameters from preset < config file < --set; and the config's [run] table."""
@@ -23,3 +37,56 @@ def resolve(preset: str | None, config: str | None, sets: list[str] | None
     values = dict(cfg["params"])
     values.update(parse_assignments(sets or []))
     return Params(preset or cfg["preset"] or "paper", values), cfg["run"]
+
+
+# -- errors in the command line's words -------------------------------------------------
+# The library's errors name Python arguments (``t_end``, ``e.g. t_end=20``); a command
+# shows them as its flags (``--t-end``, ``e.g. --t-end 20``), model parameters as --set.
+
+ALIASES = {"lyapunov": "--no-lyapunov", "client": "--dask"}  # where the names differ
+_ARG = re.compile(r"(?<![\w.-])([A-Za-z_][\w.]*)=('[^']*'|\[[^\]]*\]|[^\s,;)]+)")
+
+
+def command_flags(command) -> dict[str, str]:
+    """Python-style names of a click command's options -> their long flag."""
+    flags = {}
+    for p in getattr(command, "params", ()):
+        longs = [o for o in getattr(p, "opts", ()) if o.startswith("--")]
+        if longs:
+            flags[longs[0][2:].replace("-", "_")] = longs[0]
+            flags.setdefault(p.name, longs[0])
+    flags.update({k: v for k, v in ALIASES.items() if v in flags.values()})
+    return flags
+
+
+def _model_param(name: str) -> bool:
+    from ..params import PRESETS
+
+    return any(name == p.name for pr in PRESETS.values() for p in pr.params)
+
+
+def in_cli_words(exc: ParameterError, flags: dict[str, str]) -> str:
+    """``exc``'s message with Python arguments as the command's flags."""
+    def arg(m):
+        name, value = m.group(1), m.group(2)
+        if value[:1] in "'\"":
+            value = value[1:-1]
+        elif value[:1] == "[":
+            value = ",".join(v.strip() for v in value[1:-1].split(","))
+        flag = flags.get(name)
+        if flag == "--no-lyapunov":
+            return flag if value == "False" else f"(no {flag})"
+        if flag:
+            return f"{flag} {value}" if value not in ("True", "False") else \
+                (flag if value == "True" else f"(no {flag})")
+        if "--set" in flags.values() and _model_param(name):
+            return f"--set {name}={value}"
+        return m.group(0)
+
+    def words(text: str) -> str:
+        return _ARG.sub(arg, text)
+
+    name = flags.get(exc.name, exc.name)
+    if name == exc.name and "--set" in flags.values() and _model_param(exc.name):
+        name = f"--set {exc.name}"
+    return f"{name} {words(exc.rule)}; got {_shown(exc.value)}. Fix: {words(exc.fix)}."

@@ -4,18 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
 
-from .. import plot as PL
-from ..analysis.impact import impact_test
 from ..errors import ParameterError
-from ..gears import RATED, characteristics
-from ..results import check_output, save
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, parse_assignments, resolve
 
 GearOpt = typer.Option(None, "--gear", help="gear preset: printed, mt2, mt3 (= --set gear=...)")
 ModelOpt = typer.Option(None, "--model",
@@ -51,6 +46,10 @@ def impact_cmd(
     preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
 ):
     """Wagon of mass Mv into a standing wagon or a barrier through the gear: loops and energies."""
+    from .. import plot as PL
+    from ..analysis.impact import impact_test
+    from ..results import check_output, save
+
     check_output(out, "--out", (".nc",))
     check_output(plot or out.with_suffix(".png"), "--plot", (".png",))
     P = _params(preset, config, set_, gear, model)
@@ -83,6 +82,8 @@ def gear_info_cmd(
     preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
 ):
     """Close the gear quasi-statically to its travel and back: force, capacity, absorption."""
+    from ..gears import RATED, characteristics
+
     P = _params(preset, config, set_, gear, model)
     c = characteristics(P, travel)
     rated = RATED.get(P["gear"])
@@ -114,14 +115,17 @@ def fit_cmd(
     preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
 ):
     """Fit a gear model to a measured force-displacement record; write a preset file."""
+    import numpy as np
+
+    from .. import plot as PL
     from ..analysis.fit import fit_gear
-    from ..params import parse_assignments
+    from ..results import check_output
 
     out = check_output(out or Path(data.stem + "_fit.toml"), "--out", (".toml",))
     check_output(plot or out.with_suffix(".png"), "--plot", (".png",))
     P = resolve(preset, config, set_)[0]
     held = {}
-    for k, v in parse_assignments(fix or []).items():
+    for k, v in parse_assignments(fix or [], "--fix", "buffer.loading.p=1").items():
         try:
             held[k] = float(v)
         except ValueError:

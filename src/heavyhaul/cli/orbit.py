@@ -5,21 +5,17 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-import numpy as np
 import typer
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
 
-from .. import plot as PL
-from ..analysis.orbit import orbit_diagram
-from ..sweep import dask_client, orbit_stack
 from ..errors import ParameterError
-from ..results import check_output, save
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
 
 def parse_values(rng: str | None, n: int | None, values: str | None, name: str = "--range"):
     """Values from ``A:B`` with ``--n`` points, or a comma list."""
+    import numpy as np
+
     if values:
         try:
             vals = np.array([float(v) for v in values.split(",")])
@@ -49,6 +45,9 @@ def parse_values(rng: str | None, n: int | None, values: str | None, name: str =
 
 
 def _progress():
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeRemainingColumn)
+
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                     TimeRemainingColumn(), transient=True)
 
@@ -98,6 +97,11 @@ def orbit_cmd(
 
     Labels: nP, quasi-periodic, chaotic, unresolved, aperiodic, diverged. The points
     run in parallel on all cores (or on a Dask cluster with --dask)."""
+    from .. import plot as PL
+    from ..analysis.orbit import orbit_diagram
+    from ..results import check_output, save
+    from ..sweep import dask_client, orbit_stack
+
     if section not in ("strobe", "impact"):
         raise ParameterError("--section", "must be strobe or impact", section, "use strobe")
     if coord not in ("X1", "X2", "V1", "V2", "Y", "Ydot"):
@@ -173,6 +177,10 @@ def poincare_cmd(
     section: str = typer.Option("both", "--section", help="strobe, impact or both (the figure)"),
 ):
     """Stroboscopic and impact Poincare sections of one parameter set, with its label."""
+    from .. import plot as PL
+    from ..analysis.orbit import poincare
+    from ..results import check_output, save
+
     if section not in ("strobe", "impact", "both"):
         raise ParameterError("--section", "must be strobe, impact or both", section,
                              "use --section both")
@@ -180,9 +188,9 @@ def poincare_cmd(
     if plot:
         check_output(plot, "--plot", (".png",))
     P, _ = resolve(preset, config, set_)
-    ds = orbit_diagram(P, "omega", [P["omega"]], transient=transient, record=record,
-                       integrator=integrator, steps_per_period=steps, phi0=phi0,
-                       lyapunov=not no_lyap, tol=tol, max_period=max_period)
+    ds = poincare(P, transient=transient, record=record, integrator=integrator,
+                  steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap, tol=tol,
+                  max_period=max_period)
     save(ds, out)
     typer.echo(f"omega = {P['omega']:g}: {ds['label'].values[0]}, lambda = "
                f"{ds['lyapunov'].values[0]:.4g} 1/s, {ds['impacts_per_period'].values[0]:.3g} "

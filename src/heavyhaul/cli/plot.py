@@ -6,14 +6,14 @@ from pathlib import Path
 
 import typer
 
-from .. import plot as P
 from ..errors import ParameterError
-from ..results import check_folder, load
 from . import app
 
 
 def figures_of(ds) -> tuple[str, list]:
     """What a result is, and its figures as (suffix, draw) pairs; refuses anything else."""
+    from .. import plot as P
+
     a = ds.attrs
     if a.get("kind") == "impact_test":
         return "impact test", [("loops", P.impact_loops)]
@@ -37,6 +37,8 @@ def plot_cmd(result: Path = typer.Argument(..., help="a result written by simula
                                           "[default: beside the result]")):
     """Draw the figures of a result: a run's time history and phase planes (paper Figs. 8
     and 14), an orbit diagram, Poincare maps, impact loops."""
+    from ..results import check_folder, load
+
     folder = check_folder(out_dir or result.parent)
     ds = load(result)
     what, draws = figures_of(ds)

@@ -6,12 +6,8 @@ import warnings
 from pathlib import Path
 
 import typer
-from rich.progress import Progress
 
-from .. import plot as P
 from ..errors import ParameterError
-from ..results import check_output, save
-from ..simulation import simulate
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
@@ -32,6 +28,12 @@ def simulate_cmd(
     plot: bool = typer.Option(False, "--plot", help="also draw time history and phase planes"),
 ):
     """Integrate a preset and write its time history (units in the file)."""
+    from rich.progress import Progress
+
+    from .. import plot as P
+    from ..results import check_output, save
+    from ..simulation import simulate
+
     P_, run = resolve(preset, config, set_)
     unknown = set(run) - RUN_KEYS
     if unknown:

@@ -121,7 +121,7 @@ def default_step(chain, P) -> float:
     if not (h > 0 and T / h < MAX_STEPS):
         raise ParameterError("dt", "has no usable default: the stiffest scale of these parameters "
                              f"asks for {h:.3g} s", h, "make the model less stiff (v_eps, "
-                             "friction_eps, Kc, the gear's g1) or give --dt")
+                             "friction_eps, Kc, the gear's g1) or give dt")
     return T / math.ceil(T / h)
 
 

@@ -50,12 +50,12 @@ def dask_client(address: str | None, seed: str = "fixed"):
         yield None
         return
     if seed != "fixed":
-        raise ParameterError("--dask", "needs --seed fixed (continuation is serial)", address,
-                             "drop --dask or use --seed fixed")
+        raise ParameterError("client", "needs seed='fixed' (continuation is serial)", address,
+                             "use seed='fixed' (or no client)")
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise ParameterError("--dask", "needs the distributed package", address,
+        raise ParameterError("client", "needs the distributed package", address,
                              "pip install 'heavyhaul[dask]'") from None
     if address == "local":
         cluster = LocalCluster(n_workers=os.cpu_count() or 1, threads_per_worker=1,
@@ -65,7 +65,7 @@ def dask_client(address: str | None, seed: str = "fixed"):
         try:
             client, cluster = Client(address, timeout="10s"), None
         except OSError as exc:
-            raise ParameterError("--dask", "must be a reachable scheduler address or 'local'",
+            raise ParameterError("client", "must be a reachable scheduler address or 'local'",
                                  address, f"start one with `dask scheduler` ({exc})") from None
     try:
         yield client

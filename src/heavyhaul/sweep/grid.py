@@ -26,10 +26,10 @@ def orbit_stack(params, param: str, values: Sequence[float], param2: str,
     from ..model import as_model
 
     if "checkpoint" in kw or "resume" in kw:
-        raise ParameterError("--resume", "works for one swept parameter", param2,
-                             "rerun the stacked diagram without --resume")
+        raise ParameterError("resume", "works for one swept parameter", param2,
+                             "rerun the stacked diagram without resume")
     model = as_model(params)
-    values2 = model.sweep_values(param2, values2, "--values2", "e.g. --values2 1e5,2e5,3e5")
+    values2 = model.sweep_values(param2, values2, "values2", "e.g. values2=[1e5, 2e5, 3e5]")
     results = []
     for v2 in values2:
         ds = orbit_diagram(model.at(param2, float(v2)), param, values,

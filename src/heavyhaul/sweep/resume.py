@@ -15,36 +15,37 @@ def resume_into(old, out, done, param, values, nper, transient, record, integrat
     a = old.attrs
     same_values = (param in old.dims and old.sizes[param] == len(values)
                    and np.allclose(old[param].values, values, rtol=1e-12, atol=0))
-    checks = [  # option, the file's, this sweep's, equal
-        ("--param", a.get("swept"), param, param in old.dims),
-        ("--range/--n/--values", _span(old[param].values) if param in old.dims else None,
+    checks = [  # argument, the file's, this sweep's, equal
+        ("param", a.get("swept"), param, param in old.dims),
+        ("values", _span(old[param].values) if param in old.dims else None,
          _span(values), same_values),
-        ("--steps-per-period", _span(old["steps_per_period"].values)
+        ("steps_per_period", _span(old["steps_per_period"].values)
          if "steps_per_period" in old else None, _span(nper),
          "steps_per_period" in old and same_values
          and np.array_equal(old["steps_per_period"].values, nper)),
-        ("--transient", a.get("transient_periods"), transient,
+        ("transient", a.get("transient_periods"), transient,
          a.get("transient_periods") == transient),
-        ("--record", a.get("record_periods"), record, a.get("record_periods") == record),
-        ("--integrator", a.get("integrator"), integrator, a.get("integrator") == integrator),
-        ("--seed", a.get("seed"), seed, a.get("seed") == seed),
-        ("--direction", a.get("direction"), direction, a.get("direction") == direction),
-        ("--no-lyapunov", not a.get("lyapunov"), not lyapunov,
+        ("record", a.get("record_periods"), record, a.get("record_periods") == record),
+        ("integrator", a.get("integrator"), integrator, a.get("integrator") == integrator),
+        ("seed", a.get("seed"), seed, a.get("seed") == seed),
+        ("direction", a.get("direction"), direction, a.get("direction") == direction),
+        ("lyapunov", bool(a.get("lyapunov")), bool(lyapunov),
          a.get("lyapunov") == int(lyapunov)),
     ]
     if "kernel_result" not in old:
-        raise ParameterError("--resume", "needs a partial orbit-diagram result in --out",
-                             a.get("kind", "another result"), "rerun without --resume")
+        raise ParameterError("resume", "needs a partial orbit-diagram result",
+                             a.get("kind", "another result"), "rerun without resume")
     for option, was, now, equal in checks:
         if not equal:
-            raise ParameterError("--resume", f"needs a partial result of the same sweep: {option} "
-                                 f"was {was} there, is {now} now", option,
-                                 f"rerun with the file's {option} or without --resume")
+            raise ParameterError("resume", f"needs a partial result of the same sweep: the "
+                                 f"file has {option}={_arg(was)}, this sweep {option}="
+                                 f"{_arg(now)}", option,
+                                 f"rerun with {option}={_arg(was)} or without resume")
     keep = old["status"].values.astype(str) != "not computed"
     cap = out["rt"].shape[1]
     m = out["strobe"].shape[2]
     if seed == "continue" and out["yend"].shape[1] > m and "element_state_end" not in old:
-        warnings.warn("--resume: the partial result has no element_state_end (written before "
+        warnings.warn("resume: the partial result has no element_state_end (written before "
                       "gear force states were saved), so the next continued point starts the "
                       "gears' force from its mechanical state", ModelWarning, stacklevel=4)
     for j in np.flatnonzero(keep):
@@ -61,8 +62,13 @@ def resume_into(old, out, done, param, values, nper, transient, record, integrat
 
 
 def _span(v) -> str:
-    """A short text for an array of sweep values: ``n values a..b``."""
+    """A short text for an array of sweep values: ``a..b (n values)``."""
     v = np.asarray(v)
     if v.size == 0:
-        return "no values"
-    return f"{v.size} values {v.min():g}..{v.max():g}" if v.size > 1 else f"{v[0]:g}"
+        return "[] (no values)"
+    return f"{v.min():g}..{v.max():g} ({v.size} values)" if v.size > 1 else f"{v[0]:g}"
+
+
+def _arg(v) -> str:
+    """A value as it follows ``name=`` in a message: names quoted, numbers and spans bare."""
+    return repr(v) if isinstance(v, str) and v[:1].isalpha() else str(v)
