@@ -295,6 +295,28 @@ MUTATIONS = [
        "test_errors.py::test_library_messages_name_python_arguments_not_flags"),
       "a Python caller is told to type a command-line flag"),
 
+    M("title-ignores-config", "params.py",
+      "    if gear_keys and cfg and all(k in from_cfg for k in gear_keys):",
+      "    if False:",
+      ("test_plot.py::test_every_figure_and_table_names_the_model_that_ran",),
+      "a fitted gear from a config file is titled as the preset's gear"),
+    M("time-history-all-periods", "plot.py", "WINDOW_PERIODS = 6  #", "WINDOW_PERIODS = 0  #",
+      ("test_plot.py::test_a_long_run_shows_its_last_periods_and_any_window",),
+      "a 50-period run is drawn as one grey band"),
+    M("plot-refuses-csv", "cli/plot.py", 'if "t" in ds.dims and "X1" in ds and "Y" in ds:',
+      'if "t" in ds.dims and "X1" in ds and "q" in ds:',
+      ("test_plot.py::test_a_long_run_shows_its_last_periods_and_any_window",),
+      "plot refuses a run saved as CSV"),
+    M("orbit-x1-in-metres", "plot.py", '    if unit == "m":\n        return var.values * 1e3, "mm"',
+      '    if unit == "metre":\n        return var.values * 1e3, "mm"',
+      ("test_plot.py::test_displacements_are_in_mm_in_every_figure",
+       "test_plot.py::test_a_stacked_diagram_has_units_a_title_and_a_label_band"),
+      "X1 in m in orbit diagrams, in mm everywhere else"),
+    M("stack-raw-ticks", "plot.py",
+      '    ax.yaxis.set_major_formatter(EngFormatter(unit="", places=0, sep=""))', "    pass",
+      ("test_plot.py::test_a_stacked_diagram_has_units_a_title_and_a_label_band",),
+      "the stacked diagram's axis reads 400000"),
+
 ]
 
 

@@ -1,10 +1,10 @@
 """Parameters: names, units, defaults, sources and rules, and the presets.
 
 Every number the model uses is a named parameter here; nothing is a hidden
-constant. Names follow the symbols of model-spec.md (``M_L``, ``Kc``, ``omega``,
+constant. Names follow the paper's symbols (``M_L``, ``Kc``, ``omega``,
 ``buffer.loading.F0`` ...). Each parameter records where its default comes from:
 a table or section of the paper, or "assumption" where the paper gives none
-(model-spec.md says which).
+(``docs/model.md`` states each assumption and its source).
 """
 
 from __future__ import annotations
@@ -204,7 +204,10 @@ PRESETS: dict[str, Preset] = {
 class Params(Mapping[str, Any]):
     """An immutable, validated set of parameter values of one preset."""
 
-    def __init__(self, preset: str = "paper", values: Mapping[str, Any] | None = None):
+    def __init__(self, preset: str = "paper", values: Mapping[str, Any] | None = None,
+                 origin: Mapping[str, str] | None = None):
+        """``values`` override the preset's defaults; ``origin`` names, for some of them,
+        where they came from (a config file's name): titles and results say so."""
         if preset not in PRESETS:
             raise ParameterError("preset", f"must be one of {', '.join(PRESETS)}", preset,
                                  "use preset='paper'")
@@ -226,6 +229,8 @@ class Params(Mapping[str, Any]):
         vals.update(explicit)
         self._values = MappingProxyType(vals)
         self._explicit = MappingProxyType(explicit)
+        self._origin = MappingProxyType({k: str(v) for k, v in (origin or {}).items()
+                                         if k in explicit})
         self._specs = specs
 
     def __getitem__(self, key):
@@ -247,7 +252,8 @@ class Params(Mapping[str, Any]):
         """
         merged = dict(self._explicit)
         merged.update(values)
-        return Params(self.preset.name, merged)
+        origin = {k: v for k, v in self._origin.items() if k not in values}
+        return Params(self.preset.name, merged, origin)
 
     def as_attrs(self) -> dict[str, float | str | int]:
         """Values as NetCDF-safe attributes (bools as 0/1)."""
@@ -259,7 +265,16 @@ class Params(Mapping[str, Any]):
         Params that still follows its gear preset)."""
         out = {f"param_{k}": v for k, v in self.as_attrs().items()}
         out["explicit_params"] = ",".join(self._explicit)
+        if self._origin:
+            out["config"] = ",".join(sorted(set(self._origin.values())))
+            out["config_params"] = ",".join(self._origin)
+        out["what_ran"] = describe(dict(out, preset=self.preset.name))
         return out
+
+    @property
+    def origin(self) -> Mapping[str, str]:
+        """For values read from a config file: that file's name."""
+        return self._origin
 
     @property
     def explicit(self) -> Mapping[str, Any]:
@@ -269,6 +284,59 @@ class Params(Mapping[str, Any]):
     def __repr__(self):
         changed = dict(self._explicit)
         return f"Params({self.preset.name!r}, {changed!r})"
+
+    def describe(self) -> str:
+        """What these parameters are, in one line: see :func:`describe`."""
+        return describe(dict(self.to_attrs(), preset=self.preset.name))
+
+
+def _count(keys) -> str:
+    return f"{len(keys)} value{'s' if len(keys) != 1 else ''}"
+
+
+def _short(v) -> str:
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def describe(attrs: Mapping[str, Any], skip: tuple[str, ...] = ()) -> str:
+    """One line that says which model ran, from a result's attributes: the preset, the
+    gear (its preset, or the config file its values came from) and every parameter
+    that differs from the preset's defaults (``skip``: e.g. the swept one).
+
+    >>> describe(preset("paper", Cc=2e3).to_attrs())
+    'preset paper, gear printed (eq8), Cc = 2000 N s/m'
+    """
+    name = attrs.get("preset")
+    if name not in PRESETS:
+        return f"model {attrs.get('model', 'unnamed')}"
+    base = Params(str(name))
+    given = [k for k in str(attrs.get("explicit_params", "")).split(",") if k]
+    from_cfg = set(str(attrs.get("config_params", "")).split(","))
+    cfg = str(attrs.get("config", ""))
+
+    def value(k):
+        v = attrs.get(f"param_{k}", base.get(k))
+        if base.spec(k).rule == "bool":
+            v = bool(v)
+        return v.item() if hasattr(v, "item") else v
+
+    changed = [k for k in given if k in base and k not in skip and value(k) != base[k]]
+    gear_keys = [k for k in changed if k.startswith("buffer.")]
+    gear = f"gear {value('gear') if 'gear' in base else '-'} ({value('gear_model')}"
+    if gear_keys and cfg and all(k in from_cfg for k in gear_keys):
+        gear = f"gear from {cfg} ({value('gear_model')}, {_count(gear_keys)}"
+    elif gear_keys:
+        gear += f", {_count(gear_keys)} changed"
+    gear += ")"
+    rest = [k for k in changed if k not in gear_keys and k not in ("gear", "gear_model")]
+    unit = {k: base.spec(k).unit for k in rest}
+    items = [f"{k} = {_short(value(k))}" + (f" {unit[k]}" if unit[k] not in ("", "1") else "")
+             for k in rest]
+    if len(items) > 6:
+        items = items[:6] + [f"{len(items) - 6} more"]
+    return ", ".join([f"preset {name}", gear] + items)
 
 
 def _did_you_mean(key: str, names) -> str:
@@ -287,6 +355,18 @@ def _flatten(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
         else:
             out[name] = value
     return out
+
+
+def from_config(path: str | Path, **values) -> Params:
+    """The Params of a TOML run file (its ``preset`` and ``[params]``), with
+    ``values`` on top; the file's values remember where they came from.
+
+    >>> P = from_config("examples/paper_omega.toml", Ft=4e5)       # doctest: +SKIP
+    """
+    cfg = load_config(path)
+    merged = {**cfg["params"], **values}
+    origin = {k: Path(path).name for k in cfg["params"] if k not in values}
+    return Params(cfg["preset"] or "paper", merged, origin)
 
 
 def load_config(path: str | Path) -> dict[str, Any]:

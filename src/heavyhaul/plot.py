@@ -24,20 +24,47 @@ def _finish(fig, path, dpi: int = 130) -> Figure:
     return fig
 
 
-def _gear(a) -> str:
-    """The gear in a title: preset and element, and the switch where it matters."""
-    model = a.get("param_gear_model", "eq8")
-    text = f"gear {a.get('param_gear', 'printed')} ({model}"
-    if model != "envelope":
-        text += f", switch {a.get('param_branch_switch')}"
-    return text + ")"
+def what_ran(a, skip: tuple[str, ...] = ()) -> str:
+    """The model in a title: preset, gear (or the config file it came from) and every
+    parameter that differs from the preset's defaults (:func:`heavyhaul.params.describe`)."""
+    from .params import describe
+
+    return describe(a, skip)
 
 
-def _title(ds: xr.Dataset) -> str:
+def _title(ds: xr.Dataset, t0: float, t1: float) -> str:
     a = ds.attrs
-    return (f"preset {a.get('preset')}: omega = {a.get('param_omega', float('nan')):.4g} rad/s, "
-            f"Ft = {a.get('param_Ft', float('nan')):.3g} N, {a.get('integrator')} "
-            f"dt = {a.get('dt', float('nan')):.3g} s, {_gear(a)}")
+    head = what_ran(a)
+    drive = [f"{k} = {a[f'param_{k}']:.4g} {u}" for k, u in (("omega", "rad/s"), ("Ft", "N"))
+             if f"param_{k}" in a and f"{k} =" not in head]
+    return (f"{head}\n" + ", ".join(drive + [f"{a.get('integrator')} dt = "
+                                             f"{a.get('dt', float('nan')):.3g} s",
+                                             f"t = {t0:.4g} .. {t1:.4g} s"]))
+
+
+WINDOW_PERIODS = 6  # a long run's time history shows its last few forcing periods
+
+
+def window(ds: xr.Dataset, t_from: float | None = None, t_to: float | None = None,
+           periods: int | None = WINDOW_PERIODS) -> tuple[float, float]:
+    """The time window a figure shows (s): ``t_from``/``t_to`` where given, else the
+    last ``periods`` forcing periods of a run longer than twice that, else all of it."""
+    from .errors import ParameterError
+
+    t = ds["t"].values
+    lo, hi = float(t[0]), float(t[-1])
+    omega = ds.attrs.get("param_omega")
+    if t_from is None and periods and omega:
+        span = periods * 2 * np.pi / float(omega)
+        if hi - lo > 2 * span and (t_to is None or t_to - lo > 2 * span):
+            t_from = (hi if t_to is None else t_to) - span
+    a = lo if t_from is None else max(float(t_from), lo)
+    b = hi if t_to is None else min(float(t_to), hi)
+    if not b > a:
+        raise ParameterError("t_from", f"must leave a window, with t_to, inside the run's "
+                             f"t = {lo:.6g} .. {hi:.6g} s", (t_from, t_to),
+                             f"e.g. t_from={max(lo, hi - 2 * (hi - lo) / 3):.3g}")
+    return a, b
 
 
 def _limits(ax, ds, names, scale, t_from):
@@ -49,13 +76,21 @@ def _limits(ax, ds, names, scale, t_from):
     ax.set_ylim(lo - pad, hi + pad)
 
 
-def time_history(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
-    """X1, X2 and Y; the forces; the car acceleration, against time.
+def time_history(ds: xr.Dataset, path: str | Path | None = None, t_from: float | None = None,
+                 t_to: float | None = None) -> Figure:
+    """X1, X2 and Y (mm); the forces (kN); the car acceleration (m/s^2), against time (s).
 
-    The axes are scaled to the motion after the first tenth of the run: the
-    paper's initial state starts 90 mm deep in the contact, and its first
-    milliseconds would otherwise flatten everything else (they run off-scale).
+    ``t_from``, ``t_to`` (s) choose the window; by default a run longer than 12
+    forcing periods shows its last 6 (a 50-period run in one panel is a grey band),
+    a shorter one all of it. The axes are scaled to the motion after the first tenth
+    of the window: the paper's initial state starts 90 mm deep in the contact, and its
+    first milliseconds would otherwise flatten everything else (they run off-scale).
+
+    >>> fig = time_history(hh.simulate("paper", t_end=20.0), t_from=15)  # doctest: +SKIP
     """
+    t0, t1 = window(ds, t_from, t_to)
+    full = ds
+    ds = ds.sel(t=slice(t0, t1))
     fig, ax = plt.subplots(3, 1, figsize=(10, 8), sharex=True, constrained_layout=True)
     t = ds["t"]
     t_from = float(t[0] + 0.1 * (t[-1] - t[0]))
@@ -77,21 +112,25 @@ def time_history(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     ax[2].plot(t, ds["a_car"], lw=0.8, color="C3")
     ax[2].set_ylabel("a_car (m/s$^2$)")
     ax[2].set_xlabel("t (s)")
-    fig.suptitle(_title(ds), fontsize=10)
+    ax[2].set_xlim(t0, t1)
+    fig.suptitle(_title(full, t0, t1), fontsize=10)
     return _finish(fig, path, 120)
 
 
 def phase_planes(ds: xr.Dataset, path: str | Path | None = None,
-                 t_from: float | None = None) -> Figure:
-    """Phase planes Y-Ydot (with the slack band) and X1-V1 for ``t >= t_from``.
+                 t_from: float | None = None, t_to: float | None = None) -> Figure:
+    """Phase planes Y-Ydot (with the slack band) and X1-V1 (mm, m/s) for
+    ``t_from <= t <= t_to`` (s).
 
     ``t_from`` defaults to the middle of the run, so that the start transient
     (the paper's x0 sits 90 mm deep in the contact) does not swamp the attractor.
     """
     t = ds["t"].values
     if t_from is None:
-        t_from = t[0] + 0.5 * (t[-1] - t[0])
-    ds = ds.sel(t=slice(t_from, None))
+        t_from = t[0] + 0.5 * ((t[-1] if t_to is None else t_to) - t[0])
+    t_from, t_to = window(ds, t_from, t_to, periods=None)
+    full = ds
+    ds = ds.sel(t=slice(t_from, t_to))
     fig, ax = plt.subplots(1, 2, figsize=(11, 4.8), constrained_layout=True)
     ax[0].plot(ds["Y"] * 1e3, ds["Ydot"], lw=0.5)
     d = ds.attrs.get("param_d")
@@ -105,12 +144,25 @@ def phase_planes(ds: xr.Dataset, path: str | Path | None = None,
     ax[1].set_ylabel("V1 (m/s)")
     for a in ax:
         a.grid(alpha=0.3)
-    fig.suptitle(_title(ds) + f"\nt >= {t_from:.4g} s", fontsize=10)
+    fig.suptitle(_title(full, t_from, t_to), fontsize=10)
     return _finish(fig, path, 120)
 
 
 _LABEL_COLOURS = {"quasi-periodic": "#7fb3d5", "chaotic": "#e74c3c", "diverged": "#2c2c2c",
                   "unresolved": "#bbbbbb", "aperiodic": "#f5b041", "not computed": "#ffffff"}
+
+
+def _shown(var) -> tuple[np.ndarray, str]:
+    """A variable's values and unit as figures show them: displacements in mm (as in
+    the time histories and phase planes), everything else in its SI unit."""
+    unit = var.attrs.get("units", "")
+    if unit == "m":
+        return var.values * 1e3, "mm"
+    return var.values, unit
+
+
+def _periods(labels) -> list[str]:
+    return sorted({lb for lb in labels if lb.endswith("P")}, key=lambda s: int(s[:-1]))
 
 
 def _label_colour(label: str, periods: list[str]):
@@ -133,16 +185,17 @@ def orbit(ds: xr.Dataset, path: str | Path | None = None, coord: str = "X1",
     if section == "impact":
         _require_impacts(ds)
     var = ds[f"{section}_{coord}"]
-    pts = var.values.reshape(len(x), -1)
+    values, unit = _shown(var)
+    pts = values.reshape(len(x), -1)
     xs = np.repeat(x, pts.shape[1])
     fig, ax = plt.subplots(3, 1, figsize=(10, 7.5), sharex=True, constrained_layout=True,
                            gridspec_kw=dict(height_ratios=[5, 0.5, 2]))
     # dots that stay visible at a few values and do not blot at thousands
     ms = float(np.clip(40.0 / np.sqrt(max(len(x), 1)), 1.2, 4.0))
     ax[0].plot(xs, pts.ravel(), ".", color="k", markersize=ms, alpha=0.5 if ms < 2 else 0.8)
-    ax[0].set_ylabel(f"{coord} at {section} section ({var.attrs.get('units', '')})")
+    ax[0].set_ylabel(f"{coord} at {section} section ({unit})")
     labels = [str(v) for v in ds["label"].values]
-    periods = sorted({lb for lb in labels if lb.endswith("P")}, key=lambda s: int(s[:-1]))
+    periods = _periods(labels)
     edges = np.r_[x[0], 0.5 * (x[1:] + x[:-1]), x[-1]] if len(x) > 1 else np.r_[x[0] - .5, x[0] + .5]
     for j, lb in enumerate(labels):
         ax[1].axvspan(edges[j], edges[j + 1], color=_label_colour(lb, periods), lw=0)
@@ -175,10 +228,9 @@ def orbit(ds: xr.Dataset, path: str | Path | None = None, coord: str = "X1",
     unit = ds[param].attrs.get("units", "")
     ax[2].set_xlabel(f"{param} ({unit})" if unit else param)
     a = ds.attrs
-    fig.suptitle(f"orbit diagram, preset {a['preset']}: {a['integrator']}, "
-                 f"{a['transient_periods']} + {a['record_periods']} periods, "
-                 f"seed {a['seed']} ({a['direction']}), {_gear(a)}",
-                 fontsize=10)
+    fig.suptitle(f"orbit diagram over {param}: {what_ran(a, (param,))}\n{a['integrator']}, "
+                 f"{a['transient_periods']} + {a['record_periods']} forcing periods, "
+                 f"seed {a['seed']} ({a['direction']})", fontsize=10)
     return _finish(fig, path, 130)
 
 
@@ -234,7 +286,7 @@ def _one_section(pt, param, path, section):
 
 
 def _strobe_panel(ax, pt):
-    ax.plot(pt["strobe_X1"] * 1e3, pt["strobe_V1"], "o", ms=3)
+    ax.plot(pt["strobe_X1"] * 1e3, pt["strobe_V1"], "o", ms=3)  # mm, as every figure
     ax.set_xlabel("X1 (mm)")
     ax.set_ylabel("V1 (m/s)")
     ax.set_title("stroboscopic section (once per forcing period)", fontsize=10)
@@ -262,29 +314,69 @@ def _impact_panel(ax, pt):
 
 
 def _poincare_title(fig, pt, param):
-    fig.suptitle(f"{param} = {float(pt[param]):.6g}: {str(pt['label'].values)}, "
-                 f"lambda = {float(pt['lyapunov']):.3g} 1/s, "
+    unit = pt[param].attrs.get("units", "")
+    fig.suptitle(f"{what_ran(pt.attrs, (param,))}\n{param} = {float(pt[param]):.6g} {unit}: "
+                 f"{str(pt['label'].values)}, lambda = {float(pt['lyapunov']):.3g} 1/s, "
                  f"{float(pt['impacts_per_period']):.3g} impacts per period", fontsize=10)
 
 
-def orbit_stack(dss: list[xr.Dataset], param2: str, path: str | Path | None = None,
-                coord: str = "X1",
-                section: str = "strobe") -> Figure:
+def orbit_stack(dss, path: str | Path | None = None, *, param2: str | None = None,
+                coord: str = "X1", section: str = "strobe") -> Figure:
     """'3-D' diagram (paper Figs. 15, 19): orbit diagrams over one parameter stacked
-    along a second one."""
-    import numpy as np
+    along a second one, with each diagram's motion labels as a band of colour along
+    the floor (the colours of :func:`orbit`); displacements in mm.
 
-    fig = plt.figure(figsize=(10, 7), constrained_layout=True)
+    ``dss``: the stacked Dataset of :func:`heavyhaul.orbit_stack` (or its list of
+    diagrams); ``param2``: the stacking parameter (read from the Dataset if omitted).
+    """
+    from matplotlib.patches import Patch
+    from matplotlib.ticker import EngFormatter
+
+    if isinstance(dss, xr.Dataset):
+        param2 = param2 or dss.attrs["stacked_over"]
+        unit2 = dss[param2].attrs.get("units", "")
+        dss = [dss.isel({param2: i}).assign_attrs({f"stack_{param2}": float(v)})
+               for i, v in enumerate(dss[param2].values)]
+    else:
+        unit2 = ""
+    param = dss[0].attrs["swept"]
+    unit = dss[0][param].attrs.get("units", "")
+    labels = [str(lb) for ds in dss for lb in ds["label"].values]
+    periods = _periods(labels)
+    fig = plt.figure(figsize=(10.5, 7.5), constrained_layout=True)
     ax = fig.add_subplot(projection="3d")
+    zmin = np.inf
     for ds in dss:
-        param = ds.attrs["swept"]
+        zmin = min(zmin, np.nanmin(_shown(ds[f"{section}_{coord}"])[0], initial=np.inf))
+    for ds in dss:
         x = ds[param].values
-        pts = ds[f"{section}_{coord}"].values.reshape(len(x), -1)
+        v2 = ds.attrs[f"stack_{param2}"]
+        values, zunit = _shown(ds[f"{section}_{coord}"])
+        pts = values.reshape(len(x), -1)
+        lab = [str(lb) for lb in ds["label"].values]
+        colour = [_label_colour(lb, periods) for lb in lab]
         xs = np.repeat(x, pts.shape[1])
-        ax.scatter(xs, np.full(xs.size, ds.attrs[f"stack_{param2}"]), pts.ravel(), s=0.3, c="k")
-    ax.set_xlabel(dss[0].attrs["swept"])
-    ax.set_ylabel(param2)
-    ax.set_zlabel(f"{coord} ({section})")
+        ok = np.isfinite(pts.ravel())
+        ax.scatter(xs[ok], np.full(ok.sum(), v2), pts.ravel()[ok], s=2, c="k", alpha=0.7,
+                   depthshade=False, lw=0)
+        floor = zmin if np.isfinite(zmin) else 0.0
+        for j in range(len(x)):  # the label band on the floor
+            lo = x[j] - (x[1] - x[0]) / 2 if len(x) > 1 else x[j] - 0.5
+            hi = x[j] + (x[1] - x[0]) / 2 if len(x) > 1 else x[j] + 0.5
+            ax.plot([lo, hi], [v2, v2], [floor, floor], color=colour[j], lw=4,
+                    solid_capstyle="butt")
+    ax.set_xlabel(f"{param} ({unit})" if unit else param)
+    ax.set_ylabel(f"{param2} ({unit2})" if unit2 else param2)
+    ax.yaxis.set_major_formatter(EngFormatter(unit="", places=0, sep=""))
+    ax.set_zlabel(f"{coord} at {section} section ({zunit})")
+    seen = list(dict.fromkeys(periods + [lb for lb in labels if not lb.endswith("P")]))
+    ax.legend(handles=[Patch(facecolor=_label_colour(lb, periods), edgecolor="0.45", lw=0.6,
+                             label=lb) for lb in seen], loc="upper left", fontsize=8,
+              ncol=min(4, len(seen)), title="motion", title_fontsize=8)
+    a = dss[0].attrs
+    fig.suptitle(f"orbit diagrams over {param}, stacked over {param2}: "
+                 f"{what_ran(a, (param, param2))}\n{a['integrator']}, "
+                 f"{a['transient_periods']} + {a['record_periods']} forcing periods", fontsize=10)
     return _finish(fig, path, 130)
 
 
@@ -313,7 +405,7 @@ def impact_loops(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     ax[1].set_xticks(v)
     ax[1].legend(loc="upper left")
     a = ds.attrs
-    fig.suptitle(f"impact test: {_gear(a)}, "
+    fig.suptitle(f"impact test: {what_ran(a)}\n"
                  f"wagon {a.get('param_Mv', float('nan')) / 1e3:.0f} t into "
                  f"{'a rigid barrier' if a.get('target') == 'barrier' else 'a standing wagon of %.0f t' % (a.get('target_mass', 0) / 1e3)}",
                  fontsize=10)

@@ -128,7 +128,7 @@ def save(ds: xr.Dataset, path: str | Path) -> Path:
         names = [k for k, v in ds.data_vars.items() if v.dims == ("t",)]
         cols = [ds["t"].values] + [ds[k].values for k in names]
         head = [f"# {k} = {v}" for k, v in ds.attrs.items() if not isinstance(v, np.ndarray)]
-        head += [f"# {k} = {list(np.asarray(v))}" for k, v in ds.attrs.items()
+        head += [f"# {k} = {np.asarray(v, dtype=float).tolist()}" for k, v in ds.attrs.items()
                  if isinstance(v, np.ndarray)]
         units = ["t [s]"] + [f"{k} [{ds[k].attrs.get('units', '')}]" for k in names]
         with open(tmp, "w") as f:
@@ -140,18 +140,66 @@ def save(ds: xr.Dataset, path: str | Path) -> Path:
 
 
 def load(path: str | Path) -> xr.Dataset:
-    """Read a NetCDF result fully into memory."""
+    """Read a result fully into memory: any NetCDF result, or a run's CSV (its
+    ``# key = value`` lines become the attributes, ``name [unit]`` the variables)."""
     import xarray as xr
 
     path = Path(path)
     if not path.exists():
         raise ParameterError("file", "must exist", str(path), "check the path")
+    if path.suffix == ".csv":
+        return _load_csv(path)
     if path.suffix != ".nc":
-        raise ParameterError("file", "must be a NetCDF result (.nc)", str(path),
-                             "save the run as NetCDF, e.g. run.nc")
+        raise ParameterError("file", "must be a heavyhaul result (.nc, or a run's .csv)",
+                             str(path), "save the run as NetCDF, e.g. run.nc")
     try:
         with xr.open_dataset(path) as ds:
             return ds.load()
     except (OSError, ValueError) as exc:
         raise ParameterError("file", "must be a NetCDF result", str(path),
                              f"give a file heavyhaul wrote ({type(exc).__name__})") from None
+
+
+def _value(text: str):
+    import numpy as np
+
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    if text.startswith("[") and text.endswith("]"):
+        try:
+            return np.array([float(v) for v in text[1:-1].split(",") if v.strip()])
+        except ValueError:
+            pass
+    return text
+
+
+def _load_csv(path: Path) -> xr.Dataset:
+    import numpy as np
+    import xarray as xr
+
+    attrs, skip = {}, 0
+    with open(path) as f:
+        for line in f:
+            skip += 1
+            if not line.startswith("# "):
+                break
+            key, _, value = line[2:].rstrip("\n").partition(" = ")
+            attrs[key] = _value(value)
+    columns = [c.strip() for c in line.split(",")]
+    if "=" in line or not columns or not columns[0].startswith("t ["):
+        raise ParameterError("file", "must be a run's CSV (# key = value lines, then t [s], "
+                             "...)", str(path), "give a CSV that heavyhaul simulate wrote")
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=skip, ndmin=2)
+    except ValueError as exc:
+        raise ParameterError("file", "must hold numbers under its header", str(path),
+                             f"give a CSV that heavyhaul simulate wrote ({exc})") from None
+    names = [c.split(" [")[0] for c in columns]
+    units = [c.split(" [", 1)[1].rstrip("]") if " [" in c else "" for c in columns]
+    ds = xr.Dataset({n: ("t", data[:, i], {"units": u})
+                     for i, (n, u) in enumerate(zip(names, units)) if i},
+                    coords={"t": ("t", data[:, 0], {"units": units[0]})}, attrs=attrs)
+    return ds

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from pathlib import Path
 from typing import Any
 
 import typer
@@ -35,8 +36,10 @@ def resolve(preset: str | None, config: str | None, sets: list[str] | None
     """Parameters from preset < config file < --set; and the config's [run] table."""
     cfg = load_config(config) if config else {"preset": None, "params": {}, "run": {}}
     values = dict(cfg["params"])
-    values.update(parse_assignments(sets or []))
-    return Params(preset or cfg["preset"] or "paper", values), cfg["run"]
+    given = parse_assignments(sets or [])
+    values.update(given)
+    origin = {k: Path(config).name for k in cfg["params"] if k not in given}
+    return Params(preset or cfg["preset"] or "paper", values, origin), cfg["run"]
 
 
 # -- errors in the command line's words -------------------------------------------------

@@ -57,8 +57,7 @@ def impact_cmd(
     save(ds, out)
     fig = plot or out.with_suffix(".png")
     PL.impact_loops(ds, fig)
-    table = Table(title=f"impact test: gear {P['gear']} ({P['gear_model']}), Mv = "
-                        f"{P['Mv']:.4g} kg into a {target}")
+    table = Table(title=f"impact test: {P.describe()}; Mv = {P['Mv']:.4g} kg into a {target}")
     for col in ("v0 km/h", "F max MN", "x max mm", "E in kJ", "E abs kJ", "ratio %", "solid",
                 "dF/F dt/2"):
         table.add_column(col, justify="right")
@@ -87,7 +86,7 @@ def gear_info_cmd(
     P = _params(preset, config, set_, gear, model)
     c = characteristics(P, travel)
     rated = RATED.get(P["gear"])
-    table = Table(title=f"gear {P['gear']} ({P['gear_model']}) closed to {c.travel * 1e3:.1f} mm")
+    table = Table(title=f"{P.describe()}: the gear closed to {c.travel * 1e3:.1f} mm")
     for col in ("figure", "this gear", "published (TB/T 2915)"):
         table.add_column(col, justify="right")
     table.add_row("force at travel (MN)", f"{c.force / 1e6:.3f}",

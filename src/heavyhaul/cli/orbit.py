@@ -157,7 +157,7 @@ def orbit_cmd(
         if param2 is None:
             PL.orbit(ds, plot, coord=coord, section=section)
         else:
-            PL.orbit_stack(results, param2, plot, coord=coord, section=section)
+            PL.orbit_stack(ds, plot, param2=param2, coord=coord, section=section)
         typer.echo(f"wrote {plot}")
     if not results[-1].attrs["complete"]:
         typer.echo("interrupted: the points computed so far are saved; the rest are "

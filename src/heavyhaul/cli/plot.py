@@ -17,12 +17,14 @@ def figures_of(ds) -> tuple[str, list]:
     a = ds.attrs
     if a.get("kind") == "impact_test":
         return "impact test", [("loops", P.impact_loops)]
+    if "stacked_over" in a and "strobe" in ds:
+        return "stacked orbit diagram", [("stack", P.orbit_stack)]
     if "swept" in a and "strobe" in ds:
         draws = [("orbit", P.orbit)]
         if ds.sizes[a["swept"]] == 1:  # one point: its Poincare maps
             draws = [("poincare", P.poincare)]
         return "orbit diagram", draws
-    if "t" in ds.dims and "q" in ds and "X1" in ds:
+    if "t" in ds.dims and "X1" in ds and "Y" in ds:  # a run, from NetCDF or CSV
         return "run", [("time", P.time_history), ("phase", P.phase_planes)]
     raise ParameterError("file", "must be a heavyhaul result (a run, an orbit diagram or "
                          "Poincare sections, an impact test)", a.get("kind", "unknown"),
@@ -31,17 +33,31 @@ def figures_of(ds) -> tuple[str, list]:
 
 
 @app.command("plot")
-def plot_cmd(result: Path = typer.Argument(..., help="a result written by simulate, "
-                                           "orbit-diagram, poincare or impact-test (.nc)"),
+def plot_cmd(result: Path = typer.Argument(..., help="a result written by simulate (.nc or "
+                                           ".csv), orbit-diagram, poincare or impact-test"),
              out_dir: Path = typer.Option(None, "--out-dir", help="folder for the PNGs "
-                                          "[default: beside the result]")):
+                                          "[default: beside the result]"),
+             t_from: float = typer.Option(None, "--t-from", help="a run's window starts, s "
+                                          "[default: the last 6 forcing periods of a long run]"),
+             t_to: float = typer.Option(None, "--t-to", help="a run's window ends, s "
+                                        "[default: the run's end]")):
     """Draw the figures of a result: a run's time history and phase planes (paper Figs. 8
     and 14), an orbit diagram, Poincare maps, impact loops."""
+    from functools import partial
+
     from ..results import check_folder, load
 
     folder = check_folder(out_dir or result.parent)
     ds = load(result)
     what, draws = figures_of(ds)
+    if what == "run":
+        from .. import plot as P
+
+        P.window(ds, t_from, t_to)  # a window outside the run is refused before drawing
+        draws = [(name, partial(draw, t_from=t_from, t_to=t_to)) for name, draw in draws]
+    elif t_from is not None or t_to is not None:
+        raise ParameterError("--t-from", "and --t-to choose a run's time window", what,
+                             "drop them for this result")
     folder.mkdir(parents=True, exist_ok=True)
     for name, draw in draws:
         path = folder / f"{result.stem}_{name}.png"

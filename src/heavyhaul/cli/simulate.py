@@ -61,7 +61,7 @@ def simulate_cmd(
                    f"before it are saved in {out_path}", err=True)
         raise typer.Exit(130)
     a = ds.attrs
-    typer.echo(f"{a['preset']}: {ds.sizes['t']} rows, t = 0..{a['t_end']:.4g} s, "
+    typer.echo(f"{P.what_ran(a)}: {ds.sizes['t']} rows, t = 0..{a['t_end']:.4g} s, "
                f"dt = {a['dt']:.4g} s ({a['integrator']}, {a['n_events']} switch events, "
                f"{a['n_chatter_steps']} chattering steps) -> {out_path}")
     if plot:

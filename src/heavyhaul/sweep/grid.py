@@ -38,8 +38,11 @@ def orbit_stack(params, param: str, values: Sequence[float], param2: str,
         results.append(ds)
         if not ds.attrs["complete"]:
             break
-    coord = xr.DataArray(values2[:len(results)], dims=param2, name=param2)
+    unit, doc = model.param_info(param2)
+    coord = xr.DataArray(values2[:len(results)], dims=param2, name=param2,
+                         attrs={"units": unit, "long_name": doc})
     stacked = xr.concat(results, dim=coord, combine_attrs="drop_conflicts")
+    stacked.attrs["stacked_over"] = param2
     stacked.attrs["complete"] = int(all(r.attrs["complete"] for r in results)
                                     and len(results) == values2.size)
     return stacked, results
