@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup demo test test-slow mutate bench bench-compile clean
+.PHONY: setup demo test test-slow mutate bench bench-compile docs clean
 
 $(STAMP): pyproject.toml
 	@$(PY) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -35,5 +35,8 @@ bench: $(STAMP)
 bench-compile: $(STAMP)  # first-call compile time of the generated kernel as the chain grows
 	$(BIN)/python benchmarks/compile_scaling.py
 
+docs: $(STAMP)  # the documentation site in site/; strict: a broken link or reference fails
+	$(BIN)/mkdocs build --strict --site-dir site
+
 clean:
-	rm -rf demo benchmarks/bin .pytest_cache
+	rm -rf demo benchmarks/bin site .pytest_cache
