@@ -1,4 +1,4 @@
-/* The heavyhaul `paper` preset in plain C (model-spec.md sections 2-4): printed contact
+/* The heavyhaul `paper` preset in plain C (docs/model.md): printed contact
  * law, Eq. 8 draft gear with the sharp or smooth branch switch, F_p on the right
  * coupler. Included by the C baselines of `make bench`. */
 #include <math.h>

@@ -1,6 +1,6 @@
 /* Plain C RK4 of the heavyhaul `paper` preset: the baseline of `make bench`.
  *
- * Same model as src/heavyhaul (model-spec.md sections 2-4): printed contact law,
+ * Same model as src/heavyhaul (docs/model.md): printed contact law,
  * Eq. 8 draft gear with the sharp or smooth branch switch, F_p on the right
  * coupler. Parameters are read at run time (paper_defaults in paper_model.h; the
  * switch, omega and step from argv), as heavyhaul reads them, so the compiler cannot

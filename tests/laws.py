@@ -2,7 +2,7 @@
 
 The tests use these instead of the compiled elements wherever they need a force
 that must not come from the code under test: the energy books, the envelope
-bounds, the gear figures. Paper Eqs. 4-8 and model-spec.md sections 2-3:
+bounds, the gear figures. Paper Eqs. 4-8 and docs/model.md:
 
 * contact: ``N = Kc (Y -+ d)/cos(psi) + Cc Ydot`` in contact, ``F = cos(psi) N + mu sin(psi) N``;
 * Eq. 8: ``sgn(X) [F0 + F1 e^(g1 s) + F2 e^(g2 s) + F3 + F4 (s/xmax)^p e^(-g3 |V/vmax|^r)]``,

@@ -76,6 +76,18 @@ def test_pages_stand_alone(page):
         assert hit is None, f"{page.name} mentions {hit.group(0)!r}"
 
 
+def test_what_users_read_in_the_code_stands_alone_too():
+    # heavyhaul params printed "model-spec.md 3" as a default's source, and warnings cited
+    # it: a file that is not in the clone
+    files = [p for d in ("src", "benchmarks", "examples", "tools") for p in (ROOT / d).rglob("*")
+             if p.suffix in (".py", ".c", ".h", ".toml", ".ipynb", ".md")]
+    for p in files:
+        text = p.read_text()
+        for pattern in FORBIDDEN[:3]:
+            hit = pattern.search(text)
+            assert hit is None, f"{p.relative_to(ROOT)} mentions {hit.group(0)!r}"
+
+
 def test_every_relative_link_of_the_readme_resolves():
     text = README.read_text()
     targets = LINK.findall(text) + REF_LINK.findall(text)

@@ -53,14 +53,26 @@ def test_continuation_carries_the_envelope_gears_force_state(quiet):
 
 def test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged():
     """drive = both at omega = 6 reaches 0.217 m, where the blend's rate makes the
-    default step unstable (its labels there are chaos at this step, 1P at half of it:
-    docs/phenomena.md); the default drive on [4, 6] stays within the bound."""
+    rule's step unstable (its labels there are chaos at this step, 1P at half of it:
+    docs/phenomena.md): a given step is flagged; the default step refines itself
+    there and reruns the point, and never warns; the default drive on [4, 6] stays
+    within the bound."""
     kw = dict(transient=20, record=5, lyapunov=False)
+    P = hh.preset("paper", drive="both")
+    from heavyhaul.integrate.step import default_step
+    pts = [hh.Model.from_params(P.replace(omega=w)) for w in (5.0, 6.0)]
+    rule = np.array([round(2 * np.pi / m.omega / default_step(m.chain, m.drive)) for m in pts])
     with pytest.warns(hh.CoarseStepWarning, match="beyond RK4's stability for the smooth blend"):
-        ds = orbit_diagram(hh.preset("paper", drive="both"), "omega", [5.0, 6.0], **kw)
+        ds = orbit_diagram(P, "omega", [5.0, 6.0], steps_per_period=rule, **kw)
     # docs/phenomena.md: "this run flags 5.0 and 6.0 with h*lambda = 3.9 and 4.6"
     assert [f"{v:.1f}" for v in ds["step_stiffness"].values] == ["3.9", "4.6"]
     assert "step beyond RK4 stability at the reached stroke 0.217 m" in ds["status"].values[1]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", hh.CoarseStepWarning)
+        auto = orbit_diagram(P, "omega", [5.0, 6.0], **kw)
+    assert (auto["steps_per_period"].values > rule).all()
+    assert (auto["step_stiffness"].values <= 2.78).all()
+    assert all("default step refined" in st for st in auto["status"].values)
     with warnings.catch_warnings():
         warnings.simplefilter("error", hh.CoarseStepWarning)
         ok = orbit_diagram("paper", "omega", [4.0, 5.0, 6.0], **kw)

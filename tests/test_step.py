@@ -18,7 +18,7 @@ def test_default_step_agrees_with_reference():
 
 
 def test_default_step_by_hand():
-    # model-spec.md section 5 and heavyhaul.integrate.step: 50 steps per period of the
+    # docs/integration.md, The step and heavyhaul.integrate.step: 50 steps per period of the
     # stiffest mode, h*lambda <= 2 for the smooth blend, an integer number of steps per
     # forcing period. By hand for the paper preset at omega = 5.654 rad/s:
     from scipy.optimize import brentq

@@ -317,6 +317,25 @@ MUTATIONS = [
       ("test_plot.py::test_a_stacked_diagram_has_units_a_title_and_a_label_band",),
       "the stacked diagram's axis reads 400000"),
 
+    M("progress-silent-in-logs", "cli/progress.py",
+      "        elif time.monotonic() - self.last >= self.every or done >= self.total:",
+      "        elif False:",
+      ("test_progress.py::test_a_log_gets_periodic_lines_with_the_time_left",
+       "test_progress.py::test_orbit_diagram_says_how_long_before_it_starts"),
+      "a sweep run from a script or CI shows nothing until it ends"),
+    M("eta-without-estimate", "cli/progress.py", "    return estimate\n", "    return None\n",
+      ("test_progress.py::test_durations_and_time_left_read_as_a_person_says_them",
+       "test_progress.py::test_a_log_gets_periodic_lines_with_the_time_left"),
+      "no time left is said before the first point is done"),
+    M("estimate-ignores-threads", "analysis/orbit.py",
+      "    lanes = min(threads, len(values))", "    lanes = 1",
+      ("test_progress.py::test_the_estimate_scales_with_the_work",),
+      "the estimate counts the points as if they ran one after another"),
+    M("default-step-not-refined", "analysis/orbit.py",
+      "    if steps_per_period is None and not interrupted:", "    if False:",
+      ("test_orbit.py::test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged",),
+      "a sweep at its default step warns that the step is unstable"),
+
 ]
 
 

@@ -1,4 +1,4 @@
-"""Draft-gear presets and their quasi-static characteristics (model-spec.md section 3).
+"""Draft-gear presets and their quasi-static characteristics (docs/model.md, Draft gears).
 
 A gear preset is a set of parameter values (``buffer.*``, ``g3``, ``gear_model``)
 that the parameter ``gear`` applies to any chain preset: ``--set gear=mt2``.
@@ -9,7 +9,7 @@ Values given explicitly still win over the gear's.
     Eq. 8 with no stroke limit and a very weak unloading branch.
 ``mt2``, ``mt3``
     The same Eq. 8 form with a stroke limit, shaped to meet the published
-    characteristics quoted in model-spec.md section 3 (TB/T 2915 and vendors'
+    characteristics quoted in docs/model.md, Draft gears (TB/T 2915 and vendors'
     data sheets; the standard itself is not available to this project):
 
     ======  ============  =====================  ===============  ================
@@ -43,7 +43,7 @@ from .errors import ParameterError
 if TYPE_CHECKING:  # numpy loads with characteristics(), not with the gear table
     import numpy as np
 
-RATED = {  # published figures (model-spec.md section 3): travel m, max force N, capacity J
+RATED = {  # published figures (docs/model.md, Draft gears): travel m, max force N, capacity J
     "mt2": dict(travel=0.083, force=2.27e6, capacity=50e3, ratio=0.80),
     "mt3": dict(travel=0.083, force=2.0e6, capacity=45e3, ratio=0.80),
 }

@@ -79,7 +79,7 @@ def _p(name, default, unit, source, doc, rule="finite", choices=()):
     return Param(name, default, unit, source, doc, rule, tuple(choices))
 
 
-_A = "assumption (model-spec.md)"
+_A = "assumption (docs/model.md)"
 
 _BUFFER_TABLE = {  # paper Table 1, 7 km/h fit: (loading, unloading)
     "F0": ((-3.6e4, -2.699e4), "N", "static term"),
@@ -133,7 +133,7 @@ COMMON: tuple[Param, ...] = (
     _p("omega", 5.654, "rad/s", "paper Section 3.1 / Fig. 7(a)", "excitation frequency",
        "positive"),
     _p("phi", 0.0, "rad", _A, "excitation phase"),
-    _p("drive", "right", "", "model-spec.md section 4",
+    _p("drive", "right", "", "docs/model.md, Equations of motion",
        "where F_p acts: 'right' coupler, or 'both' as printed Eq. 1",
        "choice", ("right", "both")),
     *_buffer_params(),
@@ -141,18 +141,18 @@ COMMON: tuple[Param, ...] = (
     _p("vmax", 7 / 3.6, "m/s", _A + " (7 km/h impact speed of the fit)",
        "Eq. 8 reference velocity (both branches)", "positive"),
     _p("r", 1.0, "1", _A, "Eq. 8 velocity exponent (both branches)", "positive"),
-    _p("branch_switch", "smooth", "", "model-spec.md section 3",
+    _p("branch_switch", "smooth", "", "docs/model.md, Draft gears",
        "loading/unloading switch: 'sharp' (as printed; a Filippov system that RK4 "
        "chatters on) or 'smooth' (tanh blend)", "choice", ("smooth", "sharp")),
     _p("v_eps", 0.01, "m/s", _A, "velocity scale of the smooth branch blend", "positive"),
-    _p("gear", "printed", "", "model-spec.md section 3; heavyhaul.gears",
+    _p("gear", "printed", "", "docs/model.md, Draft gears; heavyhaul.gears",
        "draft-gear preset whose values apply unless given: 'printed' (Table 1), 'mt2', 'mt3'",
        "choice", ("printed", "mt2", "mt3")),
-    _p("gear_model", "eq8", "", "model-spec.md section 3",
+    _p("gear_model", "eq8", "", "docs/model.md, Draft gears",
        "draft-gear element: 'eq8' (as printed, no stroke limit), 'eq8_solid' (solid beyond "
        "buffer.travel) or 'envelope' (force state between the Eq. 8 branches as envelopes)",
        "choice", ("eq8", "eq8_solid", "envelope")),
-    _p("buffer.travel", 0.083, "m", "MT-2/MT-3 rated travel (TB/T 2915, model-spec.md 3)",
+    _p("buffer.travel", 0.083, "m", "MT-2/MT-3 rated travel (TB/T 2915, docs/model.md, Draft gears)",
        "gear travel; beyond it the gear is solid (eq8_solid, envelope)", "positive"),
     _p("buffer.K_solid", 5.0e8, "N/m", _A + " (order 1e8-1e9 N/m)",
        "stiffness of the solid gear beyond its travel", "nonnegative"),

@@ -131,7 +131,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     if model.sharp_switch:
         msg = ("branch_switch = 'sharp' is a Filippov system: where the gear should stick, "
                "fixed-step RK4 chatters across V = 0 and the result depends on the step "
-               "(model-spec.md section 3); use branch_switch = 'smooth' for converged results")
+               "(docs/model.md, Draft gears); use branch_switch = 'smooth' for converged results")
         warnings.warn(msg, ModelWarning, stacklevel=2)
         notes.append(msg)
 

@@ -187,6 +187,51 @@ def poincare(params="paper", *, transient: int = 300, record: int = 100,
                          x0=x0, lyapunov=lyapunov, tol=tol, max_period=max_period)
 
 
+def estimate_time(params, param: str, values: Sequence[float], *, transient: int = 300,
+                  record: int = 100, integrator: str = "rk4_event",
+                  steps_per_period=None, lyapunov: bool = True, check_step: bool = False,
+                  seed: str = "fixed", calibration: int = 3) -> dict:
+    """How long :func:`orbit_diagram` with these arguments will take here, in s: one
+    point (the middle value) is run for ``calibration`` forcing periods (after a
+    first call that compiles, which the sweep would do anyway), and its time per RK4
+    step is scaled by every point's steps, the periods, the Numba threads the points
+    share (``seed = "fixed"``; one after another with ``"continue"``) and the half-step
+    rerun of ``check_step`` (twice the steps). Returns ``seconds``, ``per_step`` (s),
+    ``threads``, ``calibrated_at`` (the value) and ``calibration_s``.
+
+    >>> estimate_time("paper", "omega", np.linspace(4, 6, 100))["seconds"]  # doctest: +SKIP
+    """
+    import time
+
+    import numba
+
+    model = as_model(params)
+    values = model.sweep_values(param, values, "values", "e.g. values=[4.0, 5.0]")
+    mid = int(np.argsort(values, kind="stable")[len(values) // 2])
+    v = float(values[mid])
+    kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov)
+    steps = None if steps_per_period is None else np.broadcast_to(
+        np.asarray(steps_per_period, dtype=np.int64), values.shape)
+    cal_steps = None if steps is None else int(steps[mid])
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        orbit_diagram(model, param, [v], record=2, steps_per_period=cal_steps, **kw)  # compiles
+        t0 = time.perf_counter()
+        cal = orbit_diagram(model, param, [v], record=calibration, steps_per_period=cal_steps,
+                            **kw)
+        elapsed = time.perf_counter() - t0
+    n_cal = int(cal["steps_per_period"].values[0])
+    per_step = elapsed / (calibration * n_cal)
+    if steps is None:  # the rule's steps of every point, relative to the calibrated one
+        T = np.array([2 * math.pi / model.at(param, float(x)).omega for x in values])
+        steps = n_cal * T / T[mid]
+    threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
+    work = float(np.sum(steps)) * (transient + record) * (3 if check_step else 1)
+    lanes = min(threads, len(values))
+    return dict(seconds=per_step * work / lanes, per_step=per_step, threads=lanes,
+                calibrated_at=v, calibration_s=elapsed)
+
+
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
            max_impacts_per_period, u_bound, fast=True, checkpoint=None, resume=None,
@@ -230,6 +275,9 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     T = np.array([2 * math.pi / P.omega for P in pts])
     if steps_per_period is None:
         nper = np.array([round(t / default_step(P.chain, P.drive)) for t, P in zip(T, pts)])
+        if resume is not None and "steps_per_period" in resume \
+                and resume.sizes.get(param) == len(values):  # its refined points stay so
+            nper = np.maximum(nper, resume["steps_per_period"].values)
     else:
         nper = np.broadcast_to(np.asarray(steps_per_period, dtype=np.int64), (len(pts),)).copy()
         j = int(np.argmax(T / nper))  # the coarsest step of the sweep warns, once
@@ -239,7 +287,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     if model.sharp_switch:
         warnings.warn("branch_switch = 'sharp' is a Filippov system: where the gear should "
                       "stick, fixed-step RK4 chatters across V = 0 and the labels depend on the "
-                      "step (model-spec.md section 3); check them with check_step=True",
+                      "step (docs/model.md, Draft gears); check them with check_step=True",
                       ModelWarning, stacklevel=3)
     H = T / nper
     npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
@@ -267,24 +315,51 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     if resume is not None:
         resume_into(resume, out, done, param, values, nper, transient, record, integrator, seed,
                     direction, lyapunov)
-    interrupted = run_points(job, dict(H=H, nper=nper, npre=npre, minv=minv, PS=PS), out, done,
-                             order, y0, seed=seed, client=client, checkpoint=checkpoint,
-                             partial=partial, progress=progress)
+    def points():
+        return dict(H=H, nper=nper, npre=npre, minv=minv, PS=PS)
+
+    interrupted = run_points(job, points(), out, done, order, y0, seed=seed, client=client,
+                             checkpoint=checkpoint, partial=partial, progress=progress)
     hl = _reached_stiffness(chains, pts, out, done, H)
+    refined = np.zeros(nv, dtype=bool)
+    if steps_per_period is None and not interrupted:
+        # a default step never warns about itself: where a point's gears go deeper than
+        # the step rule assumes, its step is refined to RK4's stability there and the
+        # point rerun (with seed "continue", every point after it too: they follow it)
+        bad = np.flatnonzero(done & (hl[:, 0] > RK4_STABILITY))
+        if bad.size:
+            nper[bad] = np.ceil(nper[bad] * hl[bad, 0] / (REFINE * RK4_STABILITY))
+            H = T / nper
+            npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
+            first = int(np.flatnonzero(np.isin(order, bad))[0])
+            done[bad if seed == "fixed" else order[first:]] = False
+            refined[bad] = True
+            interrupted = run_points(job, points(), out, done, order, y0, seed=seed,
+                                     client=client, checkpoint=checkpoint, partial=partial)
+            hl = _reached_stiffness(chains, pts, out, done, H)
+    _warn_stiff(hl)
     return _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record,
                     seed, direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted,
-                    hl)
+                    hl, refined)
+
+
+REFINE = 0.9  # a refined default step puts h*lambda at this fraction of RK4's bound
 
 
 def _reached_stiffness(chains, pts, out, done, H):
     """Per point (h*lambda, stroke): the smooth blend's rate at the deepest stroke of the
-    recorded section points, times the step; warns where it is beyond RK4's stability
-    (the default step assumes the stroke at which the loading branch carries Ft)."""
+    recorded section points, times the step (the default step assumes the stroke at
+    which the loading branch carries Ft)."""
     hl = np.zeros((len(pts), 2))
     for j in np.flatnonzero(done):
         states = np.concatenate([out["strobe"][j], out["ry"][j]])
         rate, reach, _ = blend_rate_at(chains[j], states)
         hl[j] = H[j] * rate, reach
+    return hl
+
+
+def _warn_stiff(hl):
+    """Warn where a point's step is beyond RK4's stability at the stroke it reached."""
     bad = np.flatnonzero(hl[:, 0] > RK4_STABILITY)
     if bad.size:
         j = bad[int(np.argmax(hl[bad, 0]))]
@@ -293,11 +368,11 @@ def _reached_stiffness(chains, pts, out, done, H):
                       f"= {hl[j, 0]:.2f} > {RK4_STABILITY}); their labels may be artefacts of "
                       "the step: rerun with check_step=True or more steps_per_period",
                       CoarseStepWarning, stacklevel=4)
-    return hl
 
 
 def _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record, seed,
-             direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted, hl=None):
+             direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted, hl=None,
+             refined=None):
     nv = len(values)
     period = np.zeros(nv, dtype=np.int64)
     per_period = np.full(nv, np.nan)
@@ -314,6 +389,9 @@ def _dataset(model, param, values, out, done, H, nper, T, integrator, transient,
             continue
         status[j] = "ok" if out["res"][j, S.P_LOST] == 0 else \
             f"ok; {out['res'][j, S.P_LOST]} impacts beyond capacity not recorded"
+        if refined is not None and refined[j]:
+            status[j] += (f"; default step refined to {H[j]:.3g} s: the gears reach "
+                          f"{hl[j, 1]:.3g} m, deeper than the step rule assumes")
         if hl is not None and hl[j, 0] > RK4_STABILITY:
             status[j] += (f"; step beyond RK4 stability at the reached stroke {hl[j, 1]:.3g} m "
                           f"(h*lambda = {hl[j, 0]:.2f})")

@@ -44,12 +44,25 @@ def parse_values(rng: str | None, n: int | None, values: str | None, name: str =
     return np.linspace(lo, hi, n)
 
 
-def _progress():
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeRemainingColumn)
+def _estimate(P, param, vals, n_diagrams, resume_file, **kw) -> float:
+    """Say how long the sweep will take (a short calibration run); return the seconds."""
+    from ..analysis.orbit import estimate_time
+    from .progress import duration
 
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                    TimeRemainingColumn(), transient=True)
+    e = estimate_time(P, param, vals, **kw)
+    share = 1.0
+    if resume_file is not None and resume_file.exists():
+        from ..results import load
+
+        status = load(resume_file)["status"].values.astype(str)
+        share = float((status == "not computed").mean()) if status.size else 1.0
+    seconds = e["seconds"] * n_diagrams * share
+    points = round(len(vals) * n_diagrams * share)
+    typer.echo(f"estimate: about {duration(seconds)} for {points} point(s) x "
+               f"{kw['transient'] + kw['record']} forcing periods on {e['threads']} thread(s) "
+               f"(calibrated: {e['per_step'] * 1e6:.3g} us per RK4 step at {param} = "
+               f"{e['calibrated_at']:.6g})", err=True)
+    return seconds
 
 
 Common = dict(
@@ -101,6 +114,7 @@ def orbit_cmd(
     from ..analysis.orbit import orbit_diagram
     from ..results import check_output, save
     from ..sweep import dask_client, orbit_stack
+    from .progress import Reporter
 
     if section not in ("strobe", "impact"):
         raise ParameterError("--section", "must be strobe or impact", section, "use strobe")
@@ -117,16 +131,21 @@ def orbit_cmd(
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap,
               tol=tol, max_period=max_period, check_step=check_step)
-    with dask_client(dask, seed) as client, _progress() as bar:
-        def progress_for(v2=None):
-            label = f"{param} sweep" + ("" if v2 is None else f", {param2} = {v2:g}")
-            task = bar.add_task(label, total=len(vals) * (2 if check_step else 1))
-            offset = [0]
+    n2 = len(parse_values(None, None, values2)) if param2 else 1
+    seconds = None if dask else _estimate(
+        P, param, vals, n2, out if resume else None, transient=transient, record=record,
+        integrator=integrator, steps_per_period=steps, lyapunov=not no_lyap,
+        check_step=check_step, seed=seed)
+    total = len(vals) * n2 * (2 if check_step else 1)
+    label = f"{param} sweep" + (f" x {param2}" if param2 else "")
+    with dask_client(dask, seed) as client, Reporter(label, total, "points", seconds) as rep:
+        offset = [0]
 
-            def prog(done, total):  # the check-step rerun counts on after the first pass
-                bar.update(task, completed=offset[0] + done)
-                if done == total:
-                    offset[0] += total
+        def progress_for(v2=None):
+            def prog(done, n):  # the check-step pass and the next diagram count on
+                rep.update(offset[0] + done)
+                if done == n:
+                    offset[0] += n
             return prog
 
         if param2:
@@ -188,6 +207,8 @@ def poincare_cmd(
     if plot:
         check_output(plot, "--plot", (".png",))
     P, _ = resolve(preset, config, set_)
+    _estimate(P, "omega", [P["omega"]], 1, None, transient=transient, record=record,
+              integrator=integrator, steps_per_period=steps, lyapunov=not no_lyap)
     ds = poincare(P, transient=transient, record=record, integrator=integrator,
                   steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap, tol=tol,
                   max_period=max_period)

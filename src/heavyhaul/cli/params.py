@@ -26,7 +26,7 @@ def params_cmd(preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str]
         mark = "" if val == spec.default else " *"
         source = spec.source
         if name in from_gear and name not in P.explicit:
-            source = f"gear preset '{P['gear']}' (heavyhaul.gears; model-spec.md 3)"
+            source = f"gear preset '{P['gear']}' (heavyhaul.gears; docs/model.md, Draft gears)"
         table.add_row(name, f"{val}{mark}", spec.unit, source, spec.doc)
     con = Console(width=160)
     con.print(table)

@@ -28,11 +28,10 @@ def simulate_cmd(
     plot: bool = typer.Option(False, "--plot", help="also draw time history and phase planes"),
 ):
     """Integrate a preset and write its time history (units in the file)."""
-    from rich.progress import Progress
-
     from .. import plot as P
     from ..results import check_output, save
     from ..simulation import simulate
+    from .progress import Reporter
 
     P_, run = resolve(preset, config, set_)
     unknown = set(run) - RUN_KEYS
@@ -49,10 +48,10 @@ def simulate_cmd(
             raise ParameterError("--x0", "must be comma-separated numbers", opts["x0"],
                                  "e.g. --x0 0.05,-0.05,0.01,0.05") from None
     out_path = check_output(opts.pop("out", "run.nc"))  # before any work
-    with warnings.catch_warnings(record=True) as caught, Progress(transient=True) as bar:
+    with warnings.catch_warnings(record=True) as caught, \
+            Reporter("integrating", 1.0, unit="") as rep:
         warnings.simplefilter("always")
-        task = bar.add_task("integrating", total=1.0)
-        ds = simulate(P_, progress=lambda f: bar.update(task, completed=f), **opts)
+        ds = simulate(P_, progress=rep.update, **opts)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)
     save(ds, out_path)

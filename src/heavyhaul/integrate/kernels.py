@@ -6,7 +6,7 @@ Two methods share one loop:
     The paper's classical fixed-step RK4, step for step: the right-hand side
     reads each element's branch from the state at every stage, with no
     treatment of the switching surfaces. First order across a step that holds
-    a switch (model-spec.md section 5).
+    a switch (docs/integration.md, The step).
 ``RK4_EVENT`` (1)
     The same grid, but each element's branch is frozen over a step (its force
     law extended smoothly past the surface). When a switching function leaves

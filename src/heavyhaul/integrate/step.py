@@ -1,6 +1,6 @@
 """The integration step: a default from the stiffest time scale, and checks.
 
-Fixed-step RK4 must resolve (model-spec.md section 5):
+Fixed-step RK4 must resolve (docs/integration.md, The step):
 
 * the highest natural frequency of the chain in contact: contact stiffness
   (with the printed friction's share) plus the draft gears' tangent stiffness,

@@ -3,7 +3,7 @@
 A model is data. :class:`Chain` lists masses and elements; :meth:`Chain.pack`
 turns it into the flat run-time arrays the compiled kernels take, so changing
 a parameter never recompiles anything. The presets of
-:mod:`heavyhaul.params` are built here (model-spec.md sections 4 and 8).
+:mod:`heavyhaul.params` are built here (docs/model.md, Presets).
 """
 
 from __future__ import annotations
@@ -218,7 +218,7 @@ def build_chain(P) -> Chain:
     """The chain of preset ``P.preset`` with the values of ``P``.
 
     ``paper``: [ground]-buffer_L-M_L-contact-M_R-buffer_R-[ground], F_p on M_R
-    (and on M_L with ``drive = "both"``), model-spec.md section 4.
+    (and on M_L with ``drive = "both"``), docs/model.md, Equations of motion.
     ``twocar``: [ground]-train-body_L-buffer_L-M_L-contact-M_R-buffer_R-body_R,
     F_p on body_R (and body_L with ``drive = "both"``), section 8.
     """

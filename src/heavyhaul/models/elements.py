@@ -12,7 +12,7 @@ the state is on (free flight or contact; the quadrant of the draft gear).
 ``natural_mode`` reads it from the state; ``force`` evaluates a given mode's
 branch, extended smoothly beyond its switching surface, so that the
 event-aware integrator can freeze the mode over a step and split the step
-where a switching function changes sign (model-spec.md section 5).
+where a switching function changes sign (docs/integration.md, The step).
 
 Parameter blocks (offset ``o`` into the run-time array ``p``) are packed by
 :mod:`heavyhaul.models.chain`; derived constants (``Kc/cos(psi)``,
@@ -122,7 +122,7 @@ def eq8_force(p, o, u, w, mode):
 
     ``F = sgn(X) [F0 + F1 e^(g1 s) + F2 e^(g2 s) + F3 + F4 (s/xmax)^p e^(-g3 |V/vmax|^r)]``
     with ``s = |X|``; loading when ``X V >= 0`` (sharp switch) or the tanh
-    blend of model-spec.md section 3 (smooth switch). Beyond ``travel`` the
+    blend of docs/model.md, Draft gears (smooth switch). Beyond ``travel`` the
     solid stiffness ``K_solid (s - travel)`` adds to both branches (``travel``
     infinite: Eq. 8 as printed).
     """

@@ -1,0 +1,65 @@
+"""Long work says how long it will take, and shows its progress without a terminal too."""
+
+import io
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from heavyhaul.analysis.orbit import estimate_time
+from heavyhaul.cli.progress import Reporter, duration, eta
+
+
+def test_durations_and_time_left_read_as_a_person_says_them():
+    assert [duration(s) for s in (0.4, 42, 200, 3 * 3600 + 5 * 60 + 9)] == [
+        "0 s", "42 s", "3 min 20 s", "3 h 05 min"]
+    assert eta(0, 10, 0.0, estimate=120.0) == 120.0  # nothing done: the estimate
+    assert eta(4, 10, 20.0, estimate=120.0) == 30.0  # then the rate so far
+    assert eta(0, 10, 0.0) is None
+
+
+def test_a_log_gets_periodic_lines_with_the_time_left():
+    out = io.StringIO()  # not a terminal
+    with Reporter("omega sweep", 4, "points", estimate=80.0, stream=out, every=0.0) as rep:
+        for k in range(1, 5):
+            rep.update(k)
+    lines = out.getvalue().splitlines()
+    assert lines[0] == "omega sweep: 0/4 points, 0 s elapsed, about 1 min 20 s left"
+    assert len(lines) == 5 and lines[-1].startswith("omega sweep: 4/4 points, ")
+    assert lines[-1].endswith(", done") and "left" in lines[2]
+    quiet = io.StringIO()
+    with Reporter("x", 4, stream=quiet, every=3600.0) as rep:
+        rep.update(1)
+        rep.update(2)
+    assert len(quiet.getvalue().splitlines()) == 2  # the start, and where it stopped
+
+
+def test_the_estimate_scales_with_the_work():
+    vals = np.linspace(4.5, 5.5, 4)
+    kw = dict(transient=3, record=3, lyapunov=False)
+    e = estimate_time("paper", "omega", vals, **kw)
+    assert e["threads"] == min(4, max(1, e["threads"])) and e["per_step"] > 0
+    assert e["calibrated_at"] in vals
+    # the rule's steps per period at each point (T/h): the calibrated time per step times
+    # the steps of the whole sweep over the threads that share it
+    steps = np.array([round(2 * np.pi / w / 3.383617355397429e-05) for w in vals])
+    expect = e["per_step"] * steps.sum() * 6 / e["threads"]
+    assert e["seconds"] == pytest.approx(expect, rel=0.02)
+    serial = estimate_time("paper", "omega", vals, seed="continue", **kw)
+    assert serial["threads"] == 1
+
+
+def test_orbit_diagram_says_how_long_before_it_starts(tmp_path):
+    # the default orbit-diagram ran for half an hour with nothing saying so
+    env = dict(os.environ, HEAVYHAUL_PROGRESS_EVERY="0")
+    r = subprocess.run([sys.executable, "-m", "heavyhaul", "orbit-diagram", "--range", "4.5:5.5",
+                        "--n", "4", "--transient", "2", "--record", "3", "--no-lyapunov"],
+                       cwd=tmp_path, capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr
+    lines = r.stderr.splitlines()
+    assert lines[0].startswith("estimate: about ") and " for 4 point(s) x 5 forcing periods " \
+        in lines[0]
+    assert lines[1].startswith("omega sweep: 0/4 points, 0 s elapsed, about ")
+    assert lines[-1].startswith("omega sweep: 4/4 points") and lines[-1].endswith(", done")
