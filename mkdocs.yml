@@ -47,7 +47,7 @@ plugins:
             allow_inspection: false
             docstring_style: numpy
             docstring_options:
-              warn_unknown_params: false
+              warn_unknown_params: true
               warn_missing_types: false
             show_source: false
             docstring_section_style: list

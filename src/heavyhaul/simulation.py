@@ -59,26 +59,38 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
 
     Parameters
     ----------
-    params : a :class:`heavyhaul.Model`, or a preset's Params, name, or mapping
+    params
+        a :class:`heavyhaul.Model`, or a preset's Params, name, or mapping
         (``{"preset": "paper", "omega": 5.2}``).
-    t_end : end time (s); default ``DEFAULT_PERIODS`` forcing periods.
-    dt : step (s); default from the stiffest scale with an integer number of steps
+    t_end
+        end time (s); default ``DEFAULT_PERIODS`` forcing periods.
+    dt
+        step (s); default from the stiffest scale with an integer number of steps
         per forcing period (:func:`heavyhaul.integrate.step.default_step`), refined
         and rerun (up to three times, said in ``attrs["notes"]``) where the run's gear
         strokes go deeper than that rule assumes, so a default never warns about
         itself. A coarse given step warns (:class:`CoarseStepWarning`).
-    x0 : initial state, the model's order (``[X1, X2, V1, V2]`` for ``paper``).
-    integrator : ``"rk4"`` (the paper's plain RK4) or ``"rk4_event"`` (split at
+    x0
+        initial state, the model's order (``[X1, X2, V1, V2]`` for ``paper``).
+    integrator
+        ``"rk4"`` (the paper's plain RK4) or ``"rk4_event"`` (split at
         switching surfaces, fourth order).
-    save_every : keep every n-th step; default about ``POINTS_PER_PERIOD`` per period.
-    t_save_from : drop output before this time (s), e.g. a transient.
-    u_bound : an element elongation (m) beyond which the run counts as diverged.
-    throw : raise :class:`DivergenceError` on divergence; if False return the rows
+    save_every
+        keep every n-th step; default about ``POINTS_PER_PERIOD`` per period.
+    t_save_from
+        drop output before this time (s), e.g. a transient.
+    u_bound
+        an element elongation (m) beyond which the run counts as diverged.
+    throw
+        raise :class:`DivergenceError` on divergence; if False return the rows
         computed before it with ``attrs["status"] = "diverged"``. Ctrl-C (between
         chunks of about ``CHUNK_STEPS`` steps) returns the rows before it with
         ``attrs["status"] = "interrupted"``.
-    progress : called with the fraction done, between chunks of a long run.
+    progress
+        called with the fraction done, between chunks of a long run.
 
+    Notes
+    -----
     An envelope gear's force state starts as if locked from zero force at zero
     stroke; ``x_end`` holds the mechanical state only, so a run restarted from it
     starts the gear afresh.
@@ -91,6 +103,12 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     integrator, event counts and software version in ``attrs``; ``step_stiffness``
     is the smooth blend's ``h*lambda`` at the deepest gear stroke of the saved rows
     (0 without a smooth-blend gear; beyond RK4's 2.78 the run warns, with the time).
+
+    Examples
+    --------
+    >>> import heavyhaul as hh
+    >>> run = hh.simulate(hh.preset("paper", omega=5.2), t_end=20.0)   # doctest: +SKIP
+    >>> float(run["Y"].max()), run.attrs["dt"]                         # doctest: +SKIP
     """
     model = as_model(params)
     if integrator not in K.METHODS:

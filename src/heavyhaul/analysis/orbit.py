@@ -99,34 +99,50 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
 
     Parameters
     ----------
-    params : a :class:`heavyhaul.Model`, or a preset's Params, name or mapping: the fixed
+    params
+        a :class:`heavyhaul.Model`, or a preset's Params, name or mapping: the fixed
         parameters.
-    param : name of the swept numeric parameter (a preset's ``omega``, ``Ft``, ``Mv``,
+    param
+        name of the swept numeric parameter (a preset's ``omega``, ``Ft``, ``Mv``,
         ``buffer.loading.xmax`` ...; a user model's ``element.field``, ``omega``, ``Ft``).
-    values : the values, in the units of the parameter.
-    transient, record : forcing periods discarded, then recorded.
-    seed : ``fixed`` (every point from ``x0``; points run in parallel) or
+    values
+        the values, in the units of the parameter.
+    transient, record
+        forcing periods discarded, then recorded.
+    seed
+        ``fixed`` (every point from ``x0``; points run in parallel) or
         ``continue`` (each point from the previous one's final state: follows an
         attractor, shows hysteresis; serial).
-    direction : ``up`` or ``down``: the order the values are visited in.
-    integrator : ``rk4_event`` or ``rk4``.
-    steps_per_period : RK4 steps per forcing period; default from
+    direction
+        ``up`` or ``down``: the order the values are visited in.
+    integrator
+        ``rk4_event`` or ``rk4``.
+    steps_per_period
+        RK4 steps per forcing period; default from
         :func:`heavyhaul.integrate.step.default_step` at each point.
-    phi0 : forcing phase of the stroboscopic section (rad), rounded to the step grid.
-    lyapunov, d0 : compute the largest Lyapunov exponent with a twin trajectory
+    phi0
+        forcing phase of the stroboscopic section (rad), rounded to the step grid.
+    lyapunov, d0
+        compute the largest Lyapunov exponent with a twin trajectory
         ``d0`` away (state units), renormalised every period.
-    tol, max_period : a period ``nP`` is found when the strobe points repeat after
+    tol, max_period
+        a period ``nP`` is found when the strobe points repeat after
         n periods within ``tol`` times the state's size, for n <= ``max_period``.
-    lyap_tol : an aperiodic point with ``lambda * T > lyap_tol`` is chaotic, else
+    lyap_tol
+        an aperiodic point with ``lambda * T > lyap_tol`` is chaotic, else
         quasi-periodic.
-    checkpoint : called with the partial result after every batch (the CLI writes it
+    checkpoint
+        called with the partial result after every batch (the CLI writes it
         to ``--out``, so that a killed sweep keeps its finished points).
-    resume : a partial result of the same sweep: its finished points are kept, the
+    resume
+        a partial result of the same sweep: its finished points are kept, the
         rest computed.
-    client : a ``distributed.Client``: with ``seed = "fixed"`` the points run as tasks
+    client
+        a ``distributed.Client``: with ``seed = "fixed"`` the points run as tasks
         on its workers (a few per task, one Numba thread per worker) instead of
         Numba threads here; results identical. Default: local, no server.
-    check_step : rerun every point at half the step and add ``label_half_step``
+    check_step
+        rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
         periodicity at a coarse step; this says where.
 
@@ -135,7 +151,15 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     xarray.Dataset over the swept parameter with ``strobe`` (period, state),
     ``impact_t``, ``impact_phase``, ``impact_state``, ``impact_side``,
     ``lyapunov`` (1/s), ``period`` (n of nP; -1 diverged, -2 quasi-periodic,
-    -3 chaotic, -4 unresolved), ``label`` (:func:`label_text`), ``impacts_per_period``, ``dt`` and ``status``.
+    -3 chaotic, -4 unresolved), ``label`` (:func:`label_text`), ``impacts_per_period``,
+    ``dt`` and ``status``.
+
+    Examples
+    --------
+    >>> import numpy as np, heavyhaul as hh
+    >>> od = hh.orbit_diagram("paper", "omega", np.linspace(4, 6, 9), transient=30,
+    ...                       record=30)                                  # doctest: +SKIP
+    >>> list(od["label"].values), od["lyapunov"].values                  # doctest: +SKIP
     """
     model = as_model(params)
     values = model.sweep_values(param, values, "values", "e.g. values=numpy.linspace(4, 5.7, 400)")
