@@ -122,7 +122,7 @@ def test_a_saved_run_restores_parameters_that_follow_their_gear_preset():
     assert P.replace(gear="mt3")["buffer.loading.F1"] == 1.7e5
 
 
-# The README's gear table (gear-info), each figure from the closed-form integral of Eq. 8
+# The gear table of the README and docs/model.md (gear-info), each figure from the closed-form integral of Eq. 8
 # (tests/laws.py), not from the compiled element: force at 83 mm (MN), capacity (kJ),
 # absorption ratio (%).
 README_GEARS = [("mt2", "eq8_solid", "2.202", "58.4", "85.0"),
@@ -157,8 +157,9 @@ def test_gear_table_from_closed_forms(gear, model, force, capacity, ratio):
     assert c.force == pytest.approx(f, rel=1e-9)
     assert c.capacity == pytest.approx(w, rel=1e-6)
     assert c.ratio == pytest.approx(r, rel=2e-4)  # measured: trapezoid rule on the corner
-    readme = (Path(__file__).parents[1] / "README.md").read_text()
-    assert f"{force} MN | {capacity} kJ | {ratio} %" in readme
+    for page in ("README.md", "docs/model.md"):  # both quote the table
+        text = (Path(__file__).parents[1] / page).read_text()
+        assert f"{force} MN | {capacity} kJ | {ratio} %" in text, page
 
 
 def test_gear_info_prints_the_closed_form_figures():
