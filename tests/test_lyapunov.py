@@ -5,6 +5,7 @@ import pytest
 from numba import njit
 
 from heavyhaul.analysis.lyapunov import lyapunov_spectrum
+from heavyhaul.errors import ParameterError
 
 
 @njit(cache=True)
@@ -39,6 +40,6 @@ def test_diagonal_linear_system_exponents_are_its_rates():
 
 
 def test_spectrum_input_errors():
-    with pytest.raises(ValueError, match="renorm"):
+    with pytest.raises(ParameterError, match="renorm"):
         lyapunov_spectrum(lorenz, [1.0, 1.0, 1.0], args=(10.0, 28.0, 8 / 3), h=0.01,
                           transient=0.0, record=1.0, renorm=0.0)

@@ -336,6 +336,13 @@ MUTATIONS = [
       ("test_orbit.py::test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged",),
       "a sweep at its default step warns that the step is unstable"),
 
+    M("describe-without-units", "params.py",
+      '    items = [f"{k} = {_short(value(k))}" + (f" {unit[k]}" if unit[k] not in ("", "1") else "")',
+      '    items = [f"{k} = {_short(value(k))}"',
+      ("test_api.py::test_the_examples_that_run_are_true",
+       "test_plot.py::test_every_figure_and_table_names_the_model_that_ran"),
+      "a title says Cc = 2000 without its unit"),
+
 ]
 
 

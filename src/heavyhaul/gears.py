@@ -96,6 +96,10 @@ def characteristics(params, travel: float | None = None, n: int = 2001) -> Chara
 
     Eq. 8 models take each branch (sharp switch) at a creeping velocity (1e-6 m/s); the envelope
     model is driven along the stroke and back, its force state following.
+
+    >>> import heavyhaul as hh
+    >>> c = characteristics(hh.preset("paper", gear="mt2"))          # doctest: +SKIP
+    >>> c.force / 1e6, c.capacity / 1e3, 100 * c.ratio   # MN, kJ, %: 2.202, 58.4, 85.0
     """
     from .models.chain import gear_element
     from .integrate.kernels import drive_element

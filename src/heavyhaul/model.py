@@ -50,7 +50,16 @@ ALIASES = ("omega", "Ft")  # names of the fields of every harmonic element
 class Model:
     """A chain (masses in kg, elements), its initial state ``[x..., v...]`` and what a
     run writes (``observables``; None: every mass and element). ``params``: the preset
-    values a preset model was built from (None for a user model)."""
+    values a preset model was built from (None for a user model).
+
+    >>> import heavyhaul as hh
+    >>> duffing = hh.Model.build({"m": 1.0}, [
+    ...     ("spring", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+    ...     ("drive", "harmonic", None, "m", dict(Ft=0.2, omega=1.2, phi=0.0))],
+    ...     x0=[1.0, 0.0], name="duffing")
+    >>> hh.Model.from_params(hh.preset("paper")).chain.n   # the paper's two masses
+    2
+    """
 
     chain: Chain
     x0: tuple[float, ...]
@@ -268,7 +277,10 @@ def as_model(params) -> Model:
 def simulate_model(model: Model, t_end: float, dt: float, *, integrator: str = "rk4_event",
                    save_every: int = 1, u_bound: float = 1e3) -> xr.Dataset:
     """:func:`heavyhaul.simulate` of a user model, with its defaults for a model in any
-    units (every step saved, elongations up to 1 km)."""
+    units (every step saved, elongations up to 1 km).
+
+    >>> run = simulate_model(duffing, t_end=100.0, dt=0.01)      # doctest: +SKIP
+    """
     from .simulation import simulate
     return simulate(model, t_end, dt, integrator=integrator, save_every=save_every,
                     u_bound=u_bound)
@@ -280,7 +292,10 @@ def model_orbit(model: Model, param: str, values: Sequence[float], *, transient:
                 max_period: int = 16, lyap_tol: float = 0.01,
                 u_bound: float = 1e3) -> xr.Dataset:
     """:func:`heavyhaul.orbit_diagram` of a user model, with defaults for a model in any
-    units (400 steps per period, elongations up to 1 km)."""
+    units (400 steps per period, elongations up to 1 km).
+
+    >>> od = model_orbit(duffing, "drive.Ft", [0.2, 0.3, 0.5])   # doctest: +SKIP
+    """
     from .analysis.orbit import orbit_diagram
     return orbit_diagram(model, param, values, transient=transient, record=record,
                          steps_per_period=steps_per_period, integrator=integrator,

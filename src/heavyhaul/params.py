@@ -202,7 +202,12 @@ PRESETS: dict[str, Preset] = {
 
 
 class Params(Mapping[str, Any]):
-    """An immutable, validated set of parameter values of one preset."""
+    """An immutable, validated set of parameter values of one preset.
+
+    >>> P = Params("paper", {"omega": 5.2, "buffer.loading.xmax": 0.3})
+    >>> P["omega"], P.spec("omega").unit
+    (5.2, 'rad/s')
+    """
 
     def __init__(self, preset: str = "paper", values: Mapping[str, Any] | None = None,
                  origin: Mapping[str, str] | None = None):
@@ -305,7 +310,7 @@ def describe(attrs: Mapping[str, Any], skip: tuple[str, ...] = ()) -> str:
     gear (its preset, or the config file its values came from) and every parameter
     that differs from the preset's defaults (``skip``: e.g. the swept one).
 
-    >>> describe(preset("paper", Cc=2e3).to_attrs())
+    >>> describe({**preset("paper", Cc=2e3).to_attrs(), "preset": "paper"})
     'preset paper, gear printed (eq8), Cc = 2000 N s/m'
     """
     name = attrs.get("preset")
@@ -374,6 +379,8 @@ def load_config(path: str | Path) -> dict[str, Any]:
 
     Nested tables flatten with dots, so ``[params.buffer.loading] F0 = -3.6e4``
     sets ``buffer.loading.F0``.
+
+    >>> load_config("examples/paper.toml")["params"]      # doctest: +SKIP
     """
     path = Path(path)
     try:
@@ -398,5 +405,8 @@ def preset(name: str = "paper", **values) -> Params:
     """The parameters of preset ``name`` with some values changed.
 
     Dotted names go through a dict: ``preset("paper", **{"buffer.loading.xmax": 0.3})``.
+
+    >>> preset("paper", Ft=4e5)["Ft"]   # N
+    400000.0
     """
     return Params(name, values)

@@ -124,6 +124,8 @@ def phase_planes(ds: xr.Dataset, path: str | Path | None = None,
 
     ``t_from`` defaults to the middle of the run, so that the start transient
     (the paper's x0 sits 90 mm deep in the contact) does not swamp the attractor.
+
+    >>> fig = phase_planes(run, t_from=15.0)      # doctest: +SKIP
     """
     t = ds["t"].values
     if t_from is None:
@@ -176,7 +178,10 @@ def _label_colour(label: str, periods: list[str]):
 def orbit(ds: xr.Dataset, path: str | Path | None = None, coord: str = "X1",
           section: str = "strobe") -> Figure:
     """Orbit diagram: section points of ``coord`` against the swept parameter (paper Figs. 6, 10),
-    with the motion's label as a colour band and the largest Lyapunov exponent beneath."""
+    with the motion's label as a colour band and the largest Lyapunov exponent beneath.
+
+    >>> fig = orbit(hh.orbit_diagram("paper", "omega", [4, 5, 6]))   # doctest: +SKIP
+    """
     import numpy as np
     from matplotlib.patches import Patch
 
@@ -264,7 +269,10 @@ def poincare(ds: xr.Dataset, path: str | Path | None = None, j: int = 0,
              section: str = "both") -> Figure:
     """Poincare maps of point ``j`` of an orbit-diagram result (paper Figs. 7, 9, 11):
     the stroboscopic section in (X1, V1) and/or the impact section in (phase, Ydot)
-    (``section`` = ``both``, ``strobe`` or ``impact``)."""
+    (``section`` = ``both``, ``strobe`` or ``impact``).
+
+    >>> fig = poincare(hh.poincare("paper"))      # doctest: +SKIP
+    """
     param = ds.attrs["swept"]
     pt = ds.isel({param: j})
     if section == "impact":
@@ -328,6 +336,9 @@ def orbit_stack(dss, path: str | Path | None = None, *, param2: str | None = Non
 
     ``dss``: the stacked Dataset of :func:`heavyhaul.orbit_stack` (or its list of
     diagrams); ``param2``: the stacking parameter (read from the Dataset if omitted).
+
+    >>> stacked, _ = hh.orbit_stack("paper", "omega", [4, 5], "Ft", [4e5, 5e5])  # doctest: +SKIP
+    >>> fig = orbit_stack(stacked, "stack.png")                                  # doctest: +SKIP
     """
     from matplotlib.patches import Patch
     from matplotlib.ticker import EngFormatter
@@ -381,7 +392,10 @@ def orbit_stack(dss, path: str | Path | None = None, *, param2: str | None = Non
 
 
 def impact_loops(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
-    """Force-displacement loops of an impact test, one per speed (paper Fig. 5)."""
+    """Force-displacement loops of an impact test, one per speed (paper Fig. 5).
+
+    >>> fig = impact_loops(hh.impact_test("paper", [3, 5, 7, 9]))   # doctest: +SKIP
+    """
     fig, ax = plt.subplots(1, 2, figsize=(12, 5), constrained_layout=True,
                            gridspec_kw={"width_ratios": [3, 2]})
     travel = ds.attrs.get("param_buffer.travel")
@@ -413,7 +427,10 @@ def impact_loops(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
 
 
 def gear_fit(fit, path: str | Path | None = None) -> Figure:
-    """A fitted gear model against its record: loops, and residuals along the stroke."""
+    """A fitted gear model against its record: loops, and residuals along the stroke.
+
+    >>> fig = gear_fit(hh.fit_gear("examples/gear_mt2_synthetic.csv"))   # doctest: +SKIP
+    """
     rec = fit.record
     fig, ax = plt.subplots(2, 1, figsize=(9, 7), sharex=True, constrained_layout=True,
                            gridspec_kw={"height_ratios": [3, 1]})

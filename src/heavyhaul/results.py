@@ -117,7 +117,12 @@ def _netcdf_attrs(ds: xr.Dataset) -> xr.Dataset:
 
 
 def save(ds: xr.Dataset, path: str | Path) -> Path:
-    """Write ``ds`` to ``path`` (``.nc`` NetCDF-4, or ``.csv`` for a time history)."""
+    """Write ``ds`` to ``path`` (``.nc`` NetCDF-4, or ``.csv`` for a time history).
+
+    >>> import heavyhaul as hh
+    >>> hh.save(hh.simulate("paper", t_end=5.0), "run.nc")         # doctest: +SKIP
+    PosixPath('run.nc')
+    """
     import numpy as np
 
     path = check_output(path)
@@ -141,7 +146,11 @@ def save(ds: xr.Dataset, path: str | Path) -> Path:
 
 def load(path: str | Path) -> xr.Dataset:
     """Read a result fully into memory: any NetCDF result, or a run's CSV (its
-    ``# key = value`` lines become the attributes, ``name [unit]`` the variables)."""
+    ``# key = value`` lines become the attributes, ``name [unit]`` the variables).
+
+    >>> run = load("run.nc"); run["Y"].attrs["units"]            # doctest: +SKIP
+    'm'
+    """
     import xarray as xr
 
     path = Path(path)

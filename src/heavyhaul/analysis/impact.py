@@ -105,6 +105,13 @@ def impact_test(params="paper", v0: Sequence[float] = (3, 5, 7, 9), *,
     mass on that element's first node as the wagon). ``target``: ``"barrier"``
     (rigid) or ``"wagon"`` (standing, mass ``target_mass``, default the wagon's).
     ``dt``: RK4 step (s), event-aware.
+
+    Returns a Dataset over ``v0`` with the loops ``x`` (m), ``F`` (N) and per speed
+    ``peak_force`` (N), ``max_travel`` (m), ``energy_in``, ``absorbed`` (J), ``ratio``.
+
+    >>> import heavyhaul as hh
+    >>> imp = impact_test(hh.preset("paper", gear="mt2"), [3, 5], target="wagon")  # doctest: +SKIP
+    >>> imp["peak_force"].values / 1e6, imp["ratio"].values                       # doctest: +SKIP
     """
     if isinstance(params, Model):
         kind, block, Mv = _gear_of(params, gear)

@@ -21,6 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..errors import ParameterError
+
 
 @njit(cache=True)
 def _rk4(f, t, y, h, args, k1, k2, k3, k4, tmp):
@@ -95,14 +97,26 @@ def lyapunov_spectrum(f, y0, *, args=(), h: float, transient: float, record: flo
 
     ``transient`` and ``record`` are durations (s), ``renorm`` the time between
     re-orthonormalisations, ``h`` the RK4 step; ``k`` exponents (default all).
+
+    >>> from numba import njit
+    >>> @njit
+    ... def lorenz(t, y, args, dy):
+    ...     dy[0] = args[0] * (y[1] - y[0])
+    ...     dy[1] = y[0] * (args[1] - y[2]) - y[1]
+    ...     dy[2] = y[0] * y[1] - args[2] * y[2]
+    >>> lyapunov_spectrum(lorenz, [1.0, 1.0, 20.0], args=(10.0, 28.0, 8 / 3), h=0.005,
+    ...                   transient=50.0, record=3000.0, renorm=0.1)  # doctest: +SKIP
+    array([  0.906...,  0.00...,  -14.57...])
     """
     y0 = np.asarray(y0, dtype=np.float64)
     k = y0.size if k is None else k
     for name, v in (("h", h), ("renorm", renorm), ("record", record), ("d0", d0)):
         if not (math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+            raise ParameterError(name, "must be a finite number > 0", v,
+                                 f"e.g. {name}={dict(h=0.005, renorm=0.1, record=1000.0, d0=1e-8)[name]}")
     if not 1 <= k <= y0.size:
-        raise ValueError(f"k must be in 1..{y0.size}, got {k}")
+        raise ParameterError("k", f"must be in 1..{y0.size} (the state's size)", k,
+                             f"e.g. k={y0.size}")
     every = max(1, round(renorm / h))
     lam, _ = spectrum(f, np.asarray(args, dtype=np.float64), y0, h, round(transient / (every * h)),
                       max(1, round(record / (every * h))), every, k, d0)

@@ -21,6 +21,11 @@ def orbit_stack(params, param: str, values: Sequence[float], param2: str,
     progress callback of the diagram at ``v2``. An interrupted diagram ends the
     stack there; the diagrams done are returned (the last one partial). Returns the
     stacked Dataset and the list of diagrams.
+
+    >>> import heavyhaul as hh
+    >>> stacked, diagrams = hh.orbit_stack("paper", "omega", [4.0, 5.0], "Ft",
+    ...                                    [4e5, 5e5], transient=30, record=30)  # doctest: +SKIP
+    >>> hh.plot.orbit_stack(stacked)                                             # doctest: +SKIP
     """
     from ..analysis.orbit import orbit_diagram
     from ..model import as_model
