@@ -37,6 +37,16 @@ def expect_labels(ds, param, expected: dict, default: str | None = None):
     assert not wrong, f"value: (label found, label documented) {wrong}"
 
 
+def rule_steps(preset_kw, values, preset="paper"):
+    """The step rule's steps per period at each omega, before a sweep refines them."""
+    from heavyhaul.integrate.step import default_step
+    out = []
+    for w in values:
+        m = hh.Model.from_params(hh.preset(preset, **{**preset_kw, "omega": float(w)}))
+        out.append(round(2 * np.pi / m.omega / default_step(m.chain, m.drive)))
+    return np.array(out)
+
+
 def run(preset_kw=None, param="omega", values=(), preset="paper", quiet=True, **kw):
     import warnings
     P = hh.preset(preset, **(preset_kw or {}))
@@ -190,9 +200,10 @@ CLAIMS = {
                 3.61: "chaotic", 3.62: "chaotic", 3.6275: "chaotic", 3.645: "chaotic",
                 3.665: "chaotic", 3.6075: "6P", 3.6625: "6P", 3.65: "4P", 3.6675: "4P",
                 3.6125: "6P", 3.625: "chaotic", 3.63: "chaotic"}),
-    # "The printed drive": 1P on [3, 5.8], chaotic at 5.9 and 6.0 at the default step
+    # "The printed drive": 1P on [3, 5.8], chaotic at 5.9 and 6.0 at the step rule's step
     "drive-both-3-6": dict(
-        call=dict(preset_kw={"drive": "both"}, values=grid(3, 6, 31), transient=100, record=60),
+        call=dict(preset_kw={"drive": "both"}, values=grid(3, 6, 31), transient=100, record=60,
+                  steps_per_period=rule_steps({"drive": "both"}, grid(3, 6, 31))),
         labels={5.9: "chaotic", 6.0: "chaotic"}, default="1P",
         exponents={5.9: 4.6, 6.0: 4.6}),
 }
@@ -214,13 +225,20 @@ def test_claim(name):
 
 @slow
 def test_claim_drive_both_is_1P_at_half_the_step():
-    # "The printed drive": --values 5.85,5.9,6.0 --transient 100 --record 60 --check-step
-    ds = run({"drive": "both"}, values=[5.85, 5.9, 6.0], transient=100, record=60,
-             check_step=True)
+    # "The printed drive": --values 5.85,5.9,6.0 --transient 100 --record 60 at the step
+    # rule's step (--steps-per-period) with --check-step: chaos there, 1P at half of it
+    vals = [5.85, 5.9, 6.0]
+    rule = rule_steps({"drive": "both"}, vals)
+    ds = run({"drive": "both"}, values=vals, transient=100, record=60, check_step=True,
+             steps_per_period=rule)
     assert list(ds["label"].values) == ["1P", "chaotic", "chaotic"]
     assert list(ds["label_half_step"].values) == ["1P", "1P", "1P"]
-    # "large exponents (4.64 and 4.59 1/s)", of an artefact of the step
-    assert [round(v, 2) for v in ds["lyapunov"].values[1:]] == [4.64, 4.59]
+    # "large exponents (4.57 and 4.57 1/s)", of an artefact of the step
+    assert [round(v, 2) for v in ds["lyapunov"].values[1:]] == [4.57, 4.57]
+    # and at the default step, which refines itself where the gears go that deep: 1P
+    auto = run({"drive": "both"}, values=vals, transient=100, record=60, quiet=False)
+    assert list(auto["label"].values) == ["1P", "1P", "1P"]
+    assert (auto["steps_per_period"].values > rule).all()
 
 
 @slow
