@@ -61,8 +61,16 @@ def test_bad_records_get_clear_errors(tmp_path):
     bad.write_text("stroke,force\n0,0\n")
     with pytest.raises(hh.ParameterError, match="columns named x"):
         read_record(bad)
-    with pytest.raises(hh.ParameterError, match="--model"):
+    # the library names its Python arguments and says the fix in Python
+    with pytest.raises(hh.ParameterError, match=r"^model must be one of eq8, envelope; got "
+                       r"'bilinear'\. Fix: use model='envelope'"):
         fit_gear(EXAMPLE, "bilinear")
+    for kw, needle in ((dict(loss="l2"), "loss must be one of"),
+                       (dict(weight="heavy"), "weight must be one of"),
+                       (dict(fix={"buffer.loading.q": 1.0}), "fix names a free parameter")):
+        with pytest.raises(hh.ParameterError, match="^" + needle) as err:
+            fit_gear(EXAMPLE, **kw)
+        assert "--" not in str(err.value), err.value
 
 
 def test_example_record_is_labelled_synthetic_and_round_trips(tmp_path):
@@ -91,7 +99,8 @@ def test_fit_gear_command_writes_a_preset_the_other_commands_accept(tmp_path):
     assert ds.attrs["param_buffer.K_lock"] == pytest.approx(3e8, rel=0.02)
     r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--fix", "buffer.loading.q=1"],
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "--fix" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "fix names a free parameter" in r.stderr
+    assert "buffer.loading.q" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_header_units_are_read_and_unknown_ones_refused(tmp_path):

@@ -256,21 +256,22 @@ def fit_gear(data, model: str = "eq8", params: Params | None = None, *, loss: st
     e.g. ``{"buffer.loading.p": 1.0}``.
     """
     if model not in MODELS:
-        raise ParameterError("--model", f"must be one of {', '.join(MODELS)}", model,
-                             "use --model eq8 or --model envelope")
+        raise ParameterError("model", f"must be one of {', '.join(MODELS)}", model,
+                             "use model='envelope' (or model='eq8' for a sharp switch)")
     if loss not in LOSSES:
-        raise ParameterError("--loss", f"must be one of {', '.join(LOSSES)}", loss,
-                             "use --loss soft_l1 (robust) or linear (plain least squares)")
+        raise ParameterError("loss", f"must be one of {', '.join(LOSSES)}", loss,
+                             "use loss='soft_l1' (robust) or loss='linear' (plain least squares)")
     if weight not in WEIGHTS:
-        raise ParameterError("--weight", f"must be one of {', '.join(WEIGHTS)}", weight,
-                             "use --weight uniform or relative")
+        raise ParameterError("weight", f"must be one of {', '.join(WEIGHTS)}", weight,
+                             "use weight='uniform' or weight='relative'")
     rec = data if isinstance(data, Record) else read_record(data)
     every = [n for n in _all_free() if model == "envelope" or n != "buffer.K_lock"]
     fix = dict(fix or {})
     for k in fix:
         if k not in every:
-            raise ParameterError("--fix", f"names a free parameter of the {model} fit "
-                                 f"({', '.join(every)})", k, "check the name")
+            raise ParameterError("fix", f"names a free parameter of the {model} fit "
+                                 f"({', '.join(every)})", k,
+                                 "check the name, e.g. fix={'buffer.loading.p': 1.0}")
     names = [n for n in every if n not in fix]
     _check(rec, len(names))
     P0 = params or Params("paper")
