@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,10 @@ from scipy.stats import chi2
 
 import heavyhaul as hh
 from heavyhaul.results import load
-from heavyhaul.analysis.fit import _gear_figures, fit_gear, read_record, synthetic_record, write_record
+from heavyhaul.analysis import fit as fitmod
+from heavyhaul.analysis.fit import (Record, _gear_figures, fit_gear, read_record, synthetic_record,
+                                    write_record)
+from heavyhaul.errors import FitWarning
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "gear_mt2_synthetic.csv"
 
@@ -118,3 +122,69 @@ def test_header_units_are_read_and_unknown_ones_refused(tmp_path):
     bad.write_text("x [in],F [N]\n0,0\n")
     with pytest.raises(hh.ParameterError, match="x \\[in\\] has a unit heavyhaul does not read"):
         read_record(bad)
+
+
+def _fit_warnings(record):
+    return [str(w.message) for w in record if issubclass(w.category, FitWarning)]
+
+
+def test_eq8_on_the_example_warns_that_the_fit_is_poor():
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(EXAMPLE, "eq8")
+    (msg,) = _fit_warnings(caught)
+    q = fit.quality
+    assert q.poor and not q.failed and not fit.ok
+    # both rules: the rms (3.9 times the noise) and the largest residual (1.16 MN, 53 times)
+    assert msg.startswith("eq8 fit is poor: residual rms 8.5") and "times the record's noise" in msg
+    assert "residual -1.16e+06 N at stroke 0.0698 m" in msg and len(q.shortfalls) == 2
+    assert msg.endswith("Fix: try model='envelope': Eq. 8 has no locked segments at the "
+                        "turning points.")
+    assert 3 < q.rms / q.noise < 5 and q.max_residual > 50 * q.noise
+
+
+def _loop(F, top=0.08):
+    n = (len(F) + 1) // 2
+    x = np.r_[np.linspace(0, top, n), np.linspace(top, 0, n)[1:]]
+    return Record(x, F, np.where(np.arange(len(x)) < n, 1.0, -1.0), "test")
+
+
+def test_a_fit_the_record_cannot_determine_is_reported_as_failed():
+    # a record of pure noise
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(_loop(1e4 * np.random.default_rng(0).standard_normal(799)), "envelope")
+    (msg,) = _fit_warnings(caught)
+    assert fit.quality.failed and not fit.ok
+    assert msg.startswith("envelope fit failed: the record's peak force 3.9e+04 N is 3.8 "
+                          "times its noise")
+    # a loop of 2 mm: eq8's parameters trade off (its Jacobian has no exact zero column)
+    P = hh.preset("paper", gear="mt2", gear_model="envelope", **{"buffer.K_lock": 3e8})
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(synthetic_record(P, strokes=(0.002, 0.0), per_mm=50), "eq8")
+    (msg,) = _fit_warnings(caught)
+    assert msg.startswith("eq8 fit failed: not determined by the record (sigma inf): "
+                          "buffer.loading.F1 = ")
+    assert np.isinf(fit.sigma).sum() >= 4 and fit.quality.failed
+    # a sharp switch: the envelope cannot tell K_lock, and says to try eq8
+    P = hh.preset("paper", gear="mt2", gear_model="eq8_solid")
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(synthetic_record(P, seed=3), "envelope")
+    (msg,) = _fit_warnings(caught)
+    assert fit.quality.undetermined == ["buffer.K_lock"] and not fit.quality.poor
+    assert "buffer.K_lock = " in msg and msg.endswith(
+        "Fix: try model='eq8': the record's switches look sharp, it has no locked segment "
+        "to fit buffer.K_lock by.")
+    assert np.isinf(fit.sigma[fit.names.index("buffer.K_lock")])
+    assert np.isfinite(fit.sigma[fit.names.index("buffer.loading.F1")])
+
+
+def test_an_optimiser_that_does_not_converge_is_reported_as_failed(monkeypatch):
+    from scipy.optimize import least_squares
+
+    monkeypatch.setattr(fitmod, "least_squares",
+                        lambda *a, **k: least_squares(*a, **{**k, "max_nfev": 3}))
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(EXAMPLE, "envelope")
+    (msg,) = _fit_warnings(caught)
+    assert not fit.quality.converged and fit.quality.failed
+    assert msg.startswith("envelope fit failed: the optimiser stopped after ")
+

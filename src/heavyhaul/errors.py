@@ -37,3 +37,7 @@ class CoarseStepWarning(UserWarning):
 
 class ModelWarning(UserWarning):
     """A model choice that is integrated with known caveats (e.g. the sharp switch)."""
+
+
+class FitWarning(UserWarning):
+    """A fit that converged but describes its record poorly (residuals above its noise)."""

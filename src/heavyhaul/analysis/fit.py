@@ -29,13 +29,14 @@ from __future__ import annotations
 import csv
 import math
 import re
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import least_squares
 
-from ..errors import ParameterError
+from ..errors import FitWarning, ParameterError
 from ..integrate.kernels import drive_element
 from ..models import elements as el
 from ..models.chain import gear_element
@@ -47,6 +48,13 @@ LOSSES = ("soft_l1", "linear", "huber", "cauchy", "arctan")
 WEIGHTS = ("uniform", "relative")
 MIN_PER_PARAM = 4  # points per free parameter at least
 MIN_UNLOAD = 10  # unloading points at least
+# the judgement of a fit (see FitQuality)
+RMS_FACTOR = 3.0  # residual rms above this many times the record's noise: a poor fit
+MAX_FACTOR = 10.0  # any residual above this many times the record's noise: a poor fit
+NOISE_FLOOR = 1e-3  # of the peak |F|: the smallest noise the judgement assumes
+SIGNAL_FACTOR = 10.0  # a record whose peak |F| is under this many times its noise: noise
+RCOND = 1e-7  # singular values of the scaled Jacobian below this fraction of the largest:
+#               directions the record does not determine
 
 
 @dataclass
@@ -168,6 +176,150 @@ def _check(rec: Record, n_free: int):
                        f"{edges[i]:.4g} m", "check the sign of F and x, or the branch column")
 
 
+def record_noise(rec: Record) -> float:
+    """The record's force noise, N (one standard deviation), from the record alone.
+
+    The record is cut into its runs: consecutive points on one branch in one
+    direction (a new run at every turning point and branch change). Along a run the
+    gear's force is a smooth function of the stroke, so the second difference of
+    consecutive forces, ``F[i-1] - 2 F[i] + F[i+1]``, cancels the force and its slope
+    and leaves the noise (variance ``6 sigma^2`` for noise independent from point to
+    point) plus the curvature times the stroke step squared, which is small at the
+    sampling of a record. ``sigma = 1.4826 MAD(d2) / sqrt(6)``: the median absolute
+    deviation ignores the few second differences that straddle a kink (the end of an
+    envelope's locked segment, the solid stop) or an outlier. NaN where the runs hold
+    fewer than 8 second differences.
+
+    Correlated noise (a record filtered and sampled faster than its filter) reads low;
+    thin such a record to about the filter's rate.
+
+    >>> record_noise(read_record("examples/gear_mt2_synthetic.csv"))  # ~ 2.2e4 N: 1 %
+    """
+    load = rec.x * rec.w >= 0
+    cut = np.nonzero((load[1:] != load[:-1]) | (rec.w[1:] != rec.w[:-1]))[0] + 1
+    d2 = [np.diff(run, 2) for run in np.split(np.asarray(rec.F, float), cut) if len(run) >= 3]
+    d2 = np.concatenate(d2) if d2 else np.empty(0)
+    if d2.size < 8:
+        return math.nan
+    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6.0))
+
+
+@dataclass
+class FitQuality:
+    """Whether a fit can be used: :attr:`GearFit.quality`.
+
+    A fit has **failed** (its values mean nothing) when
+
+    * the optimiser did not converge (``least_squares`` stopped at its evaluation
+      limit), or
+    * a parameter is not determined by the record: its ``sigma`` is not finite. The
+      Jacobian of the residuals with its columns scaled to the parameters' size
+      (``J diag(theta)``: the residuals' change per relative change of a parameter)
+      has a singular value below ``RCOND`` (1e-7) of its largest: along that
+      direction the record does not constrain the parameters, to the accuracy of the
+      finite-difference Jacobian itself; each parameter with at least 10 % of its
+      direction in such a one gets ``sigma = inf``. (Fits that recover a known gear
+      have their smallest ratio at 4e-6 and above; a record of pure noise or of 2 mm
+      of stroke has ratios below 1e-8, or exact zeros.) Or
+    * the record is noise: its peak ``|F|`` is less than ``SIGNAL_FACTOR`` (10) times
+      its noise (Gaussian noise alone peaks at about ``sqrt(2 ln n)``, 4 to 5 times).
+
+    A fit is **poor** (it converged, but the model does not describe the record) when,
+    with ``noise`` the record's own noise (:func:`record_noise`, N, never taken below
+    ``NOISE_FLOOR`` = 0.1 % of the record's peak ``|F|``),
+
+    * the residual rms is above ``RMS_FACTOR`` (3) times the noise, or
+    * any residual is above ``MAX_FACTOR`` (10) times the noise.
+
+    Why 3 and 10: where the model fits, the rms is the noise (ratio 1.00 on the
+    example and on records of the mt2 and mt3 gears with 1 % noise), and the
+    estimate's statistical scatter is a few per cent; 3 leaves room for a noise
+    estimate up to three times low (curvature between samples, slightly correlated
+    noise) before a good fit is called poor. The largest of n Gaussian residuals is
+    about ``sqrt(2 ln n)`` sigma, 4 for 3000 points and 5.3 for a million, so 10 times
+    the noise never happens by chance: it is a part of the loop the model misses (or
+    an outlier in the record, at the stroke :attr:`max_at`). eq8 on the example (an
+    envelope gear) misses the locked segments: rms 3.9 times the noise, residuals to
+    1.16 MN, 53 times it. The floor keeps a fit to a noise-free record from being
+    called poor for residuals under 0.1 % of its peak force.
+    """
+
+    noise: float  # N, the record's noise, from the record alone (NaN: not estimable)
+    rms: float  # N, the residual rms
+    max_residual: float  # N, the largest |residual|
+    max_at: float  # m, the stroke where it is
+    converged: bool
+    undetermined: list[str]  # parameters the record does not determine (sigma inf)
+    failures: list[str] = field(default_factory=list)  # what failed, one clause each
+    shortfalls: list[str] = field(default_factory=list)  # what is poor, one clause each
+    fix: str = ""  # what to try
+
+    @property
+    def failed(self) -> bool:
+        return bool(self.failures)
+
+    @property
+    def poor(self) -> bool:
+        return bool(self.shortfalls)
+
+    @property
+    def ok(self) -> bool:
+        return not (self.failures or self.shortfalls)
+
+    @property
+    def problems(self) -> list[str]:
+        return self.failures + self.shortfalls
+
+    def message(self, model: str) -> str:
+        """One line: what is wrong with the fit and what to try ('' for a good fit)."""
+        if self.ok:
+            return ""
+        what = "failed" if self.failed else "is poor"
+        return f"{model} fit {what}: {'; '.join(self.problems)}. Fix: {self.fix}."
+
+
+def _judge(model, rec, residuals, status, nfev, names, values, undetermined) -> FitQuality:
+    """The rules of :class:`FitQuality`, applied."""
+    Fpeak = float(np.abs(rec.F).max())
+    noise = record_noise(rec)
+    scale = max(noise if math.isfinite(noise) else 0.0, NOISE_FLOOR * Fpeak)
+    k = int(np.argmax(np.abs(residuals)))
+    q = FitQuality(noise, float(np.sqrt(np.mean(residuals**2))), float(abs(residuals[k])),
+                   float(rec.x[k]), status > 0, list(undetermined))
+    if math.isfinite(noise) and Fpeak < SIGNAL_FACTOR * noise:
+        q.failures.append(f"the record's peak force {Fpeak:.3g} N is {Fpeak / noise:.2g} times "
+                          f"its noise {noise:.3g} N (less than {SIGNAL_FACTOR:g})")
+    if not q.converged:
+        q.failures.append(f"the optimiser stopped after {nfev} evaluations without converging")
+    if undetermined:
+        q.failures.append("not determined by the record (sigma inf): " + ", ".join(
+            f"{n} = {values[names.index(n)]:.4g}" for n in undetermined))
+    if q.rms > RMS_FACTOR * scale:
+        q.shortfalls.append(f"residual rms {q.rms:.3g} N is {q.rms / scale:.2g} times the "
+                            f"record's noise {scale:.3g} N (limit {RMS_FACTOR:g})")
+    if q.max_residual > MAX_FACTOR * scale:
+        q.shortfalls.append(f"residual {residuals[k]:.3g} N at stroke {q.max_at:.4g} m is "
+                            f"{q.max_residual / scale:.2g} times the noise (limit "
+                            f"{MAX_FACTOR:g})")
+    if q.failures and q.failures[0].startswith("the record's peak"):
+        q.fix = "check the F column and its unit: the record shows no gear force"
+    elif not q.converged:
+        q.fix = "try loss='linear', or hold a parameter, e.g. fix={'buffer.loading.p': 1.0}"
+    elif undetermined == ["buffer.K_lock"] and not q.shortfalls:
+        q.fix = ("try model='eq8': the record's switches look sharp, it has no locked "
+                 "segment to fit buffer.K_lock by")
+    elif undetermined:
+        name = undetermined[0]
+        q.fix = ("record the whole closing and a partial cycle, or hold one, e.g. "
+                 f"fix={{'{name}': {values[names.index(name)]:.4g}}}")
+    elif model == "eq8":
+        q.fix = "try model='envelope': Eq. 8 has no locked segments at the turning points"
+    else:
+        q.fix = ("check the record (its units, branch column, the sign of F) near the "
+                 "largest residual: the model misses it there, or it is an outlier")
+    return q
+
+
 @dataclass
 class GearFit:
     """Result of :func:`fit_gear`.
@@ -179,6 +331,10 @@ class GearFit:
     the fit if it is below ``chi2.ppf(0.99, k)``), and the figures a gear is rated
     by (force at the record's largest stroke, capacity, absorption ratio) are
     well determined: :attr:`figures` with their propagated uncertainties.
+
+    :attr:`quality` says whether the fit can be used (:class:`FitQuality`: failed,
+    poor, or :attr:`ok`); :func:`fit_gear` warns (:class:`~heavyhaul.errors.FitWarning`)
+    where it cannot.
     """
 
     model: str
@@ -192,6 +348,12 @@ class GearFit:
     s2: float  # residual variance of the weighted residuals
     figures: dict  # name: (value, sigma), SI
     _resid: object = None
+    quality: FitQuality | None = None
+
+    @property
+    def ok(self) -> bool:
+        """Neither failed nor poor (:class:`FitQuality`)."""
+        return self.quality is None or self.quality.ok
 
     @property
     def rms(self) -> float:
@@ -327,14 +489,16 @@ def fit_gear(data, model: str = "eq8", params: Params | None = None, *, loss: st
     res = resid(theta)
     s2 = float(res @ res) / max(len(res) - len(theta), 1)
     # columns scaled to the parameters' size first: unscaled, J^T J spans 20 decades
-    # and an inverse of it drops the weakly determined directions
+    # and an inverse of it drops the weakly determined directions. Directions with a
+    # singular value below RCOND of the largest are not determined by the record: their
+    # parameters get sigma = inf, the others the covariance of the determined ones.
     D = np.maximum(np.abs(theta), 1e-12)
-    try:
-        cov = D[:, None] * np.linalg.inv((J * D).T @ (J * D)) * D[None, :] * s2
-        sigma = np.sqrt(np.clip(np.diag(cov), 0, None))
-    except np.linalg.LinAlgError:  # not identifiable from this record
-        cov = np.full((len(theta), len(theta)), np.nan)
-        sigma = np.full(len(theta), np.inf)
+    _, sv, Vt = np.linalg.svd(J * D, full_matrices=False)
+    null = ~(sv > RCOND * sv[0]) if sv[0] > 0 else np.ones(len(sv), bool)
+    V = Vt[~null]
+    cov = D[:, None] * ((V.T / sv[~null] ** 2) @ V) * D[None, :] * s2
+    loose = np.sum(Vt[null] ** 2, axis=0) > 0.01  # 10 % of its direction undetermined
+    sigma = np.where(loose, np.inf, np.sqrt(np.clip(np.diag(cov), 0, None)))
 
     def params_of(th):
         fitted = dict(zip(names, map(float, th)))
@@ -354,9 +518,17 @@ def fit_gear(data, model: str = "eq8", params: Params | None = None, *, loss: st
         fp, fm = _gear_figures(params_of(tp), s_max), _gear_figures(params_of(tm), s_max)
         G[:, i] = [(fp[k] - fm[k]) / (2 * h) for k in fig0]
     fsig = np.sqrt(np.clip(np.einsum("ij,jk,ik->i", G, cov, G), 0, None))
+    # a figure that moves by 0.1 % along an undetermined direction is undetermined too
+    along = np.abs((G * D) @ Vt[null].T) if null.any() else np.zeros((len(G), 0))
+    fsig[np.any(along > 1e-3 * np.abs(list(fig0.values()))[:, None], axis=1)] = np.inf
     figures = {k: (float(v), float(sg)) for (k, v), sg in zip(fig0.items(), fsig)}
     pred = predict(theta)
-    return GearFit(model, names, theta, sigma, pred - rec.F, pred, rec, P, s2, figures, resid)
+    quality = _judge(model, rec, pred - rec.F, best.status, best.nfev, names, theta,
+                     [n for n, lo_ in zip(names, loose) if lo_])
+    if not quality.ok:
+        warnings.warn(quality.message(model), FitWarning, stacklevel=2)
+    return GearFit(model, names, theta, sigma, pred - rec.F, pred, rec, P, s2, figures, resid,
+                   quality)
 
 
 def _jacobian(fun, theta):
