@@ -88,7 +88,8 @@ def test_example_record_is_labelled_synthetic_and_round_trips(tmp_path):
 def test_fit_gear_command_writes_a_preset_the_other_commands_accept(tmp_path):
     exe = [sys.executable, "-m", "heavyhaul"]
     out = tmp_path / "fitted.toml"
-    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--model", "envelope", "--out", str(out)],
+    # the default model (envelope; eq8 fitted this record badly) fits it
+    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--out", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "buffer.K_lock" in r.stdout and "+-" in out.read_text()
@@ -122,6 +123,19 @@ def test_header_units_are_read_and_unknown_ones_refused(tmp_path):
     bad.write_text("x [in],F [N]\n0,0\n")
     with pytest.raises(hh.ParameterError, match="x \\[in\\] has a unit heavyhaul does not read"):
         read_record(bad)
+
+
+def test_the_default_model_fits_the_example_to_its_noise_without_a_warning():
+    # eq8, the default before, left residuals to 1.2 MN on this record and said nothing
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FitWarning)
+        fit = fit_gear(EXAMPLE)
+    q = fit.quality
+    assert fit.model == "envelope" and fit.ok and q.problems == []
+    # the noise, estimated from the record alone, is the 1 % of 2.2 MN it was made with
+    assert q.noise == pytest.approx(0.01 * 2.2e6, rel=0.03)
+    assert q.rms < 1.02 * q.noise and q.max_residual < 5 * q.noise
+    assert np.all(np.isfinite(fit.sigma)) and q.converged and q.undetermined == []
 
 
 def _fit_warnings(record):

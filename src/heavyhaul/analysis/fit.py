@@ -22,6 +22,11 @@ by a record with 1 % noise.)
 are one standard deviation from the Jacobian at the optimum,
 ``cov = s^2 (J^T J)^-1`` with ``s^2`` the residual variance. The travel and
 solid stiffness are taken from the parameters, not fitted.
+
+``envelope`` is the default: a friction gear's loop has locked segments at its
+turning points, which ``eq8`` misses (residuals to 1.2 MN on the shipped example).
+Every fit is judged against the record's own noise (:class:`FitQuality`); one
+that failed or is poor warns (:class:`~heavyhaul.errors.FitWarning`).
 """
 
 from __future__ import annotations
@@ -406,16 +411,38 @@ def _gear_figures(P, stroke):
     return {"force_at_stroke_N": c.force, "capacity_J": c.capacity, "absorption_ratio": c.ratio}
 
 
-def fit_gear(data, model: str = "eq8", params: Params | None = None, *, loss: str = "soft_l1",
-             weight: str = "uniform", f_scale: float | None = None,
+def fit_gear(data, model: str = "envelope", params: Params | None = None, *,
+             loss: str = "soft_l1", weight: str = "uniform", f_scale: float | None = None,
              fix: dict | None = None) -> GearFit:
-    """Fit ``model`` (``eq8`` or ``envelope``) to a record (a path or a :class:`Record`).
+    """Fit ``model`` (``envelope`` or ``eq8``) to a record (a path or a :class:`Record`).
 
+    ``data``: a CSV path (:func:`read_record`: stroke in m, force in N unless the
+    header says otherwise) or a :class:`Record` (SI: m, N);
+    ``model``: ``envelope`` (the default: Eq. 8's brackets with locked segments at
+    the turning points, ``buffer.K_lock`` N/m fitted too) or ``eq8`` (the sharp switch,
+    no locked segments). The default is the one that fits a friction gear's loop: on
+    the shipped example (an envelope gear, 1 % noise, 22 kN) ``envelope`` leaves an
+    rms of 22.0 kN (the noise) and at most 81 kN, ``eq8`` an rms of 85.5 kN and
+    1.16 MN where it misses the locked segments. On a record with a sharp switch the
+    envelope cannot tell ``K_lock`` (it reports that, and to try ``model='eq8'``);
     ``params``: the base parameters (travel, K_solid, the starting K_lock);
     ``loss``: scipy's robust losses, ``f_scale`` their residual scale (N; default
     1 % of the peak force); ``weight``: ``uniform`` or ``relative`` (residuals
-    over ``|F| + 5 %`` of the peak); ``fix``: free parameters held at a value,
+    over ``|F| + 5 %`` of the peak); ``fix``: free parameters held at a value (SI),
     e.g. ``{"buffer.loading.p": 1.0}``.
+
+    The fit judges itself (:class:`FitQuality`, in :attr:`GearFit.quality`): a fit
+    that failed (not converged, a parameter the record does not determine, a record
+    of noise) or is poor (residual rms above 3 times the record's own noise, or a
+    residual above 10 times it; N) warns with a
+    :class:`~heavyhaul.errors.FitWarning` that says what is wrong and what to try,
+    and returns the fit all the same, for its residuals; ``fit.ok`` is False then.
+    (``warnings.simplefilter("error", FitWarning)`` makes it an exception.)
+
+    >>> fit = fit_gear("examples/gear_mt2_synthetic.csv")           # envelope
+    >>> fit.ok, fit.rms, fit.quality.noise                          # True, ~2.2e4 N, ~2.2e4 N
+    >>> fit.figures["capacity_J"]                                   # (value, sigma), J
+    >>> fit_gear("examples/gear_mt2_synthetic.csv", model="eq8")    # FitWarning: poor
     """
     if model not in MODELS:
         raise ParameterError("model", f"must be one of {', '.join(MODELS)}", model,

@@ -103,7 +103,10 @@ def fit_cmd(
     data: Path = typer.Argument(..., help="CSV record: columns x, F, optional v or branch "
                                           "(load/unload), in the order measured; units in "
                                           "the header (x [mm], F [kN]; SI if none)"),
-    model: str = typer.Option("eq8", "--model", help="eq8 or envelope"),
+    model: str = typer.Option("envelope", "--model",
+                              help="envelope (Eq. 8 with locked segments at the turning "
+                                   "points, K_lock fitted too) or eq8 (sharp switch)"),
+
     loss: str = typer.Option("soft_l1", "--loss", help="soft_l1 (robust), linear, huber, cauchy, arctan"),
     weight: str = typer.Option("uniform", "--weight", help="uniform or relative"),
     f_scale: float = typer.Option(None, "--f-scale", help="robust loss scale, N [default: 1 % of the peak force]"),
