@@ -4,7 +4,11 @@ Made by driving the mt2 envelope gear (K_lock = 3e8 N/m) of heavyhaul along a
 full closing to 83 mm and two partial cycles, with 1 % Gaussian force noise
 (seed 1). It is not a measurement; it exists to show `heavyhaul fit-gear`:
 
-    heavyhaul fit-gear examples/gear_mt2_synthetic.csv --model envelope
+    heavyhaul fit-gear examples/gear_mt2_synthetic.csv              # envelope: fits
+    heavyhaul fit-gear examples/gear_mt2_synthetic.csv --model eq8  # poor: exit 1
+
+The default model (envelope) fits it to its noise (rms 22.0 kN); eq8 misses the
+locked segments at the turning points (rms 85.5 kN, residuals to 1.16 MN) and says so.
 """
 
 from pathlib import Path

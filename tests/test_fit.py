@@ -202,3 +202,21 @@ def test_an_optimiser_that_does_not_converge_is_reported_as_failed(monkeypatch):
     assert not fit.quality.converged and fit.quality.failed
     assert msg.startswith("envelope fit failed: the optimiser stopped after ")
 
+
+def test_fit_gear_command_says_a_poor_or_failed_fit_in_one_line_and_exits_1(tmp_path):
+    exe = [sys.executable, "-m", "heavyhaul"]
+    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--model", "eq8", "--out",
+                              str(tmp_path / "eq8.toml")], capture_output=True, text=True)
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    assert r.stderr.startswith("error: eq8 fit is poor: residual rms ") and "Traceback" not in r.stderr
+    assert "envelope" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    # no preset from a poor fit (the other commands would run it); its residuals and figure
+    # show where it misses
+    assert not (tmp_path / "eq8.toml").exists()
+    assert (tmp_path / "eq8_residuals.csv").exists() and (tmp_path / "eq8.png").exists()
+    noise = write_record(_loop(1e4 * np.random.default_rng(0).standard_normal(799)),
+                         tmp_path / "noise.csv")
+    r = subprocess.run(exe + ["fit-gear", str(noise), "--out", str(tmp_path / "n.toml")],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and r.stderr.startswith("error: envelope fit failed: the record's")
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "n.toml").exists()

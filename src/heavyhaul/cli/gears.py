@@ -106,7 +106,6 @@ def fit_cmd(
     model: str = typer.Option("envelope", "--model",
                               help="envelope (Eq. 8 with locked segments at the turning "
                                    "points, K_lock fitted too) or eq8 (sharp switch)"),
-
     loss: str = typer.Option("soft_l1", "--loss", help="soft_l1 (robust), linear, huber, cauchy, arctan"),
     weight: str = typer.Option("uniform", "--weight", help="uniform or relative"),
     f_scale: float = typer.Option(None, "--f-scale", help="robust loss scale, N [default: 1 % of the peak force]"),
@@ -130,8 +129,16 @@ def fit_cmd(
         except ValueError:
             raise ParameterError("--fix", "takes KEY=NUMBER", f"{k}={v}",
                                  "e.g. --fix buffer.loading.p=1") from None
-    fit = fit_gear(data, model, P, loss=loss, weight=weight, f_scale=f_scale, fix=held)
-    out.write_text(fit.preset_toml())
+    import warnings
+
+    from ..errors import FitWarning
+
+    with warnings.catch_warnings():  # said below, once, as the command's error
+        warnings.simplefilter("ignore", FitWarning)
+        fit = fit_gear(data, model, P, loss=loss, weight=weight, f_scale=f_scale, fix=held)
+    q = fit.quality
+    if q.ok:  # a failed or poor fit writes no preset: the other commands would run it
+        out.write_text(fit.preset_toml())
     resid = out.with_name(out.stem + "_residuals.csv")
     rec = fit.record
     np.savetxt(resid, np.c_[rec.x, rec.F, fit.predicted, fit.residuals], delimiter=",",
@@ -139,7 +146,7 @@ def fit_cmd(
     fig = plot or out.with_suffix(".png")
     PL.gear_fit(fit, fig)
     table = Table(title=f"{model} fit: {len(fit.record.x)} points, residual rms "
-                        f"{fit.rms:.4g} N")
+                        f"{fit.rms:.4g} N, record noise {q.noise:.4g} N")
     for col in ("parameter", "value", "± 1 sigma (local)"):
         table.add_column(col, justify="right")
     for name, v, s in fit.table():
@@ -147,4 +154,8 @@ def fit_cmd(
     for name, (v, s) in fit.figures.items():
         table.add_row(name, f"{v:.5g}", f"{s:.2g}", style="bold")
     Console().print(table)
+    if not q.ok:
+        typer.echo(f"wrote {resid}\nwrote {fig}\nwrote no preset ({out}): the fit is not usable")
+        typer.echo(f"error: {q.message(model)}", err=True)
+        raise typer.Exit(1)
     typer.echo(f"wrote {out} (use it with --config {out})\nwrote {resid}\nwrote {fig}")
