@@ -64,8 +64,10 @@ RCOND = 1e-7  # singular values of the scaled Jacobian below this fraction of th
 
 @dataclass
 class Record:
-    x: np.ndarray
-    F: np.ndarray
+    """A force-displacement record in the order measured, SI."""
+
+    x: np.ndarray  # stroke, m
+    F: np.ndarray  # gear force, N
     w: np.ndarray  # +-1: the direction of the stroke's rate, the sign that picks the branch
     path: str
 
@@ -95,8 +97,16 @@ def _unit_scale(header: str, name: str) -> float:
 def read_record(path: str | Path) -> Record:
     """Read a CSV record (columns x, F, optional v or branch; '#' lines are comments).
 
-    Units from the header (``x [mm]``, ``F [kN]``, ``v [m/s]``: m, mm, cm; N, kN, MN;
-    m/s, mm/s), SI where none is given; an unknown unit is refused."""
+    The rows in the order they were measured: stroke ``x``, gear force ``F``, and
+    either the stroke's velocity ``v`` (its sign picks the branch) or a ``branch``
+    column (``load``/``unload`` or 1/0); with neither, the branch follows the sign of
+    the stroke's change. Units from the header (``x [mm]``, ``F [kN]``, ``v [m/s]``:
+    m, mm, cm; N, kN, MN; m/s, mm/s), SI (m, N, m/s) where none is given; an unknown
+    unit is refused. The :class:`Record` it returns is in SI: ``x`` in m, ``F`` in N.
+
+    >>> rec = read_record("examples/gear_mt2_synthetic.csv")  # x [m],F [N],branch
+    >>> rec.x.max(), abs(rec.F).max()                         # 0.083 m, ~2.2e6 N
+    """
     path = Path(path)
     try:
         lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
@@ -576,8 +586,17 @@ STROKES = (0.083, 0.0, 0.05, 0.02, 0.07, 0.0)  # m: a full closing and partial c
 def synthetic_record(params: Params, strokes=STROKES, per_mm: int = 10, noise: float = 0.01,
                      seed: int = 1) -> Record:
     """A record made by driving the gear of ``params`` along ``strokes`` (m, from 0),
-    with Gaussian force noise of ``noise`` times the peak force. Synthetic: for
-    examples and the recovery test, never a measurement."""
+    with Gaussian force noise of ``noise`` times the peak force (a fraction: 0.01 is
+    1 %), ``per_mm`` points per mm of stroke, from the generator seeded ``seed``.
+    Synthetic: for examples and the recovery test, never a measurement. The gear
+    runs as its ``gear_model`` says (``envelope`` or an Eq. 8 one, sharp switch),
+    quasi-statically; the :class:`Record` is in SI (m, N).
+
+    >>> import heavyhaul as hh
+    >>> P = hh.preset("paper", gear="mt2", gear_model="envelope")
+    >>> rec = synthetic_record(P, strokes=(0.083, 0.0), noise=0.01)  # one full loop
+    >>> fit_gear(rec).rms                                             # ~ 1 % of 2.2 MN
+    """
     pts = [np.zeros(1)]
     last = 0.0
     for target in strokes:
