@@ -208,8 +208,9 @@ def test_fit_gear_command_says_a_poor_or_failed_fit_in_one_line_and_exits_1(tmp_
     r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--model", "eq8", "--out",
                               str(tmp_path / "eq8.toml")], capture_output=True, text=True)
     assert r.returncode == 1, (r.stdout, r.stderr)
-    assert r.stderr.startswith("error: eq8 fit is poor: residual rms ") and "Traceback" not in r.stderr
-    assert "envelope" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert r.stderr.startswith("error: eq8 fit is poor: residual rms ")
+    assert "envelope" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
     # no preset from a poor fit (the other commands would run it); its residuals and figure
     # show where it misses
     assert not (tmp_path / "eq8.toml").exists()

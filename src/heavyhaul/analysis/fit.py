@@ -104,8 +104,9 @@ def read_record(path: str | Path) -> Record:
     m, mm, cm; N, kN, MN; m/s, mm/s), SI (m, N, m/s) where none is given; an unknown
     unit is refused. The :class:`Record` it returns is in SI: ``x`` in m, ``F`` in N.
 
-    >>> rec = read_record("examples/gear_mt2_synthetic.csv")  # x [m],F [N],branch
-    >>> rec.x.max(), abs(rec.F).max()                         # 0.083 m, ~2.2e6 N
+    >>> rec = read_record("examples/gear_mt2_synthetic.csv")  # doctest: +SKIP
+    >>> len(rec.x), float(rec.x.max()), float(abs(rec.F).max())  # m, N  # doctest: +SKIP
+    (3661, 0.083, 2205301.0)
     """
     path = Path(path)
     try:
@@ -208,7 +209,8 @@ def record_noise(rec: Record) -> float:
     Correlated noise (a record filtered and sampled faster than its filter) reads low;
     thin such a record to about the filter's rate.
 
-    >>> record_noise(read_record("examples/gear_mt2_synthetic.csv"))  # ~ 2.2e4 N: 1 %
+    >>> round(record_noise(read_record("examples/gear_mt2_synthetic.csv")))  # doctest: +SKIP
+    21956
     """
     load = rec.x * rec.w >= 0
     cut = np.nonzero((load[1:] != load[:-1]) | (rec.w[1:] != rec.w[:-1]))[0] + 1
@@ -449,10 +451,14 @@ def fit_gear(data, model: str = "envelope", params: Params | None = None, *,
     and returns the fit all the same, for its residuals; ``fit.ok`` is False then.
     (``warnings.simplefilter("error", FitWarning)`` makes it an exception.)
 
-    >>> fit = fit_gear("examples/gear_mt2_synthetic.csv")           # envelope
-    >>> fit.ok, fit.rms, fit.quality.noise                          # True, ~2.2e4 N, ~2.2e4 N
-    >>> fit.figures["capacity_J"]                                   # (value, sigma), J
-    >>> fit_gear("examples/gear_mt2_synthetic.csv", model="eq8")    # FitWarning: poor
+    >>> fit = fit_gear("examples/gear_mt2_synthetic.csv")  # doctest: +SKIP
+    >>> fit.model, fit.ok, round(fit.rms), round(fit.quality.noise)  # doctest: +SKIP
+    ('envelope', True, 21982, 21956)
+    >>> fit.figures["capacity_J"]  # J: value, sigma  # doctest: +SKIP
+    (58406.0815..., 43.612...)
+    >>> poor = fit_gear("examples/gear_mt2_synthetic.csv", model="eq8")  # doctest: +SKIP
+    >>> poor.ok, poor.quality.shortfalls[0]  # it warned that too  # doctest: +SKIP
+    (False, "residual rms 8.55e+04 N is 3.9 times the record's noise 2.2e+04 N (limit 3)")
     """
     if model not in MODELS:
         raise ParameterError("model", f"must be one of {', '.join(MODELS)}", model,
@@ -594,8 +600,9 @@ def synthetic_record(params: Params, strokes=STROKES, per_mm: int = 10, noise: f
 
     >>> import heavyhaul as hh
     >>> P = hh.preset("paper", gear="mt2", gear_model="envelope")
-    >>> rec = synthetic_record(P, strokes=(0.083, 0.0), noise=0.01)  # one full loop
-    >>> fit_gear(rec).rms                                             # ~ 1 % of 2.2 MN
+    >>> rec = synthetic_record(P, strokes=(0.083, 0.0), noise=0.01)  # doctest: +SKIP
+    >>> len(rec.x), round(fit_gear(rec).rms)  # N: 1 % of the 2.2 MN peak  # doctest: +SKIP
+    (1661, 22208)
     """
     pts = [np.zeros(1)]
     last = 0.0
