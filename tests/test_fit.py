@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,7 +11,10 @@ from scipy.stats import chi2
 
 import heavyhaul as hh
 from heavyhaul.results import load
-from heavyhaul.analysis.fit import _gear_figures, fit_gear, read_record, synthetic_record, write_record
+from heavyhaul.analysis import fit as fitmod
+from heavyhaul.analysis.fit import (Record, _gear_figures, fit_gear, read_record, synthetic_record,
+                                    write_record)
+from heavyhaul.errors import FitWarning
 
 EXAMPLE = Path(__file__).parents[1] / "examples" / "gear_mt2_synthetic.csv"
 
@@ -61,8 +65,16 @@ def test_bad_records_get_clear_errors(tmp_path):
     bad.write_text("stroke,force\n0,0\n")
     with pytest.raises(hh.ParameterError, match="columns named x"):
         read_record(bad)
-    with pytest.raises(hh.ParameterError, match="--model"):
+    # the library names its Python arguments and says the fix in Python
+    with pytest.raises(hh.ParameterError, match=r"^model must be one of eq8, envelope; got "
+                       r"'bilinear'\. Fix: use model='envelope'"):
         fit_gear(EXAMPLE, "bilinear")
+    for kw, needle in ((dict(loss="l2"), "loss must be one of"),
+                       (dict(weight="heavy"), "weight must be one of"),
+                       (dict(fix={"buffer.loading.q": 1.0}), "fix names a free parameter")):
+        with pytest.raises(hh.ParameterError, match="^" + needle) as err:
+            fit_gear(EXAMPLE, **kw)
+        assert "--" not in str(err.value), err.value
 
 
 def test_example_record_is_labelled_synthetic_and_round_trips(tmp_path):
@@ -76,7 +88,8 @@ def test_example_record_is_labelled_synthetic_and_round_trips(tmp_path):
 def test_fit_gear_command_writes_a_preset_the_other_commands_accept(tmp_path):
     exe = [sys.executable, "-m", "heavyhaul"]
     out = tmp_path / "fitted.toml"
-    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--model", "envelope", "--out", str(out)],
+    # the default model (envelope; eq8 fitted this record badly) fits it
+    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--out", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert "buffer.K_lock" in r.stdout and "+-" in out.read_text()
@@ -91,7 +104,8 @@ def test_fit_gear_command_writes_a_preset_the_other_commands_accept(tmp_path):
     assert ds.attrs["param_buffer.K_lock"] == pytest.approx(3e8, rel=0.02)
     r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--fix", "buffer.loading.q=1"],
                        capture_output=True, text=True)
-    assert r.returncode == 2 and "--fix" in r.stderr and "Traceback" not in r.stderr
+    assert r.returncode == 2 and "fix names a free parameter" in r.stderr
+    assert "buffer.loading.q" in r.stderr and "Traceback" not in r.stderr
 
 
 def test_header_units_are_read_and_unknown_ones_refused(tmp_path):
@@ -109,3 +123,101 @@ def test_header_units_are_read_and_unknown_ones_refused(tmp_path):
     bad.write_text("x [in],F [N]\n0,0\n")
     with pytest.raises(hh.ParameterError, match="x \\[in\\] has a unit heavyhaul does not read"):
         read_record(bad)
+
+
+def test_the_default_model_fits_the_example_to_its_noise_without_a_warning():
+    # eq8, the default before, left residuals to 1.2 MN on this record and said nothing
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FitWarning)
+        fit = fit_gear(EXAMPLE)
+    q = fit.quality
+    assert fit.model == "envelope" and fit.ok and q.problems == []
+    # the noise, estimated from the record alone, is the 1 % of 2.2 MN it was made with
+    assert q.noise == pytest.approx(0.01 * 2.2e6, rel=0.03)
+    assert q.rms < 1.02 * q.noise and q.max_residual < 5 * q.noise
+    assert np.all(np.isfinite(fit.sigma)) and q.converged and q.undetermined == []
+
+
+def _fit_warnings(record):
+    return [str(w.message) for w in record if issubclass(w.category, FitWarning)]
+
+
+def test_eq8_on_the_example_warns_that_the_fit_is_poor():
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(EXAMPLE, "eq8")
+    (msg,) = _fit_warnings(caught)
+    q = fit.quality
+    assert q.poor and not q.failed and not fit.ok
+    # both rules: the rms (3.9 times the noise) and the largest residual (1.16 MN, 53 times)
+    assert msg.startswith("eq8 fit is poor: residual rms 8.5") and "times the record's noise" in msg
+    assert "residual -1.16e+06 N at stroke 0.0698 m" in msg and len(q.shortfalls) == 2
+    assert msg.endswith("Fix: try model='envelope': Eq. 8 has no locked segments at the "
+                        "turning points.")
+    assert 3 < q.rms / q.noise < 5 and q.max_residual > 50 * q.noise
+
+
+def _loop(F, top=0.08):
+    n = (len(F) + 1) // 2
+    x = np.r_[np.linspace(0, top, n), np.linspace(top, 0, n)[1:]]
+    return Record(x, F, np.where(np.arange(len(x)) < n, 1.0, -1.0), "test")
+
+
+def test_a_fit_the_record_cannot_determine_is_reported_as_failed():
+    # a record of pure noise
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(_loop(1e4 * np.random.default_rng(0).standard_normal(799)), "envelope")
+    (msg,) = _fit_warnings(caught)
+    assert fit.quality.failed and not fit.ok
+    assert msg.startswith("envelope fit failed: the record's peak force 3.9e+04 N is 3.8 "
+                          "times its noise")
+    # a loop of 2 mm: eq8's parameters trade off (its Jacobian has no exact zero column)
+    P = hh.preset("paper", gear="mt2", gear_model="envelope", **{"buffer.K_lock": 3e8})
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(synthetic_record(P, strokes=(0.002, 0.0), per_mm=50), "eq8")
+    (msg,) = _fit_warnings(caught)
+    assert msg.startswith("eq8 fit failed: not determined by the record (sigma inf): "
+                          "buffer.loading.F1 = ")
+    assert np.isinf(fit.sigma).sum() >= 4 and fit.quality.failed
+    # a sharp switch: the envelope cannot tell K_lock, and says to try eq8
+    P = hh.preset("paper", gear="mt2", gear_model="eq8_solid")
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(synthetic_record(P, seed=3), "envelope")
+    (msg,) = _fit_warnings(caught)
+    assert fit.quality.undetermined == ["buffer.K_lock"] and not fit.quality.poor
+    assert "buffer.K_lock = " in msg and msg.endswith(
+        "Fix: try model='eq8': the record's switches look sharp, it has no locked segment "
+        "to fit buffer.K_lock by.")
+    assert np.isinf(fit.sigma[fit.names.index("buffer.K_lock")])
+    assert np.isfinite(fit.sigma[fit.names.index("buffer.loading.F1")])
+
+
+def test_an_optimiser_that_does_not_converge_is_reported_as_failed(monkeypatch):
+    from scipy.optimize import least_squares
+
+    monkeypatch.setattr(fitmod, "least_squares",
+                        lambda *a, **k: least_squares(*a, **{**k, "max_nfev": 3}))
+    with pytest.warns(FitWarning) as caught:
+        fit = fit_gear(EXAMPLE, "envelope")
+    (msg,) = _fit_warnings(caught)
+    assert not fit.quality.converged and fit.quality.failed
+    assert msg.startswith("envelope fit failed: the optimiser stopped after ")
+
+
+def test_fit_gear_command_says_a_poor_or_failed_fit_in_one_line_and_exits_1(tmp_path):
+    exe = [sys.executable, "-m", "heavyhaul"]
+    r = subprocess.run(exe + ["fit-gear", str(EXAMPLE), "--model", "eq8", "--out",
+                              str(tmp_path / "eq8.toml")], capture_output=True, text=True)
+    assert r.returncode == 1, (r.stdout, r.stderr)
+    assert r.stderr.startswith("error: eq8 fit is poor: residual rms ")
+    assert "envelope" in r.stderr and "Traceback" not in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+    # no preset from a poor fit (the other commands would run it); its residuals and figure
+    # show where it misses
+    assert not (tmp_path / "eq8.toml").exists()
+    assert (tmp_path / "eq8_residuals.csv").exists() and (tmp_path / "eq8.png").exists()
+    noise = write_record(_loop(1e4 * np.random.default_rng(0).standard_normal(799)),
+                         tmp_path / "noise.csv")
+    r = subprocess.run(exe + ["fit-gear", str(noise), "--out", str(tmp_path / "n.toml")],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and r.stderr.startswith("error: envelope fit failed: the record's")
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "n.toml").exists()

@@ -40,4 +40,5 @@ class ModelWarning(UserWarning):
 
 
 class FitWarning(UserWarning):
-    """A fit that converged but describes its record poorly (residuals above its noise)."""
+    """A gear fit that failed (not converged, parameters not determined) or describes its
+    record poorly (residuals far above the record's own noise)."""

@@ -38,14 +38,12 @@ from . import simulate as _simulate  # noqa: E402,F401
 
 def _message(exc: HeavyhaulError) -> str:
     """An error in the words of the command that ran (its flags, not Python arguments)."""
-    from .common import command_flags, in_cli_words
+    from .common import flags_of, in_cli_words
 
     if not isinstance(exc, ParameterError):
         return str(exc)
     names = [a for a in sys.argv[1:] if not a.startswith("-")]
-    group = typer.main.get_command(app)
-    command = group.commands.get(names[0]) if names else None
-    return in_cli_words(exc, command_flags(command))
+    return in_cli_words(exc, flags_of(names[0] if names else ""))
 
 
 def main() -> None:

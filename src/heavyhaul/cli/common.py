@@ -68,8 +68,26 @@ def _model_param(name: str) -> bool:
     return any(name == p.name for pr in PRESETS.values() for p in pr.params)
 
 
+def flags_of(command_name: str) -> dict[str, str]:
+    """:func:`command_flags` of a heavyhaul command, by its name."""
+    from typer.main import get_command
+
+    from . import app
+
+    return command_flags(get_command(app).commands.get(command_name))
+
+
 def in_cli_words(exc: ParameterError, flags: dict[str, str]) -> str:
     """``exc``'s message with Python arguments as the command's flags."""
+    name = flags.get(exc.name, exc.name)
+    if name == exc.name and "--set" in flags.values() and _model_param(exc.name):
+        name = f"--set {exc.name}"
+    return (f"{name} {cli_words(exc.rule, flags)}; got {_shown(exc.value)}. "
+            f"Fix: {cli_words(exc.fix, flags)}.")
+
+
+def cli_words(text: str, flags: dict[str, str]) -> str:
+    """``text`` with every ``name=value`` of a Python argument as ``--flag value``."""
     def arg(m):
         name, value = m.group(1), m.group(2)
         if value[:1] in "'\"":
@@ -86,10 +104,4 @@ def in_cli_words(exc: ParameterError, flags: dict[str, str]) -> str:
             return f"--set {name}={value}"
         return m.group(0)
 
-    def words(text: str) -> str:
-        return _ARG.sub(arg, text)
-
-    name = flags.get(exc.name, exc.name)
-    if name == exc.name and "--set" in flags.values() and _model_param(exc.name):
-        name = f"--set {exc.name}"
-    return f"{name} {words(exc.rule)}; got {_shown(exc.value)}. Fix: {words(exc.fix)}."
+    return _ARG.sub(arg, text)
