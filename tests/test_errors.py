@@ -78,6 +78,8 @@ def test_the_command_line_shows_its_own_flags():
     e = ParameterError("resume", "differs: lyapunov=True", None, "rerun with lyapunov=False")
     assert in_cli_words(e, orb).endswith("differs: (no --no-lyapunov); got None. "
                                          "Fix: rerun with --no-lyapunov.")
+    e = ParameterError("fix", "x", 1, "hold one, e.g. fix={'buffer.loading.p': 1.0}")
+    assert in_cli_words(e, _flags("fit-gear")).endswith("e.g. --fix buffer.loading.p=1.0.")
     # a name the command does not have stays as it is
     e = ParameterError("check_step", "x", 1, "use check_step=True")
     assert in_cli_words(e, _flags("poincare")).endswith("Fix: use check_step=True.")

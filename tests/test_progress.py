@@ -33,7 +33,11 @@ def test_a_log_gets_periodic_lines_with_the_time_left():
     with Reporter("x", 4, stream=quiet, every=3600.0) as rep:
         rep.update(1)
         rep.update(2)
-    assert len(quiet.getvalue().splitlines()) == 2  # the start, and where it stopped
+    assert quiet.getvalue().splitlines() == ["x: 2/4 points, 0 s elapsed, about 0 s left"]
+    silent = io.StringIO()  # nothing to say before the first unit: nothing said
+    with pytest.raises(ValueError), Reporter("integrating", 1.0, unit="", stream=silent):
+        raise ValueError("bad input, refused before any work")
+    assert silent.getvalue() == ""
 
 
 def test_the_estimate_scales_with_the_work():

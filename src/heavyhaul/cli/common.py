@@ -47,7 +47,7 @@ def resolve(preset: str | None, config: str | None, sets: list[str] | None
 # shows them as its flags (``--t-end``, ``e.g. --t-end 20``), model parameters as --set.
 
 ALIASES = {"lyapunov": "--no-lyapunov", "client": "--dask"}  # where the names differ
-_ARG = re.compile(r"(?<![\w.-])([A-Za-z_][\w.]*)=('[^']*'|\[[^\]]*\]|[^\s,;)]+)")
+_ARG = re.compile(r"(?<![\w.-])([A-Za-z_][\w.]*)=('[^']*'|\[[^\]]*\]|\{[^}]*\}|[^\s,;)]+)")
 
 
 def command_flags(command) -> dict[str, str]:
@@ -94,6 +94,9 @@ def cli_words(text: str, flags: dict[str, str]) -> str:
             value = value[1:-1]
         elif value[:1] == "[":
             value = ",".join(v.strip() for v in value[1:-1].split(","))
+        elif value[:1] == "{":  # {'key': 1.0} -> key=1.0, as --fix takes it
+            value = ",".join(f"{k.strip().strip(chr(39))}={v.strip()}" for k, v in
+                             (kv.split(":", 1) for kv in value[1:-1].split(",") if ":" in kv))
         flag = flags.get(name)
         if flag == "--no-lyapunov":
             return flag if value == "False" else f"(no {flag})"

@@ -51,7 +51,7 @@ class Reporter:
                                 console=Console(file=self.stream))
             self.bar.__enter__()
             self.task = self.bar.add_task(self.label, total=self.total)
-        else:
+        elif self.estimate is not None:  # something to say before the first unit is done
             self._line()
         return self
 
