@@ -44,7 +44,8 @@ def test_the_estimate_scales_with_the_work():
     vals = np.linspace(4.5, 5.5, 4)
     kw = dict(transient=3, record=3, lyapunov=False)
     e = estimate_time("paper", "omega", vals, **kw)
-    assert e["threads"] == min(4, max(1, e["threads"])) and e["per_step"] > 0
+    import numba
+    assert e["threads"] == min(4, numba.get_num_threads()) and e["per_step"] > 0
     assert e["calibrated_at"] in vals
     # the rule's steps per period at each point (T/h): the calibrated time per step times
     # the steps of the whole sweep over the threads that share it

@@ -285,7 +285,7 @@ MUTATIONS = [
       ("test_errors.py::test_help_and_params_start_without_the_numerical_stack",),
       "every command pays two seconds of Numba, xarray and matplotlib before --help"),
     M("cli-flags-untranslated", "cli/common.py",
-      '            flags[longs[0][2:].replace("-", "_")] = longs[0]', "            pass",
+      "        flag = flags.get(name)\n", "        flag = None\n",
       ("test_errors.py::test_the_command_line_shows_its_own_flags",
        "test_errors.py::test_a_command_line_error_names_the_flag"),
       "the command line tells its user to type Python arguments"),
