@@ -317,6 +317,27 @@ MUTATIONS = [
       ("test_plot.py::test_a_stacked_diagram_has_units_a_title_and_a_label_band",),
       "the stacked diagram's axis reads 400000"),
 
+    # --- the examples: the tour notebook and the run files (issue 12) -------------------
+    M("plot-closes-inline-figures", "plot.py",
+      "        fig.savefig(path, dpi=dpi)\n        plt.close(fig)\n    return fig",
+      "        fig.savefig(path, dpi=dpi)\n    plt.close(fig)\n    return fig",
+      ("test_examples.py::test_the_tour_notebook_runs",),
+      "a figure drawn without a path is closed at once: a notebook never shows it"),
+    M("api-without-read-record", "__init__.py",
+      '"fit_gear": ("analysis.fit", "fit_gear"), "read_record": ("analysis.fit", "read_record"),',
+      '"fit_gear": ("analysis.fit", "fit_gear"),',
+      ("test_examples.py::test_the_tour_notebook_runs",),
+      "hh.read_record, which the tour uses, is gone from the top-level API"),
+    M("from-config-drops-the-file", "params.py",
+      '    merged = {**cfg["params"], **values}', "    merged = dict(values)",
+      ("test_examples.py::test_an_example_run_file_says_what_it_is_for_and_loads",),
+      "from_config reads a run file's preset but none of its [params]"),
+    M("cli-config-values-ignored", "cli/common.py",
+      '    values = dict(cfg["params"])', "    values = {}",
+      ("test_examples.py::test_an_example_run_file_runs_the_commands_it_names",),
+      "--config takes the file's preset and [run] but not its [params]: mt2_gear.toml "
+      "runs the printed gear"),
+
 ]
 
 
