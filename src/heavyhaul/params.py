@@ -366,7 +366,7 @@ def from_config(path: str | Path, **values) -> Params:
     """The Params of a TOML run file (its ``preset`` and ``[params]``), with
     ``values`` on top; the file's values remember where they came from.
 
-    >>> P = from_config("examples/paper_omega.toml", Ft=4e5)       # doctest: +SKIP
+    >>> P = from_config("examples/paper.toml", Ft=4e5)       # doctest: +SKIP
     """
     cfg = load_config(path)
     merged = {**cfg["params"], **values}
