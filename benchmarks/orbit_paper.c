@@ -1,10 +1,12 @@
 /* Plain C stroboscopic orbit diagram of the heavyhaul `paper` preset (model in
  * paper_model.h): the baseline of `make bench` for heavyhaul's orbit diagram. For
- * each omega in [LO, HI]: RK4 with NPER steps per forcing period from x0, TRANS
- * periods discarded, REC periods recorded (the state at each period's end). One
- * core. Prints the loop's time and a checksum of the recorded points.
+ * each omega in [LO, HI]: RK4 with NPER steps per forcing period from x0 (the envelope
+ * gear's state set from x0, committed after every step), TRANS periods discarded, REC
+ * periods recorded (the state at each period's end). One core. Prints the loop's time
+ * and a checksum of the recorded points. Plain RK4 only: it is the baseline of
+ * heavyhaul's `rk4` and `rk4_event` runs alike.
  *
- * usage: orbit_paper SWITCH LO HI NOMEGA NPER TRANS REC
+ * usage: orbit_paper GEAR(0 sharp|1 smooth|2 envelope) LO HI NOMEGA NPER TRANS REC
  */
 #include <math.h>
 #include <stdio.h>
@@ -15,35 +17,34 @@
 
 int main(int argc, char **argv) {
     if (argc < 8) {
-        fprintf(stderr, "usage: %s SWITCH LO HI NOMEGA NPER TRANS REC\n", argv[0]);
+        fprintf(stderr, "usage: %s GEAR(0 sharp|1 smooth|2 envelope) LO HI NOMEGA NPER TRANS REC\n", argv[0]);
         return 2;
     }
     PAPER_MODEL(m);
-    m.smooth = atoi(argv[1]);
+    set_config(&m, atoi(argv[1]));
     double lo = atof(argv[2]), hi = atof(argv[3]);
     int nom = atoi(argv[4]), nper = atoi(argv[5]), trans = atoi(argv[6]), rec = atoi(argv[7]);
     m.Kn = 1.0e8 / m.cosp;
     m.musin = 0.2 * sqrt(1 - m.cosp * m.cosp);
     double *strobe = malloc(sizeof(double) * 4 * rec * nom), sum = 0;
-    double k1[4], k2[4], k3[4], k4[4], tmp[4];
     struct timespec a, b;
     clock_gettime(CLOCK_MONOTONIC, &a);
     for (int w = 0; w < nom; w++) {
         m.om = nom > 1 ? lo + (hi - lo) * w / (nom - 1) : lo;
-        double h = 2 * M_PI / m.om / nper, y[4] = {0.05, -0.05, 0.01, 0.05};
+        double h = 2 * M_PI / m.om / nper, y[4] = {0.05, -0.05, 0.01, 0.05}, st[4] = {0, 0, 0, 0};
         long i = 0;
+        if (m.envelope) env_init(&m, y, st);
         for (int k = 0; k < trans + rec; k++) {
-            for (int s = 0; s < nper; s++, i++) {
-                double t = i * h;
-                rhs(&m, t, y, k1);
-                for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k1[j];
-                rhs(&m, t + 0.5 * h, tmp, k2);
-                for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k2[j];
-                rhs(&m, t + 0.5 * h, tmp, k3);
-                for (int j = 0; j < 4; j++) tmp[j] = y[j] + h * k3[j];
-                rhs(&m, t + h, tmp, k4);
-                for (int j = 0; j < 4; j++) y[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
-                if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged\n"); return 1; }
+            if (m.envelope) {
+                for (int s = 0; s < nper; s++, i++) {
+                    rk4_env(&m, i * h, h, y, st);
+                    if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged\n"); return 1; }
+                }
+            } else {
+                for (int s = 0; s < nper; s++, i++) {
+                    rk4_eq8(&m, i * h, h, y);
+                    if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged\n"); return 1; }
+                }
             }
             if (k >= trans)
                 for (int j = 0; j < 4; j++) strobe[(w * rec + k - trans) * 4 + j] = y[j];

@@ -1,6 +1,7 @@
 /* The heavyhaul `paper` preset in plain C (docs/model.md): printed contact
- * law, Eq. 8 draft gear with the sharp or smooth branch switch, F_p on the right
- * coupler. Included by the C baselines of `make bench`. */
+ * law, Eq. 8 draft gear with the sharp or smooth branch switch, or the envelope gear
+ * (gear_model = "envelope": a force state clipped between the Eq. 8 envelopes), F_p on
+ * the right coupler. Included by the C baselines of `make bench`. */
 #include <math.h>
 
 /* Everything the step calls is inlined into it and the pointers do not alias, as
@@ -18,6 +19,10 @@ typedef struct {
     double g3, vmax, r, veps;
     int smooth;
     double Ft, om, phi;
+    /* envelope gear only (heavyhaul packs travel = inf, K_solid = 0 for gear_model = "eq8",
+     * whose C gear() below has no solid stop): stroke, solid and locked stiffness */
+    double travel, Ksolid, Klock;
+    int envelope;
 } Model;
 
 /* The paper preset's parameters (heavyhaul's defaults). Each program copies them into a
@@ -28,7 +33,8 @@ typedef struct {
 static const Model paper_defaults = {415, 415, 0, 2.0e4, 0.010, 0.9775, 0,
                                      {-3.6e4, 3.6e4, 0.0103, 0, 1.5e4, 16.0, 0, 0.20, 1.12},
                                      {-2.699e4, 2.699e4, -0.2033, 0, 1.2e4, 0.03279, 0, 0.20, 1.45},
-                                     1.0, 7 / 3.6, 1.0, 0.01, 0, 5.0e5, 5.0, 0.0};
+                                     1.0, 7 / 3.6, 1.0, 0.01, 0, 5.0e5, 5.0, 0.0,
+                                     0.083, 5.0e8, 1.0e9, 0};
 
 /* as heavyhaul's _spow: e = 1 (the rate exponent r) skips the call, pow(x, 1) = x */
 HOT double spow(double x, double e) {
@@ -69,3 +75,85 @@ HOT void rhs(const Model *restrict m, double t, const double *restrict y, double
     dy[3] = (feq - fr + fp) / m->MR;
 }
 
+
+/* One plain RK4 step of the Eq. 8 gear (sharp or smooth switch) from (t, y), in place. */
+HOT void rk4_eq8(const Model *restrict m, double t, double h, double *restrict y) {
+    double k1[4], k2[4], k3[4], k4[4], tmp[4];
+    rhs(m, t, y, k1);
+    for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k1[j];
+    rhs(m, t + 0.5 * h, tmp, k2);
+    for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k2[j];
+    rhs(m, t + 0.5 * h, tmp, k3);
+    for (int j = 0; j < 4; j++) tmp[j] = y[j] + h * k3[j];
+    rhs(m, t + h, tmp, k4);
+    for (int j = 0; j < 4; j++) y[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+}
+
+/* The envelope gear, as heavyhaul's elements.envelope_bounds / envelope_force /
+ * envelope_init / envelope_commit. Its state st = (F, u) per gear: the force and the
+ * elongation after the last step, fixed over the four RK4 stages, committed after it. */
+HOT double solid(const Model *m, double s) {
+    double over = s - m->travel;
+    return over > 0.0 ? m->Ksolid * over : 0.0;
+}
+
+HOT double env_force(const Model *m, const double *st, double u, double w) {
+    double s = fabs(u);
+    double dyn = exp(-m->g3 * spow(fabs(w) / m->vmax, m->r));
+    double sol = solid(m, s);
+    double bl = branch(&m->ld, s, dyn) + sol, bu = branch(&m->ul, s, dyn) + sol;
+    double lo = u >= 0.0 ? bu : -bl, hi = u >= 0.0 ? bl : -bu;
+    double f = st[0] + m->Klock * (u - st[1]);
+    if (f > hi) return hi;
+    if (f < lo) return lo;
+    return f;
+}
+
+/* st = [F_L, u_L, F_R, u_R]; the left gear is (x_L, v_L) = (y[0], y[2]), the right (y[1], y[3]) */
+HOT void rhs_env(const Model *restrict m, double t, const double *restrict y,
+                 const double *restrict st, double *restrict dy) {
+    double feq = contact(m, y[0] - y[1], y[2] - y[3]);
+    double fl = env_force(m, st, y[0], y[2]), fr = env_force(m, st + 2, y[1], y[3]);
+    double fp = m->Ft * sin(m->om * t + m->phi);
+    dy[0] = y[2];
+    dy[1] = y[3];
+    dy[2] = (-feq - fl) / m->ML;
+    dy[3] = (feq - fr + fp) / m->MR;
+}
+
+/* commit: each gear's force at the new state, and that elongation */
+HOT void env_commit(const Model *restrict m, const double *restrict y, double *restrict st) {
+    double fl = env_force(m, st, y[0], y[2]), fr = env_force(m, st + 2, y[1], y[3]);
+    st[0] = fl;
+    st[1] = y[0];
+    st[2] = fr;
+    st[3] = y[1];
+}
+
+/* initial state: as if locked from zero force at u = 0 (heavyhaul's envelope_init) */
+HOT void env_init(const Model *restrict m, const double *restrict y, double *restrict st) {
+    for (int j = 0; j < 4; j++) st[j] = 0.0;
+    env_commit(m, y, st);
+}
+
+/* One plain RK4 step of the envelope gear, then its state committed (heavyhaul's `rk4`). */
+HOT void rk4_env(const Model *restrict m, double t, double h, double *restrict y,
+                 double *restrict st) {
+    double k1[4], k2[4], k3[4], k4[4], tmp[4];
+    rhs_env(m, t, y, st, k1);
+    for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k1[j];
+    rhs_env(m, t + 0.5 * h, tmp, st, k2);
+    for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k2[j];
+    rhs_env(m, t + 0.5 * h, tmp, st, k3);
+    for (int j = 0; j < 4; j++) tmp[j] = y[j] + h * k3[j];
+    rhs_env(m, t + h, tmp, st, k4);
+    for (int j = 0; j < 4; j++) y[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
+    env_commit(m, y, st);
+}
+
+/* The gear configuration of the programs' first argument: 0 sharp, 1 smooth (Eq. 8),
+ * 2 envelope. */
+static void set_config(Model *m, int config) {
+    m->smooth = config == 1;
+    m->envelope = config == 2;
+}

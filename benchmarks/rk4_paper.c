@@ -1,12 +1,12 @@
 /* Plain C RK4 of the heavyhaul `paper` preset: the baseline of `make bench`.
  *
  * Same model as src/heavyhaul (docs/model.md): printed contact law,
- * Eq. 8 draft gear with the sharp or smooth branch switch, F_p on the right
- * coupler. Parameters are read at run time (paper_defaults in paper_model.h; the
+ * Eq. 8 draft gear with the sharp or smooth branch switch or the envelope gear,
+ * F_p on the right coupler. Parameters are read at run time (paper_defaults in paper_model.h; the
  * switch, omega and step from argv), as heavyhaul reads them, so the compiler cannot
  * fold them. Output: only the final state and the time.
  *
- * usage: rk4_paper SWITCH(0 sharp|1 smooth) OMEGA DT NSTEPS [NSTRIDE]
+ * usage: rk4_paper GEAR(0 sharp|1 smooth|2 envelope) OMEGA DT NSTEPS
  */
 #include <math.h>
 #include <stdio.h>
@@ -17,30 +17,30 @@
 
 int main(int argc, char **argv) {
     if (argc < 5) {
-        fprintf(stderr, "usage: %s SWITCH OMEGA DT NSTEPS\n", argv[0]);
+        fprintf(stderr, "usage: %s GEAR(0 sharp|1 smooth|2 envelope) OMEGA DT NSTEPS\n", argv[0]);
         return 2;
     }
     PAPER_MODEL(m);
-    m.smooth = atoi(argv[1]);
+    set_config(&m, atoi(argv[1]));
     m.om = atof(argv[2]);
     double h = atof(argv[3]);
     long nsteps = atol(argv[4]);
     m.Kn = 1.0e8 / m.cosp;
     m.musin = 0.2 * sqrt(1 - m.cosp * m.cosp);
-    double y[4] = {0.05, -0.05, 0.01, 0.05}, k1[4], k2[4], k3[4], k4[4], tmp[4];
+    double y[4] = {0.05, -0.05, 0.01, 0.05}, st[4] = {0, 0, 0, 0};
     struct timespec a, b;
     clock_gettime(CLOCK_MONOTONIC, &a);
-    for (long i = 0; i < nsteps; i++) {
-        double t = i * h;
-        rhs(&m, t, y, k1);
-        for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k1[j];
-        rhs(&m, t + 0.5 * h, tmp, k2);
-        for (int j = 0; j < 4; j++) tmp[j] = y[j] + 0.5 * h * k2[j];
-        rhs(&m, t + 0.5 * h, tmp, k3);
-        for (int j = 0; j < 4; j++) tmp[j] = y[j] + h * k3[j];
-        rhs(&m, t + h, tmp, k4);
-        for (int j = 0; j < 4; j++) y[j] += h / 6.0 * (k1[j] + 2.0 * (k2[j] + k3[j]) + k4[j]);
-        if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged at step %ld\n", i); return 1; }
+    if (m.envelope) {
+        env_init(&m, y, st);
+        for (long i = 0; i < nsteps; i++) {
+            rk4_env(&m, i * h, h, y, st);
+            if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged at step %ld\n", i); return 1; }
+        }
+    } else {
+        for (long i = 0; i < nsteps; i++) {
+            rk4_eq8(&m, i * h, h, y);
+            if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged at step %ld\n", i); return 1; }
+        }
     }
     clock_gettime(CLOCK_MONOTONIC, &b);
     double el = (b.tv_sec - a.tv_sec) + 1e-9 * (b.tv_nsec - a.tv_nsec);
