@@ -102,6 +102,95 @@ def orbit_bench():
           f"{dict(zip(*np.unique(ds['label'].values.astype(str), return_counts=True)))})")
 
 
+# Issue 13's configurations: gear (preset keywords, C baseline's GEAR argument) and the
+# heavyhaul integrators timed on it. The C baseline is plain RK4 for every integrator.
+GEARS = {"sharp": (dict(branch_switch="sharp"), 0),
+         "smooth": (dict(branch_switch="smooth"), 1),
+         "envelope": (dict(gear_model="envelope"), 2)}
+CONFIGS = (("sharp", "rk4"), ("smooth", "rk4"), ("smooth", "rk4_event"),
+           ("envelope", "rk4"), ("envelope", "rk4_event"))
+# A smaller sweep than OD (the whole section takes about 2 minutes on the 2-core machine):
+# 32 omega in [4, 6], 2000 steps per period, 30 transient + 20 recorded periods.
+CONF_OD = dict(lo=4.0, hi=6.0, n=32, nper=2000, trans=30, rec=20)
+AGREE_STEPS, AGREE_DT, AGREE_OMEGA = 5000, 1e-4, 5.0  # 0.5 s: not yet chaotic
+
+
+def c_agreement(exe):
+    """The C baseline against heavyhaul's ``simulate(integrator="rk4")`` from the same x0,
+    step and number of steps: max |x_C - x_hh| / max |x_hh| of the final state per gear.
+    Rounding only (fused multiply-adds, summation order) should be left: ~1e-12."""
+    out = {}
+    for gear, (kw, code) in GEARS.items():
+        P = hh.preset("paper", omega=AGREE_OMEGA, **kw)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            ds = hh.simulate(P, t_end=AGREE_STEPS * AGREE_DT, dt=AGREE_DT, integrator="rk4",
+                             save_every=AGREE_STEPS)
+        xh = np.asarray(ds.attrs["x_end"], dtype=float)
+        r = subprocess.run([str(exe), str(code), repr(AGREE_OMEGA), repr(AGREE_DT),
+                            str(AGREE_STEPS)], capture_output=True, text=True, check=True)
+        xc = np.array(r.stdout.split()[1:], dtype=float)
+        out[gear] = float(np.abs(xc - xh).max() / np.abs(xh).max())
+        print(f"{gear:8s} C matches heavyhaul to {out[gear]:.1e} (relative, final state after "
+              f"{AGREE_STEPS} rk4 steps of {AGREE_DT} s at omega = {AGREE_OMEGA})")
+    return out
+
+
+def configurations():
+    """Issue 13: heavyhaul's orbit-diagram sweep on one thread per gear and integrator,
+    against the plain C RK4 sweep of the same gear (benchmarks/orbit_paper.c), best of 3
+    after a warm-up call, C and heavyhaul runs alternated."""
+    import numba
+
+    from heavyhaul.analysis.orbit import orbit_diagram
+
+    od = CONF_OD
+    print(f"\nconfigurations (issue 13): C baseline against heavyhaul's rk4 run of each gear")
+    c_agreement(build_c("rk4_paper"))
+    exe = build_c("orbit_paper")
+    vals = np.linspace(od["lo"], od["hi"], od["n"])
+
+    def c_run(code):
+        r = subprocess.run([str(exe), str(code), str(od["lo"]), str(od["hi"]), str(od["n"]),
+                            str(od["nper"]), str(od["trans"]), str(od["rec"])],
+                           capture_output=True, text=True, check=True)
+        return float(r.stdout.split()[0])
+
+    def ours(P, integrator):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t = time.perf_counter()
+            orbit_diagram(P, "omega", vals, transient=od["trans"], record=od["rec"],
+                          integrator=integrator, steps_per_period=od["nper"], lyapunov=False)
+            return time.perf_counter() - t
+
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    rows = []
+    try:
+        for gear, integrator in CONFIGS:
+            kw, code = GEARS[gear]
+            P = hh.preset("paper", **kw)
+            ours(P, integrator)  # compile / load
+            tc, th = np.inf, np.inf
+            for _ in range(3):
+                tc = min(tc, c_run(code))
+                th = min(th, ours(P, integrator))
+            rows.append((gear, integrator, tc, th))
+    finally:
+        numba.set_num_threads(threads)
+    rk4 = {g: th for g, i, _, th in rows if i == "rk4"}
+    print(f"orbit diagram: {od['n']} omega in [{od['lo']}, {od['hi']}], {od['nper']} steps per "
+          f"period, {od['trans']} + {od['rec']} periods, lyapunov=False, 1 thread, best of 3; "
+          f"the C baseline is plain RK4 for both rk4 and rk4_event")
+    print(f"{'configuration':20s} {'C (s)':>8s} {'heavyhaul (s)':>14s} {'speed vs C':>11s} "
+          f"{'rk4_event / rk4':>16s}")
+    for gear, integrator, tc, th in rows:
+        ratio = f"{th / rk4[gear]:.2f}x" if integrator != "rk4" else ""
+        print(f"{gear + '/' + integrator:20s} {tc:8.3f} {th:14.3f} {tc / th:10.2f}x {ratio:>16s}")
+    return rows
+
+
 def time_c(exe, smooth):
     best = np.inf
     for _ in range(REPEAT):
@@ -173,7 +262,11 @@ def main():
               f"generic {np.abs(yg - yk).max():.1e}, generated vs C {np.abs(yg - yc).max():.1e}")
     envelope_bench()
     orbit_bench()
+    configurations()
 
 
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:] == ["configurations"]:  # that section alone
+        configurations()
+    else:
+        main()
