@@ -17,7 +17,8 @@
 
 int main(int argc, char **argv) {
     if (argc < 8) {
-        fprintf(stderr, "usage: %s GEAR(0 sharp|1 smooth|2 envelope) LO HI NOMEGA NPER TRANS REC\n", argv[0]);
+        fprintf(stderr, "usage: %s GEAR(0 sharp|1 smooth|2 envelope) LO HI NOMEGA NPER TRANS REC\n",
+                argv[0]);
         return 2;
     }
     PAPER_MODEL(m);

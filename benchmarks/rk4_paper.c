@@ -34,12 +34,18 @@ int main(int argc, char **argv) {
         env_init(&m, y, st);
         for (long i = 0; i < nsteps; i++) {
             rk4_env(&m, i * h, h, y, st);
-            if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged at step %ld\n", i); return 1; }
+            if (!(fabs(y[0] - y[1]) <= 1.0)) {
+                fprintf(stderr, "diverged at step %ld\n", i);
+                return 1;
+            }
         }
     } else {
         for (long i = 0; i < nsteps; i++) {
             rk4_eq8(&m, i * h, h, y);
-            if (!(fabs(y[0] - y[1]) <= 1.0)) { fprintf(stderr, "diverged at step %ld\n", i); return 1; }
+            if (!(fabs(y[0] - y[1]) <= 1.0)) {
+                fprintf(stderr, "diverged at step %ld\n", i);
+                return 1;
+            }
         }
     }
     clock_gettime(CLOCK_MONOTONIC, &b);
