@@ -145,7 +145,7 @@ def configurations():
     from heavyhaul.analysis.orbit import orbit_diagram
 
     od = CONF_OD
-    print("\nconfigurations (issue 13): C baseline against heavyhaul's rk4 run of each gear")
+    print("\nconfigurations: C baseline against heavyhaul's rk4 run of each gear")
     c_agreement(build_c("rk4_paper"))
     exe = build_c("orbit_paper")
     vals = np.linspace(od["lo"], od["hi"], od["n"])
