@@ -63,7 +63,7 @@ def test_orbit_diagram_says_how_long_before_it_starts(tmp_path):
                         "--n", "4", "--transient", "2", "--record", "3", "--no-lyapunov"],
                        cwd=tmp_path, capture_output=True, text=True, env=env)
     assert r.returncode == 0, r.stderr
-    lines = r.stderr.splitlines()
+    lines = [ln for ln in r.stderr.splitlines() if not ln.startswith("note: ")]
     assert lines[0].startswith("estimate: about ") and " for 4 point(s) x 5 forcing periods " \
         in lines[0]
     assert lines[1].startswith("omega sweep: 0/4 points, 0 s elapsed, about ")

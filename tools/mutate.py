@@ -416,6 +416,11 @@ MUTATIONS = [
       "--config takes the file's preset and [run] but not its [params]: mt2_gear.toml "
       "runs the printed gear"),
 
+    M("first-compile-silent", "integrate/_cache.py",
+      '    return not any(_cache_folder(path).glob(f"{path.stem}.*.nbi"))', "    return False",
+      ("test_cache.py::test_a_first_run_says_that_it_compiles",),
+      "the first run after installing sits silent while Numba compiles"),
+
 ]
 
 

@@ -13,6 +13,7 @@ from . import __version__
 from .errors import CoarseStepWarning, DivergenceError, ModelWarning, ParameterError
 from .integrate import kernels as K
 from .integrate import codegen
+from .integrate._cache import note_compiling
 from .integrate.step import (RK4_STABILITY, STIFF_FACTOR, blend_rate_at, check_count, check_step,
                              default_step)
 from .model import Model, as_model
@@ -240,6 +241,7 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
     from the state, which is what the event method holds there anyway.
     """
     total = n_skip + (n_save - 1) * save_every + n_tail
+    note_compiling(K.__file__)
     kern = codegen.plain_kernel(pk) if fast and codegen.usable(pk, method) else K.integrate
     ch = pk.kernel()
     s = pk.state0()
@@ -314,6 +316,7 @@ def trajectory(model, dt: float, y0=None, *, integrator: str = "rk4_event",
     stat = np.zeros(K.STAT_SIZE, dtype=np.int64)
     method = K.METHODS[integrator]
     steps = 0
+    note_compiling(K.__file__)
     while True:
         out = np.empty((chunk, m + pk.n_state))
         K.integrate(y, s, K.plan(steps, dt, 1, chunk, 1, 0, method, u_bound), ch, out, ylast,

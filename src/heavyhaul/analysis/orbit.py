@@ -21,6 +21,7 @@ from .. import __version__
 from ..errors import CoarseStepWarning, ModelWarning, ParameterError
 from ..integrate import kernels as K
 from ..integrate import sections as S
+from ..integrate._cache import note_compiling
 from ..integrate.step import (RK4_STABILITY, blend_rate_at, check_count, check_step as step_check,
                               default_step)
 from ..model import Model, as_model
@@ -342,6 +343,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     def points():
         return dict(H=H, nper=nper, npre=npre, minv=minv, PS=PS)
 
+    note_compiling(S.__file__)
     interrupted = run_points(job, points(), out, done, order, y0, seed=seed, client=client,
                              checkpoint=checkpoint, partial=partial, progress=progress)
     hl = _reached_stiffness(chains, pts, out, done, H)

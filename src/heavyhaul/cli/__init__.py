@@ -46,8 +46,23 @@ def _message(exc: HeavyhaulError) -> str:
     return in_cli_words(exc, flags_of(names[0] if names else ""))
 
 
+def notes_to_stderr() -> None:
+    """Show the ``heavyhaul`` logger's INFO messages (e.g. that the kernels are compiling,
+    on a first run) as ``note:`` lines on stderr."""
+    import logging
+
+    log = logging.getLogger("heavyhaul")
+    if not any(getattr(h, "_heavyhaul_notes", False) for h in log.handlers):
+        handler = logging.StreamHandler(sys.stderr)
+        handler.setFormatter(logging.Formatter("note: %(message)s"))
+        handler._heavyhaul_notes = True
+        log.addHandler(handler)
+    log.setLevel(logging.INFO)
+
+
 def main() -> None:
     """Entry point: a HeavyhaulError becomes one line on stderr and exit code 2."""
+    notes_to_stderr()
     try:
         code = app(standalone_mode=False)  # a typer.Exit inside returns its code here
         if isinstance(code, int) and code:

@@ -12,6 +12,7 @@ before anything is loaded.
 from __future__ import annotations
 
 import hashlib
+import logging
 from pathlib import Path
 
 from ..models import elements
@@ -51,3 +52,25 @@ def guard(module_file: str) -> None:
         stamp.write_text(digest)
     except OSError:  # read-only install: nothing to guard, Numba recompiles in memory
         pass
+
+
+LOG = logging.getLogger("heavyhaul")
+_said = False
+
+
+def cold(module_file: str | Path) -> bool:
+    """True when Numba's cache holds no compiled entry of ``module_file``: the first run
+    after installing, or after a change of the force laws dropped the stale entries."""
+    path = Path(module_file)
+    return not any(_cache_folder(path).glob(f"{path.stem}.*.nbi"))
+
+
+def note_compiling(module_file: str | Path) -> None:
+    """Say once per process, on the ``heavyhaul`` logger (INFO; the command line shows it
+    as a ``note:``), that the kernels of ``module_file`` are about to compile."""
+    global _said
+    if not _said and cold(module_file):
+        _said = True
+        LOG.info("compiling heavyhaul's integration kernels (%s.py): once per installation, "
+                 "up to a minute; later runs load them from Numba's cache",
+                 Path(module_file).stem)
