@@ -15,6 +15,8 @@ import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
 
+from .params import describe  # the model in every title
+
 
 def _finish(fig, path, dpi: int = 130) -> Figure:
     """Write the figure to ``path`` if given (and free pyplot's hold on it); return it."""
@@ -24,17 +26,9 @@ def _finish(fig, path, dpi: int = 130) -> Figure:
     return fig
 
 
-def what_ran(a, skip: tuple[str, ...] = ()) -> str:
-    """The model in a title: preset, gear (or the config file it came from) and every
-    parameter that differs from the preset's defaults (:func:`heavyhaul.params.describe`)."""
-    from .params import describe
-
-    return describe(a, skip)
-
-
 def _title(ds: xr.Dataset, t0: float, t1: float) -> str:
     a = ds.attrs
-    head = what_ran(a)
+    head = describe(a)
     drive = [f"{k} = {a[f'param_{k}']:.4g} {u}" for k, u in (("omega", "rad/s"), ("Ft", "N"))
              if f"param_{k}" in a and f"{k} =" not in head]
     return (f"{head}\n" + ", ".join(drive + [f"{a.get('integrator')} dt = "
@@ -233,7 +227,7 @@ def orbit(ds: xr.Dataset, path: str | Path | None = None, coord: str = "X1",
     unit = ds[param].attrs.get("units", "")
     ax[2].set_xlabel(f"{param} ({unit})" if unit else param)
     a = ds.attrs
-    fig.suptitle(f"orbit diagram over {param}: {what_ran(a, (param,))}\n{a['integrator']}, "
+    fig.suptitle(f"orbit diagram over {param}: {describe(a, (param,))}\n{a['integrator']}, "
                  f"{a['transient_periods']} + {a['record_periods']} forcing periods, "
                  f"seed {a['seed']} ({a['direction']})", fontsize=10)
     return _finish(fig, path, 130)
@@ -323,7 +317,7 @@ def _impact_panel(ax, pt):
 
 def _poincare_title(fig, pt, param):
     unit = pt[param].attrs.get("units", "")
-    fig.suptitle(f"{what_ran(pt.attrs, (param,))}\n{param} = {float(pt[param]):.6g} {unit}: "
+    fig.suptitle(f"{describe(pt.attrs, (param,))}\n{param} = {float(pt[param]):.6g} {unit}: "
                  f"{str(pt['label'].values)}, lambda = {float(pt['lyapunov']):.3g} 1/s, "
                  f"{float(pt['impacts_per_period']):.3g} impacts per period", fontsize=10)
 
@@ -386,7 +380,7 @@ def orbit_stack(dss, path: str | Path | None = None, *, param2: str | None = Non
               ncol=min(4, len(seen)), title="motion", title_fontsize=8)
     a = dss[0].attrs
     fig.suptitle(f"orbit diagrams over {param}, stacked over {param2}: "
-                 f"{what_ran(a, (param, param2))}\n{a['integrator']}, "
+                 f"{describe(a, (param, param2))}\n{a['integrator']}, "
                  f"{a['transient_periods']} + {a['record_periods']} forcing periods", fontsize=10)
     return _finish(fig, path, 130)
 
@@ -419,7 +413,7 @@ def impact_loops(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     ax[1].set_xticks(v)
     ax[1].legend(loc="upper left")
     a = ds.attrs
-    fig.suptitle(f"impact test: {what_ran(a)}\n"
+    fig.suptitle(f"impact test: {describe(a)}\n"
                  f"wagon {a.get('param_Mv', float('nan')) / 1e3:.0f} t into "
                  f"{'a rigid barrier' if a.get('target') == 'barrier' else 'a standing wagon of %.0f t' % (a.get('target_mass', 0) / 1e3)}",
                  fontsize=10)

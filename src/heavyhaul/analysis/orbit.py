@@ -315,7 +315,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
                       "step (docs/model.md, Draft gears); check them with check_step=True",
                       ModelWarning, stacklevel=3)
     H = T / nper
-    npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
+    npre = _pre_steps(phi0, nper)
     contact_e = model.contact_element
     cap = max_impacts_per_period * record
     nv = len(values)
@@ -356,7 +356,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
         if bad.size:
             nper[bad] = np.ceil(nper[bad] * hl[bad, 0] / (REFINE * RK4_STABILITY))
             H = T / nper
-            npre = np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
+            npre = _pre_steps(phi0, nper)
             first = int(np.flatnonzero(np.isin(order, bad))[0])
             done[bad if seed == "fixed" else order[first:]] = False
             refined[bad] = True
@@ -370,6 +370,11 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
 
 
 REFINE = 0.9  # a refined default step puts h*lambda at this fraction of RK4's bound
+
+
+def _pre_steps(phi0, nper):
+    """Steps from t = 0 to the strobe phase ``phi0`` (rad), on each point's step grid."""
+    return np.round((phi0 % (2 * math.pi)) / (2 * math.pi) * nper).astype(np.int64)
 
 
 def _reached_stiffness(chains, pts, out, done, H):

@@ -98,11 +98,11 @@ def cli_words(text: str, flags: dict[str, str]) -> str:
             value = ",".join(f"{k.strip().strip(chr(39))}={v.strip()}" for k, v in
                              (kv.split(":", 1) for kv in value[1:-1].split(",") if ":" in kv))
         flag = flags.get(name)
-        if flag == "--no-lyapunov":
-            return flag if value == "False" else f"(no {flag})"
+        if flag and value in ("True", "False"):  # a switch; --no-x says x=False
+            on = (value == "True") != flag.startswith("--no-")
+            return flag if on else f"(no {flag})"
         if flag:
-            return f"{flag} {value}" if value not in ("True", "False") else \
-                (flag if value == "True" else f"(no {flag})")
+            return f"{flag} {value}"
         if "--set" in flags.values() and _model_param(name):
             return f"--set {name}={value}"
         return m.group(0)

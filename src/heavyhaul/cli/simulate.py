@@ -30,6 +30,7 @@ def simulate_cmd(
     """Integrate a preset and write its time history (units in the file)."""
     from .. import plot as P
     from ..results import check_output, save
+    from ..params import describe
     from ..simulation import simulate
     from .progress import Reporter
 
@@ -60,7 +61,7 @@ def simulate_cmd(
                    f"before it are saved in {out_path}", err=True)
         raise typer.Exit(130)
     a = ds.attrs
-    typer.echo(f"{P.what_ran(a)}: {ds.sizes['t']} rows, t = 0..{a['t_end']:.4g} s, "
+    typer.echo(f"{describe(a)}: {ds.sizes['t']} rows, t = 0..{a['t_end']:.4g} s, "
                f"dt = {a['dt']:.4g} s ({a['integrator']}, {a['n_events']} switch events, "
                f"{a['n_chatter_steps']} chattering steps) -> {out_path}")
     if plot:
