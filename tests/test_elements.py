@@ -173,5 +173,5 @@ def test_power_of_one_shortcut_is_exact(x, e):
     # _spow skips the pow call for e = 1 (the paper's rate exponent): the result must be
     # the library's, bit for bit (the sign of zero included), so that the shortcut
     # changes no trajectory.
-    got, ref = np.float64(el._spow(x, e)), np.float64(_spow_by_pow(x, e))
+    got, ref = np.float64(el._spow(np.zeros(1), x, e)), np.float64(_spow_by_pow(x, e))
     assert got.tobytes() == ref.tobytes()

@@ -105,8 +105,8 @@ def test_generated_plain_sweep_matches_generic_kernel(quiet):
     kw = dict(transient=2, record=4, seed="fixed", direction="up", integrator="rk4", phi0=0.0,
               x0=None, lyapunov=True, d0=1e-8, tol=1e-6, max_period=32, lyap_tol=0.02,
               max_impacts_per_period=16, u_bound=1.0)
-    a = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, fast=True, **kw)
-    b = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, fast=False, **kw)
+    a = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, kernel="scalar", **kw)
+    b = O._orbit("paper", "omega", [4.5, 5.5], 40000, None, kernel="core", **kw)
     np.testing.assert_allclose(a["strobe"].values, b["strobe"].values, atol=1e-9)
     np.testing.assert_allclose(a["impact_t"].values, b["impact_t"].values, atol=1e-9)
     np.testing.assert_allclose(a["lyapunov"].values, b["lyapunov"].values, rtol=1e-4)

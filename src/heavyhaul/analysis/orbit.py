@@ -30,6 +30,9 @@ from ..sweep.resume import resume_into
 from ..models.elements import HARMONIC
 
 SECTIONS = ("strobe", "impact")
+# lane blocks where the points allow (heavyhaul.integrate.lanes), else one point at a
+# time: "scalar" the plain-RK4 accelerator where it applies, "core" the generic kernel
+KERNELS = ("lanes", "scalar", "core")
 SEEDS = ("fixed", "continue")
 LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_UNRESOLVED, LABEL_APERIODIC, LABEL_NONE = (
     -1, -2, -3, -4, -5, 0)
@@ -95,7 +98,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   check_step: bool = False,
                   progress: Callable[[int, int], None] | None = None,
                   checkpoint: Callable[[xr.Dataset], None] | None = None,
-                  resume: xr.Dataset | None = None, client=None) -> xr.Dataset:
+                  resume: xr.Dataset | None = None, client=None,
+                  kernel: str = "lanes") -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
     Parameters
@@ -142,6 +146,13 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         a ``distributed.Client``: with ``seed = "fixed"`` the points run as tasks
         on its workers (a few per task, one Numba thread per worker) instead of
         Numba threads here; results identical. Default: local, no server.
+    kernel
+        ``"lanes"`` (default): with ``integrator="rk4"``, groups of at least 16 points
+        that share their steps per period run in SIMD lane blocks
+        (:mod:`heavyhaul.integrate.lanes`, 2.6-3x the scalar sweep on the paper
+        preset; a new chain structure compiles for about 1.5 minutes once); the
+        rest, and every ``rk4_event`` sweep, one point at a time. ``"scalar"``: one
+        point at a time always; ``"core"``: the generic kernel only.
     check_step
         rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
@@ -174,7 +185,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
-              max_impacts_per_period=max_impacts_per_period, u_bound=u_bound)
+              max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel)
     ds = _orbit(model, param, values, steps_per_period, progress, checkpoint=checkpoint,
                 resume=resume, client=client, **kw)
     if check_step and ds.attrs["complete"]:
@@ -259,7 +270,7 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
 
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
-           max_impacts_per_period, u_bound, fast=True, checkpoint=None, resume=None,
+           max_impacts_per_period, u_bound, kernel="lanes", checkpoint=None, resume=None,
            client=None):
     model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
@@ -329,7 +340,10 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     PS = np.stack([pk.p for pk in packs])
     method = K.METHODS[integrator]
     dd = d0 if lyapunov else 0.0
-    job = dict(ref=ref, method=method, fast=fast, transient=transient, record=record,
+    if kernel not in KERNELS:
+        raise ParameterError("kernel", f"must be one of {', '.join(KERNELS)}", kernel,
+                             "e.g. kernel='lanes'")
+    job = dict(ref=ref, method=method, kernel=kernel, transient=transient, record=record,
                u_bound=u_bound, contact_e=contact_e, d0=dd)
 
     def partial():

@@ -18,7 +18,8 @@ from pathlib import Path
 from ..models import elements
 
 SOURCES = (Path(elements.__file__), Path(elements.__file__).with_name("_dispatch.py"),
-           Path(__file__).with_name("kernels.py"))
+           Path(elements.__file__).with_name("lanemath.py"), Path(__file__).with_name("kernels.py"),
+           Path(__file__).with_name("sections.py"), Path(__file__).with_name("lanes.py"))
 
 
 def sources_digest() -> str:

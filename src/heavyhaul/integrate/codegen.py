@@ -339,33 +339,41 @@ def _source(struct) -> str:
 
 
 FLAGS = '@njit(cache=True, error_model="numpy", fastmath={"contract"})'
+# Loops that must vectorise run without reference counting (an array passed to an
+# inlined law otherwise costs an atomic pair per use and blocks LLVM's vectoriser).
+HOT_FLAGS = '@njit(cache=True, error_model="numpy", fastmath={"contract"}, _nrt=False)'
 
 
-_loaded: dict[tuple, object] = {}
+_loaded: dict[str, object] = {}
 
 
-def module(pk):
-    """The generated module for the structure of packed chain ``pk`` (written and loaded once)."""
-    struct = structure(pk)
-    if struct in _loaded:
-        return _loaded[struct]
-    src = _source(struct)
+def load(src: str, prefix: str, version: int):
+    """The module of generated source ``src``, written once into the cache folder
+    (named by a hash of it, its generator's ``version`` and the inlined sources) and
+    loaded once per process."""
+    if src in _loaded:
+        return _loaded[src]
     # The force laws are inlined: their source is part of the key (see _cache.py).
-    digest = hashlib.sha1(f"{GENERATOR_VERSION}{sources_digest()}{src}".encode()).hexdigest()[:16]
+    digest = hashlib.sha1(f"{version}{sources_digest()}{src}".encode()).hexdigest()[:16]
     folder = cache_dir()
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"chain_{digest}.py"
+    path = folder / f"{prefix}_{digest}.py"
     if not path.exists() or path.read_text() != src:
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         tmp.write_text(src)
         os.replace(tmp, path)
-    name = f"heavyhaul_kernels.chain_{digest}"
+    name = f"heavyhaul_kernels.{prefix}_{digest}"
     spec = importlib.util.spec_from_file_location(name, path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[name] = mod
     spec.loader.exec_module(mod)
-    _loaded[struct] = mod
+    _loaded[src] = mod
     return mod
+
+
+def module(pk):
+    """The generated module for the structure of packed chain ``pk`` (written and loaded once)."""
+    return load(_source(structure(pk)), "chain", GENERATOR_VERSION)
 
 
 def plain_kernel(pk):

@@ -137,25 +137,38 @@ def _orbit(y, s, z, zs, op, ch, wk, wz, rec, norec, out):
                 for i in range(m):
                     out.strobe[kk - op.n_trans, i] = y[i]
             if twin:
-                dist = _distance(y, z, s, zs, ch)
-                if not (dist < 1e300):
+                ok, da = twin_period(y, s, z, zs, ch, wz.modes, op.d0, kk >= op.n_trans, res)
+                if not ok:
                     res[P_STATUS] = 1
                     res[P_STEP] = k
                     return acc
-                floor = MERGED * _scale(y)
-                if dist <= floor:
-                    # the twin merged with the trajectory to rounding: a contraction of
-                    # at least d0/floor this period; start it again d0 away
-                    if kk >= op.n_trans:
-                        acc += math.log(floor / op.d0)
-                        res[P_MERGED] += 1
-                    _renormalise(y, z, s, zs, ch, 0.0, op.d0)
-                else:
-                    if kk >= op.n_trans:
-                        acc += math.log(dist / op.d0)
-                    _renormalise(y, z, s, zs, ch, op.d0 / dist, 0.0)
-                set_modes(z, zs, ch, wz.modes)
+                acc += da
     return acc
+
+
+@njit(**HOT)
+def twin_period(y, s, z, zs, ch, zmodes, d0, recorded, res):
+    """The end of a period for the twin (z, zs) of (y, s): its log growth (counted if
+    ``recorded``) and its renormalisation to ``d0``; False if the separation is not
+    finite."""
+    dist = _distance(y, z, s, zs, ch)
+    if not (dist < 1e300):
+        return False, 0.0
+    da = 0.0
+    floor = MERGED * _scale(y)
+    if dist <= floor:
+        # the twin merged with the trajectory to rounding: a contraction of at least
+        # d0/floor this period; start it again d0 away
+        if recorded:
+            da = math.log(floor / d0)
+            res[P_MERGED] += 1
+        _renormalise(y, z, s, zs, ch, 0.0, d0)
+    else:
+        if recorded:
+            da = math.log(dist / d0)
+        _renormalise(y, z, s, zs, ch, d0 / dist, 0.0)
+    set_modes(z, zs, ch, zmodes)
+    return True, da
 
 
 @njit(**FLAGS)

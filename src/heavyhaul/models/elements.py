@@ -25,6 +25,7 @@ import re
 from typing import Callable, NamedTuple
 
 from numba import njit
+from .lanemath import fexp, fpow, ftanh
 
 SPRING = 0  # spring-damper, optionally cubic (Duffing): [k, c, k3]
 CONTACT = 1  # coupler slack contact, paper Eqs. 4-7
@@ -68,8 +69,9 @@ MAX_STATE = 2
 
 
 @njit(inline="always")
-def _spow(x, e):
-    """Sign-preserving power: the smooth extension of x**e below zero.
+def _spow(p, x, e):
+    """Sign-preserving power: the smooth extension of x**e below zero (``fpow`` of
+    the carrier ``p``: see ``lanemath``).
 
     ``e = 1`` (the rate exponent r of the paper preset) skips the library call;
     pow(x, 1) is x exactly, so results do not change, and an RK4 step of the paper
@@ -77,9 +79,8 @@ def _spow(x, e):
     (smooth) (benchmarks/bench.py)."""
     if e == 1.0:
         return x
-    if x >= 0.0:
-        return x**e
-    return -((-x) ** e)
+    a = fpow(p, abs(x), e)
+    return a if x >= 0.0 else -a
 
 
 @njit(inline="always")
@@ -87,10 +88,10 @@ def _branch(p, q, s, dyn):
     """The bracket of Eq. 8 on the branch starting at p[q]."""
     return (
         p[q + B_F0]
-        + p[q + B_F1] * math.exp(p[q + B_G1] * s)
-        + p[q + B_F2] * math.exp(p[q + B_G2] * s)
+        + p[q + B_F1] * fexp(p, p[q + B_G1] * s)
+        + p[q + B_F2] * fexp(p, p[q + B_G2] * s)
         + p[q + B_F3]
-        + p[q + B_F4] * _spow(s / p[q + B_XMAX], p[q + B_P]) * dyn
+        + p[q + B_F4] * _spow(p, s / p[q + B_XMAX], p[q + B_P]) * dyn
     )
 
 
@@ -133,14 +134,15 @@ def eq8_force(p, o, u, w, mode):
 def _eq8(p, o, u, w, sx, sv):
     """Eq. 8 with the signs of X and V of the branch given as +-1."""
     s = sx * u
-    dyn = math.exp(-p[o + Q_G3] * _spow(sv * w / p[o + Q_VMAX], p[o + Q_R]))
+    dyn = fexp(p, -p[o + Q_G3] * _spow(p, sv * w / p[o + Q_VMAX], p[o + Q_R]))
     solid = _solid(p, o, s)
-    if p[o + Q_SWITCH] == SWITCH_SHARP:
-        q = Q_LOAD if sx == sv else Q_UNLOAD
-        return sx * (_branch(p, o + q, s, dyn) + solid)
+    if p[o + Q_SWITCH] == SWITCH_SHARP:  # each branch at a constant offset (lanes: a select)
+        if sx == sv:
+            return sx * (_branch(p, o + Q_LOAD, s, dyn) + solid)
+        return sx * (_branch(p, o + Q_UNLOAD, s, dyn) + solid)
     bl = _branch(p, o + Q_LOAD, s, dyn)
     bu = _branch(p, o + Q_UNLOAD, s, dyn)
-    wgt = 0.5 * (1.0 + math.tanh(sx * w / p[o + Q_VEPS]))
+    wgt = 0.5 * (1.0 + ftanh(p, sx * w / p[o + Q_VEPS]))
     return sx * (bu + (bl - bu) * wgt + solid)
 
 
@@ -152,7 +154,7 @@ def envelope_bounds(p, o, u, w):
     its rate factor and the solid stop); mirrored for ``u < 0``.
     """
     s = abs(u)
-    dyn = math.exp(-p[o + Q_G3] * _spow(abs(w) / p[o + Q_VMAX], p[o + Q_R]))
+    dyn = fexp(p, -p[o + Q_G3] * _spow(p, abs(w) / p[o + Q_VMAX], p[o + Q_R]))
     solid = _solid(p, o, s)
     bl = _branch(p, o + Q_LOAD, s, dyn) + solid
     bu = _branch(p, o + Q_UNLOAD, s, dyn) + solid
@@ -226,7 +228,7 @@ def contact_force(p, o, u, w, mode):
         n = p[o + C_KN] * (u + d) + p[o + C_CC] * w
     if p[o + C_FMODE] == 0.0:
         return (p[o + C_COS] + p[o + C_MUSIN]) * n
-    return p[o + C_COS] * n + p[o + C_MUSIN] * abs(n) * math.tanh(w / p[o + C_EPS])
+    return p[o + C_COS] * n + p[o + C_MUSIN] * abs(n) * ftanh(p, w / p[o + C_EPS])
 
 
 @njit(inline="always")
@@ -245,7 +247,7 @@ def contact_force_natural(p, o, u, w):
         return 0.0
     if p[o + C_FMODE] == 0.0:
         return (p[o + C_COS] + p[o + C_MUSIN]) * n
-    return p[o + C_COS] * n + p[o + C_MUSIN] * abs(n) * math.tanh(w / p[o + C_EPS])
+    return p[o + C_COS] * n + p[o + C_MUSIN] * abs(n) * ftanh(p, w / p[o + C_EPS])
 
 
 @njit(inline="always")
@@ -367,7 +369,7 @@ def outside(kind, p, o, u, w, mode):
 
 @njit(inline="always")
 def _dspow(x, e):
-    """Derivative of ``_spow(x, e)`` in x: ``e |x|^(e-1)``."""
+    """Derivative of ``_spow(p, x, e)`` in x: ``e |x|^(e-1)``."""
     if e == 1.0:
         return 1.0
     return e * abs(x) ** (e - 1.0)
@@ -377,15 +379,15 @@ def _dspow(x, e):
 def _branch_ds(p, q, s, dyn):
     """d/ds of the bracket ``_branch`` at fixed rate factor."""
     xm = p[q + B_XMAX]
-    return (p[q + B_F1] * p[q + B_G1] * math.exp(p[q + B_G1] * s)
-            + p[q + B_F2] * p[q + B_G2] * math.exp(p[q + B_G2] * s)
+    return (p[q + B_F1] * p[q + B_G1] * fexp(p, p[q + B_G1] * s)
+            + p[q + B_F2] * p[q + B_G2] * fexp(p, p[q + B_G2] * s)
             + p[q + B_F4] * _dspow(s / xm, p[q + B_P]) / xm * dyn)
 
 
 @njit(inline="always")
 def _branch_ddyn(p, q, s):
     """d/d(dyn) of the bracket: its rate-dependent term without the factor."""
-    return p[q + B_F4] * _spow(s / p[q + B_XMAX], p[q + B_P])
+    return p[q + B_F4] * _spow(p, s / p[q + B_XMAX], p[q + B_P])
 
 
 @njit(inline="always")
@@ -398,7 +400,7 @@ def _eq8_partials(p, o, u, w, sx, sv, d):
     """(dF/du, dF/dw) of ``_eq8`` into d[0], d[1]."""
     s = sx * u
     z = sv * w / p[o + Q_VMAX]
-    dyn = math.exp(-p[o + Q_G3] * _spow(z, p[o + Q_R]))
+    dyn = fexp(p, -p[o + Q_G3] * _spow(p, z, p[o + Q_R]))
     dyn_w = -p[o + Q_G3] * dyn * _dspow(z, p[o + Q_R]) * sv / p[o + Q_VMAX]
     solid_s = _solid_ds(p, o, s)
     if p[o + Q_SWITCH] == SWITCH_SHARP:
@@ -407,7 +409,7 @@ def _eq8_partials(p, o, u, w, sx, sv, d):
         d[1] = sx * _branch_ddyn(p, q, s) * dyn_w
         return
     ql, qu = o + Q_LOAD, o + Q_UNLOAD
-    th = math.tanh(sx * w / p[o + Q_VEPS])
+    th = ftanh(p, sx * w / p[o + Q_VEPS])
     wgt = 0.5 * (1.0 + th)
     wgt_w = 0.5 * (1.0 - th * th) * sx / p[o + Q_VEPS]
     bl_s, bu_s = _branch_ds(p, ql, s, dyn), _branch_ds(p, qu, s, dyn)
@@ -430,7 +432,7 @@ def _envelope_partials(p, o, s, so, u, w, d):
     sw = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
     a = abs(u)
     z = abs(w) / p[o + Q_VMAX]
-    dyn = math.exp(-p[o + Q_G3] * _spow(z, p[o + Q_R]))
+    dyn = fexp(p, -p[o + Q_G3] * _spow(p, z, p[o + Q_R]))
     dyn_w = -p[o + Q_G3] * dyn * _dspow(z, p[o + Q_R]) * sw / p[o + Q_VMAX]
     # buff: lower = unloading, upper = loading; draft: -loading, -unloading (mirrored)
     upper = f > hi
@@ -453,7 +455,7 @@ def _contact_partials(p, o, u, w, mode, d):
         return
     n = kn * (u - p[o + C_D] if mode == BUFF else u + p[o + C_D]) + cc * w
     sg = 1.0 if n > 0.0 else (-1.0 if n < 0.0 else 0.0)
-    th = math.tanh(w / p[o + C_EPS])
+    th = ftanh(p, w / p[o + C_EPS])
     ms = p[o + C_MUSIN]
     d[0] = p[o + C_COS] * kn + ms * sg * kn * th
     d[1] = p[o + C_COS] * cc + ms * (sg * cc * th + abs(n) * (1.0 - th * th) / p[o + C_EPS])
@@ -514,7 +516,7 @@ def contact_dissipation(p, o, u, w, mode):
         return c * p[o + C_CC] * w * w
     n = p[o + C_KN] * (u - p[o + C_D] if mode == BUFF else u + p[o + C_D]) + p[o + C_CC] * w
     return (p[o + C_COS] * p[o + C_CC] * w * w
-            + p[o + C_MUSIN] * abs(n) * math.tanh(w / p[o + C_EPS]) * w)
+            + p[o + C_MUSIN] * abs(n) * ftanh(p, w / p[o + C_EPS]) * w)
 
 
 # Step-rule stiffness, per kind (plain Python, once per run): the tangent stiffness

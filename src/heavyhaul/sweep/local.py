@@ -7,7 +7,7 @@ import math
 import numba
 import numpy as np
 
-from ..integrate import codegen
+from ..integrate import codegen, lanes
 from ..integrate import sections as S
 
 
@@ -21,14 +21,37 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     if threads is not None:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     ref, b = job["ref"], part["bufs"]
-    outs = (b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
-    fast = job["fast"] and codegen.usable(ref, job["method"])
-    run = codegen.plain_sweep(ref) if fast else S.sweep
+    outs = S.Sections(b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
     pts = S.Points(starts, part["H"], part["nper"], part["npre"], part["minv"], part["PS"])
     op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
                  job["d0"], job["contact_e"])
-    run(pts, op, ref.kernel(), S.Sections(*outs))
+    kernel = job["kernel"]
+    if kernel == "lanes" and lanes.usable(ref, job["method"]):
+        rest = np.flatnonzero(~lanes.sweep(ref, pts, op, ref.kernel(), outs))
+        if len(rest) == 0:
+            return b
+        sub = S.Sections(*(a[rest] for a in outs))
+        _scalar(job, S.Points(*(a[rest] for a in pts)), op, sub)
+        for a, v in zip(outs, sub):
+            a[rest] = v
+        return b
+    _scalar(job, pts, op, outs)
     return b
+
+
+def _scalar(job, pts, op, outs):
+    """One point at a time: the plain-RK4 accelerator where it applies, else the core."""
+    ref = job["ref"]
+    fast = job["kernel"] != "core" and codegen.usable(ref, job["method"])
+    run = codegen.plain_sweep(ref) if fast else S.sweep
+    run(pts, op, ref.kernel(), outs)
+
+
+def batch_size(kernel: str, threads: int, nv: int) -> int:
+    """Points per batch: a multiple of the threads (of the threads' lane blocks on the
+    lane path), about ten progress updates, few barriers."""
+    unit = threads * (lanes.MIN_POINTS if kernel == "lanes" else 1)
+    return unit * max(1 if kernel == "lanes" else 2, math.ceil(nv / (10 * unit)))
 
 
 def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndarray,
@@ -65,9 +88,9 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
             dask_sweep(client, job, take, store, order[~done[order]], y0, checkpoint, partial,
                        progress, done)
         elif seed == "fixed":
-            # batches of a multiple of the threads: about ten progress updates, few barriers
-            threads = max(1, numba.get_num_threads())
-            batch = threads * max(2, math.ceil(nv / (10 * threads)))
+            kernel = "lanes" if (job["kernel"] == "lanes"
+                                 and lanes.usable(job["ref"], job["method"])) else "scalar"
+            batch = batch_size(kernel, max(1, numba.get_num_threads()), nv)
             todo = order[~done[order]]
             for i in range(0, len(todo), batch):
                 idx = todo[i:i + batch]

@@ -1,0 +1,487 @@
+"""SIMD lanes: a block of sweep points integrated in lock step, one vector loop per step.
+
+The scalar sweep (:func:`heavyhaul.integrate.sections.sweep`) integrates one
+parameter point at a time; its step is as fast as plain C of the same model, and
+no faster, because ``exp``, ``pow`` and ``tanh`` are library calls that do not
+vectorise. Here the points of a sweep that share their steps per period and
+strobe phase are packed in blocks of ``NL`` lanes (with Lyapunov twins, half the
+lanes more), parameters, masses and states as quantity-by-lane arrays (structure
+of arrays), and every RK4 step is one loop over the lanes whose body is the whole
+step: state in registers, the element laws of ``models.elements`` (the same
+source as the scalar path; ``lanemath.Lane`` makes them read a lane's column and
+use the branch-free ``vexp``/``vpow``/``vtanh``), selects for branches. LLVM
+turns that loop into vector code (4 lanes of float64 per instruction on AVX2 and
+AVX-512). The forcing ``Ft sin(omega t + phi)`` is read from a table of the step
+grid (an integer number of steps per period, the same phase in every lane), so
+no lane computes a sine.
+
+Events are handled apart: the vector step flags a lane whose step holds a contact
+entry to record (during the record) or that failed its check; a flagged lane's
+step is redone by the scalar core's :func:`heavyhaul.integrate.kernels.step`
+from the state the vector step started from, which locates and records the
+entry, and the lane rejoins the block. Entries are a few per period, so the block
+runs at the vector loop's speed. The period ends (strobe, Lyapunov
+renormalisation) run per lane through the scalar core's own functions. The lane
+path is plain RK4 only (see :func:`usable` for ``rk4_event``).
+
+What differs from the scalar path is the last bits of ``exp``/``pow``/``tanh``
+(``lanemath``: a few ulp) and of the forcing (the table is exact on the grid),
+so chaotic trajectories part after some periods:
+``tests/test_lanes.py`` holds periodic points to 1e-9, labels equal on a test
+sweep and chaotic exponents within 5 %.
+
+A block's kernel is generated per chain structure, as for the plain-RK4
+accelerator (:mod:`heavyhaul.integrate.codegen`, whose writer and cache it
+shares), with the element kinds, nodes and offsets as literals.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+import llvmlite.binding as llvm
+import numpy as np
+from numba import njit
+
+from ..models import elements as el
+from ..models.lanemath import LANE_STRIDE
+from . import codegen
+from . import kernels as K
+from . import sections as sec
+from ._cache import guard
+
+guard(__file__)
+
+# The vector step reads and writes a dozen rows of lane arrays that LLVM cannot prove
+# distinct (Numba has no restrict), so its vectoriser needs a runtime overlap check per
+# pair of them, more than its default limit of 8. The option only lets loops vectorise
+# behind such checks; with "contract" the only fast-math flag, no result changes.
+for _opt in ("-runtime-memory-check-threshold=100000", "-vectorize-memory-check-threshold=100000"):
+    llvm.set_option("", _opt)
+
+NL = LANE_STRIDE  # lanes per block: points, or points and their Lyapunov twins (half each)
+Layout = namedtuple("Layout", "p y t k ko s s2 h m f rows")
+MIN_POINTS = 16  # fewer points in a group: the scalar sweep (a new lane kernel compiles ~1.5 min)
+GENERATOR_VERSION = 1
+REDO, FAIL_NONFINITE, FAIL_BOUND = 1, 2, 3  # lane flags after a vector step (0: fine)
+
+
+def baked_slots(pk) -> list[int]:
+    """The parameter slots that choose a law's form (the gears' branch switch and rate
+    exponent, the contact's friction law and clipping): a block's kernel takes them as
+    constants, so that the law's other forms are compiled out; the points of a block
+    share them."""
+    out = []
+    for k, o in zip(pk.kind, pk.off):
+        if k in (el.EQ8, el.ENVELOPE):
+            out += [int(o) + el.Q_SWITCH, int(o) + el.Q_R]
+        elif k == el.CONTACT:
+            out += [int(o) + el.C_FMODE, int(o) + el.C_NOADH]
+    return out
+
+
+def _source(struct, baked: dict) -> str:
+    n, elems = struct
+    m = 2 * n
+    NP = max((o + el.BLOCK_SIZES[k] for k, _a, _b, o in elems), default=0)
+    ys = [f"y{i}" for i in range(m)]
+    Y = ", ".join(ys)
+    harm = [e for e, (k, *_r) in enumerate(elems) if k == el.HARMONIC]
+    soff = _state_offsets(elems)
+
+    def uw(prefix, a, b):
+        u = " - ".join(x for x in ([f"{prefix}{a}"] if a >= 0 else ["0.0"])
+                       + ([f"{prefix}{b}"] if b >= 0 else []))
+        w = " - ".join(x for x in ([f"{prefix}{n + a}"] if a >= 0 else ["0.0"])
+                       + ([f"{prefix}{n + b}"] if b >= 0 else []))
+        return u, w
+
+    lay = layout(struct)
+    W = lambda r: f"W[{r * NL} + l]"  # noqa: E731  (row r of lane l)
+    slots = [repr(float(baked[i])) if i in baked else W(lay.p + i) for i in range(NP + n)]
+    # in pieces of 25: CPython builds a longer tuple display through a list, which
+    # Numba's bytecode reader does not take
+    load_p = " + ".join(f"({', '.join(slots[i:i + 25])},)" for i in range(0, len(slots), 25))
+    sn_stage = "".join(f"sn{h}, " for h in range(len(harm)))
+
+    def rhs():
+        body = []
+        acc = {i: [] for i in range(n)}
+        for e, (k, a, b, o) in enumerate(elems):
+            if k == el.HARMONIC:
+                body.append(f"    f{e} = lp[{o}] * sn{harm.index(e)}")
+            else:
+                u, w = uw("y", a, b)
+                body.append(f"    u{e} = {u}")
+                body.append(f"    w{e} = {w}")
+                body.append(f"    f{e} = force_natural({k}, lp, {o}, ls, {soff[e]}, u{e}, w{e}, 0.0)")
+            if a >= 0:
+                acc[a].append(f"- f{e}")
+            if b >= 0:
+                acc[b].append(f"+ f{e}")
+        body += [f"    a{i} = (0.0 {' '.join(acc[i])}) * lp[{NP + i}]" for i in range(n)]
+        ret = ", ".join([f"y{n + i}" for i in range(n)] + [f"a{i}" for i in range(n)])
+        return [
+            '@njit(inline="always")',
+            f"def rhs(lp, ls, {sn_stage}{Y}):",
+            *body,
+            f"    return {ret}",
+            "",
+            "",
+        ]
+
+    def vector_step():
+        """The lanes' plain RK4 step over the lane block ``W`` (rows of ``NL`` lanes,
+        see ``layout``). Each stage is one loop over the lanes that reads and
+        writes rows at constant offsets, so that LLVM needs no runtime overlap checks to
+        vectorise it; the stage's input and the copy of its slopes are small loops."""
+        ks = ", ".join(f"k{i}" for i in range(m))
+        lines = [
+            codegen.HOT_FLAGS,
+            "def step_plain(W, SN, nrec, u_bound):",
+            '    """One RK4 step of every lane; the flag row: 0 done, REDO (a contact entry to '
+            'record), FAIL_NONFINITE, FAIL_BOUND."""',
+            *[f"    sn{h}_{c} = SN[{h}, {c}]" for h in range(len(harm)) for c in range(3)],
+        ]
+        lines += [
+            "    for c in range(4):  # the stages",
+            "        a = 0.0 if c == 0 else (1.0 if c == 3 else 0.5)",
+            *[f"        sn{h} = sn{h}_0 if c == 0 else (sn{h}_2 if c == 3 else sn{h}_1)"
+              for h in range(len(harm))],
+            f"        kin = {lay.k * NL} + (c - 1 if c > 0 else 0) * {m * NL}",
+            f"        kout = {lay.k * NL} + c * {m * NL}",
+            f"        for l in range({NL}):  # the stage's point",
+            *[f"            {W(lay.t + i)} = {W(lay.y + i)} if c == 0 else {W(lay.y + i)} + a * "
+              f"{W(lay.h)} * W[kin + {i * NL} + l]" for i in range(m)],
+            f"        for l in range({NL}):  # its slopes: the vector loop",
+            f"            lp = {load_p}",
+            f"            ls = Lane(W, {lay.s * NL} + l)",
+            *[f"            y{i} = {W(lay.t + i)}" for i in range(m)],
+            f"            {ks} = rhs(lp, ls, {sn_stage}{Y})",
+            *[f"            {W(lay.ko + i)} = k{i}" for i in range(m)],
+        ]
+        lines += [f"        for l in range({NL}):",
+                  *[f"            W[kout + {i * NL} + l] = {W(lay.ko + i)}" for i in range(m)]]
+        lines += [
+            f"    for l in range({NL}):",
+            f"        lp = {load_p}",
+            f"        h = {W(lay.h)}",
+            *[f"        y{i} = {W(lay.y + i)}" for i in range(m)],
+            *[f"        z{i} = y{i} + h / 6.0 * ({W(lay.k + i)} + 2.0 * ({W(lay.k + m + i)} + "
+              f"{W(lay.k + 2 * m + i)}) + {W(lay.k + 3 * m + i)})" for i in range(m)],
+        ]
+        lines.append("        redo = False")
+        bound = []
+        for e, (k, a, b, o) in enumerate(elems):
+            if k == el.HARMONIC:
+                continue
+            u1, w1 = uw("z", a, b)
+            lines += [f"        u{e} = {u1}", f"        w{e} = {w1}"]
+            bound.append(f"abs(u{e}) <= u_bound")
+            if k == el.CONTACT:
+                u0, _ = uw("y", a, b)
+                lines += [f"        d = lp[{o + el.C_D}]",
+                          f"        u0 = {u0}",
+                          f"        redo = redo | ((l < nrec) & (((u0 - d < 0.0) & (0.0 <= u{e} - d)) "
+                          f"| ((-u0 - d < 0.0) & (0.0 <= -u{e} - d))))"]
+        finite = " & ".join(f"(z{i} - z{i} == 0.0)" for i in range(m))
+        lines += [
+            f"        fl = {float(REDO)} if redo else 0.0",
+            f"        fl = fl if ({finite}) else {float(FAIL_NONFINITE)}",
+            f"        fl = fl if (fl != 0.0) | ({' & '.join(f'({b})' for b in bound) or 'True'}) "
+            f"else {float(FAIL_BOUND)}",
+            f"        {W(lay.f)} = fl",
+        ]
+        for e, (k, a, b, o) in enumerate(elems):
+            if soff[e] >= 0:
+                ns_e = len(el.KINDS[k].state)
+                lines += [f"        {W(lay.s2 + soff[e] + i)} = {W(lay.s + soff[e] + i)}"
+                          for i in range(ns_e)]
+                lines.append(f"        commit_state({k}, lp, {o}, Lane(W, {lay.s2 * NL} + l), "
+                             f"{soff[e]}, u{e}, w{e})")
+                lines += [f"        {W(lay.s + soff[e] + i)} = {W(lay.s + soff[e] + i)} if "
+                          f"fl == {float(REDO)} else {W(lay.s2 + soff[e] + i)}" for i in range(ns_e)]
+        lines += [f"        {W(lay.y + i)} = y{i} if fl == {float(REDO)} else z{i}" for i in range(m)]
+        return lines + ["", ""]
+
+    lines = [
+        '"""Generated by heavyhaul.integrate.lanes: do not edit."""',
+        "from numba import njit, prange",
+        "from heavyhaul.models.elements import commit_state, force_natural",
+        "from heavyhaul.models.lanemath import Lane",
+        "from heavyhaul.integrate.lanes import run_block",
+        "",
+        "",
+        *rhs(),
+        *vector_step(),
+        codegen.FLAGS,
+        "def block(idx, starts, pts, op, ch, out, TAB, LAY):",
+        '    """One block of lanes (see heavyhaul.integrate.lanes.run_block)."""',
+        "    run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain)",
+        "",
+        "",
+        '@njit(cache=True, parallel=True)',
+        "def sweep(IDX, starts, pts, op, ch, out, TAB, LAY):",
+        '    """Every block of IDX (rows of point indices, -1: an empty lane), in parallel."""',
+        "    for b in prange(IDX.shape[0]):",
+        "        block(IDX[b], starts, pts, op, ch, out, TAB, LAY)",
+        "",
+    ]
+    return "\n".join(lines)
+
+
+def layout(struct) -> Layout:
+    """Rows of a block ``W`` (each ``NL`` lanes): parameters and inverse masses, state,
+    a stage's point, the four stages' slopes, the current slopes, element state and its
+    committed copy, step, branches, flag."""
+    n, elems = struct
+    m = 2 * n
+    NP = max((o + el.BLOCK_SIZES[k] for k, _a, _b, o in elems), default=0)
+    ns = max(1, sum(len(el.KINDS[k].state) for k, *_r in elems))
+    y = NP + n
+    t = y + m
+    k = t + m
+    ko = k + 4 * m
+    s = ko + m
+    s2 = s + ns
+    h = s2 + ns
+    mr = h + 1
+    f = mr + len(elems)
+    return Layout(0, y, t, k, ko, s, s2, h, mr, f, f + 1)
+
+
+def _state_offsets(elems):
+    out, at = [], 0
+    for k, *_r in elems:
+        size = len(el.KINDS[k].state)
+        out.append(at if size else -1)
+        at += size
+    return out
+
+
+@njit(**K.FLAGS)
+def run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain):
+    """Integrate the points ``idx`` (-1: an empty lane) of a sweep in lock step.
+
+    Same arguments as :func:`sections.sweep` for one block, plus the forcing table
+    ``TAB[h, i] = sin(pi i / n_per + phi_h)`` of every harmonic element, the block's
+    ``layout`` and its generated vector steps. Every output of a point is what
+    ``sections.orbit_point`` writes for it.
+    """
+    L = idx.shape[0]
+    twin = op.d0 > 0
+    n = ch.minv.shape[0]
+    m = 2 * n
+    ne = ch.kind.shape[0]
+    NP = pts.PS.shape[1]
+    first = idx[0]
+    ry, rs, rh, rm, rf = LAY[1], LAY[5], LAY[7], LAY[8], LAY[9]
+    W = np.zeros(LAY[10] * NL)
+    live = np.zeros(NL, dtype=np.bool_)
+    acc = np.zeros(L)
+    RI = np.zeros((L, 4), dtype=np.int64)
+    STAT = np.zeros((L, K.STAT_SIZE), dtype=np.int64)
+    yb = np.empty(m)
+    sb = np.empty(ch.n_state)
+    zb = np.empty(m)
+    zsb = np.empty(ch.n_state)
+    wk = K.new_work(m, ne, STAT[0])
+    norec = K.no_recorder(m)
+    nl = 2 * L if twin else L
+    for l in range(NL):
+        j = idx[l % L] if l < nl else -1
+        live[l] = j >= 0
+        j = j if j >= 0 else first
+        for i in range(NP):
+            W[i * NL + l] = pts.PS[j, i]
+        for i in range(n):
+            W[(NP + i) * NL + l] = pts.MINV[j, i]
+        W[rh * NL + l] = pts.H[j]
+        chl = _chain(ch, pts, j)
+        y0 = starts[j]
+        for i in range(m):
+            yb[i] = y0[i]
+        for i in range(ch.n_state):
+            sb[i] = y0[m + i] if m + i < y0.shape[0] else math.nan
+        K.init_states(yb, sb, chl)
+        if L <= l < nl:
+            yb[0] += op.d0
+        K.set_modes(yb, sb, chl, wk.modes)
+        _put(W, ry, rs, rm, l, yb, sb, wk.modes)
+    for l in range(L):
+        j = idx[l]
+        if j >= 0:
+            out.res[j, :] = 0
+            out.lam[j, 0] = math.nan
+            RI[l, K.R_E] = op.contact_e
+    n_per = pts.NPER[first]
+    n_pre = pts.NPRE[first]
+    total = n_pre + (op.n_trans + op.n_rec) * n_per
+    SN = np.zeros((max(1, TAB.shape[0]), 3))
+    for k in range(total):
+        period = (k - n_pre) // n_per if k >= n_pre else -1
+        rec = period >= op.n_trans and op.contact_e >= 0
+        for hh in range(TAB.shape[0]):
+            for c in range(3):
+                SN[hh, c] = TAB[hh, (2 * k + c) % (2 * n_per)]
+        step_plain(W, SN, L if rec else 0, op.u_bound)
+        for l in range(nl):
+            fl = int(W[rf * NL + l])
+            if fl == 0 or not live[l]:
+                continue
+            j = idx[l % L]
+            if fl != REDO:
+                if l < L:  # a twin is not checked (as in the scalar path): its distance is
+                    _fail(out.res[j], live, l, fl - 1, k + 1)
+                continue
+            chl = _chain(ch, pts, j)
+            _take(W, ry, rs, rm, l, yb, sb, wk.modes)
+            w = K.Work(wk.k1, wk.k2, wk.k3, wk.k4, wk.tmp, wk.y1, wk.f1, wk.fe, wk.modes,
+                       STAT[l % L])
+            h = W[rh * NL + l]
+            if l < L:
+                RI[l, K.R_ON] = 1 if rec else 0
+                r = K.Recorder(RI[l], out.rt[j], out.ry[j], out.rs[j])
+                K.step(k * h, h, yb, sb, chl, w, r, op.method)
+            else:
+                K.step(k * h, h, yb, sb, chl, w, norec, op.method)
+            K.commit_states(yb, sb, chl)
+            _put(W, ry, rs, rm, l, yb, sb, wk.modes)
+            st = K.check(yb, chl, op.u_bound)
+            if st != 0 and l < L:
+                _fail(out.res[j], live, l, st, k + 1)
+        kk = k + 1
+        if kk >= n_pre and (kk - n_pre) % n_per == 0:
+            pk = (kk - n_pre) // n_per - 1
+            for l in range(L):
+                j = idx[l]
+                if not live[l]:
+                    continue
+                if pk >= op.n_trans:
+                    for i in range(m):
+                        out.strobe[j, pk - op.n_trans, i] = W[(ry + i) * NL + l]
+                if twin:
+                    chl = _chain(ch, pts, j)
+                    _take(W, ry, rs, rm, l, yb, sb, wk.modes)
+                    _take(W, ry, rs, rm, l + L, zb, zsb, wk.modes)
+                    ok, da = sec.twin_period(yb, sb, zb, zsb, chl, wk.modes, op.d0,
+                                             pk >= op.n_trans, out.res[j])
+                    if not ok:
+                        _fail(out.res[j], live, l, K.NONFINITE, kk)
+                        continue
+                    acc[l] += da
+                    _put(W, ry, rs, rm, l + L, zb, zsb, wk.modes)
+        alive = False
+        for l in range(L):
+            alive = alive or live[l]
+        if not alive:
+            break
+    for l in range(L):
+        j = idx[l]
+        if j < 0:
+            continue
+        res = out.res[j]
+        res[sec.P_NIMP] = RI[l, K.R_COUNT]
+        res[sec.P_LOST] = RI[l, K.R_LOST]
+        res[sec.P_CHATTER] = STAT[l, K.S_CHATTER]
+        if twin and res[sec.P_STATUS] == 0 and op.n_rec > 0:
+            out.lam[j, 0] = acc[l] / (op.n_rec * n_per * W[rh * NL + l])
+        _take(W, ry, rs, rm, l, yb, sb, wk.modes)
+        K.save_row(out.yend[j], yb, sb)
+
+
+@njit(inline="always")
+def _chain(ch, pts, j):
+    return K.Chain(pts.MINV[j], ch.a, ch.b, ch.kind, ch.off, ch.soff, pts.PS[j], ch.order,
+                   ch.kstart, ch.n_state)
+
+
+@njit(inline="always")
+def _fail(res, live, l, status, step):
+    res[sec.P_STATUS] = status
+    res[sec.P_STEP] = step
+    live[l] = False
+
+
+@njit(inline="always")
+def _take(W, ry, rs, rm, l, y, s, modes):
+    for i in range(y.shape[0]):
+        y[i] = W[(ry + i) * NL + l]
+    for i in range(s.shape[0]):
+        s[i] = W[(rs + i) * NL + l]
+    for e in range(modes.shape[0]):
+        modes[e] = int(W[(rm + e) * NL + l])
+
+
+@njit(inline="always")
+def _put(W, ry, rs, rm, l, y, s, modes):
+    for i in range(y.shape[0]):
+        W[(ry + i) * NL + l] = y[i]
+    for i in range(s.shape[0]):
+        W[(rs + i) * NL + l] = s[i]
+    for e in range(modes.shape[0]):
+        W[(rm + e) * NL + l] = modes[e]
+
+
+def module(pk, baked: dict):
+    """The generated lane module for the structure of packed chain ``pk`` with the
+    parameter slots ``baked`` (slot: value) as constants."""
+    return codegen.load(_source(codegen.structure(pk), baked), "lanes", GENERATOR_VERSION)
+
+
+def usable(pk, method) -> bool:
+    """True if the lane path takes this chain and method: plain RK4, at most
+    ``codegen.MAX_MASSES`` masses.
+
+    ``rk4_event`` is not taken: its vector step (the natural laws, a lane flagged
+    wherever a stage point is off its frozen branch) flagged about 80 % of the steps of
+    the paper preset for the scalar event step, and ran no faster than the scalar
+    sweep (docs/speed.md)."""
+    return method == K.RK4 and len(pk.minv) <= codegen.MAX_MASSES
+
+
+def forcing_table(pk, PS, H, nper):
+    """``TAB[h, i] = sin(pi i / n_per + phi_h)`` for every harmonic element of the
+    points ``PS`` (same steps per period), or None where the grid does not allow it: a
+    point whose ``omega h n_per`` is not ``2 pi`` (to 1e-12), or phases that differ."""
+    offs = [int(o) for k, o in zip(pk.kind, pk.off) if k == el.HARMONIC]
+    n = int(nper[0])
+    tab = np.empty((len(offs), 2 * n))
+    for r, o in enumerate(offs):
+        omega, phi = PS[:, o + 1], PS[:, o + 2]
+        if (np.any(np.abs(omega * H * n - 2 * math.pi) > 1e-12 * 2 * math.pi)
+                or np.any(phi != phi[0])):
+            return None
+        tab[r] = np.sin(np.pi * np.arange(2 * n) / n + phi[0])
+    return tab
+
+
+def sweep(pk, pts, op, ch, out) -> np.ndarray:
+    """Run the points of ``pts`` (as :func:`sections.sweep`) in lane blocks where they
+    can go: groups of at least ``MIN_POINTS`` with the same steps per period, strobe
+    phase and forcing table. Returns a mask of the points it ran (the rest are for the
+    scalar sweep)."""
+    npts = pts.PS.shape[0]
+    ran = np.zeros(npts, dtype=bool)
+    slots = baked_slots(pk)
+    groups = {}
+    for j in range(npts):
+        key = (int(pts.NPER[j]), int(pts.NPRE[j]), tuple(float(pts.PS[j, i]) for i in slots))
+        groups.setdefault(key, []).append(j)
+    for (_n, _pre, values), group in groups.items():
+        g = np.asarray(group)
+        if len(g) < MIN_POINTS:
+            continue
+        tab = forcing_table(pk, pts.PS[g], pts.H[g], pts.NPER[g])
+        if tab is None:
+            continue
+        width = NL // 2 if op.d0 > 0 else NL  # points per block
+        nb = -(-len(g) // width)
+        IDX = np.full(nb * width, -1, dtype=np.int64)
+        IDX[:len(g)] = g
+        LAY = np.array(layout(codegen.structure(pk)), dtype=np.int64)
+        module(pk, dict(zip(slots, values))).sweep(IDX.reshape(nb, width), pts.Y0, pts, op, ch,
+                                                   out, tab, LAY)
+        ran[g] = True
+    return ran

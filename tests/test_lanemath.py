@@ -1,0 +1,61 @@
+"""The branch-free exp, pow and tanh of the lane kernels against ``math``."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from numba import njit
+
+from heavyhaul.models.lanemath import vexp, vpow, vtanh
+
+
+@njit  # not cached: the laws it inlines would not invalidate the test's cache
+def _apply(which, x, e):
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = vexp(x[i]) if which == 0 else (vpow(x[i], e[i]) if which == 1 else vtanh(x[i]))
+    return out
+
+
+def _ulps(got, ref):
+    return np.abs(got - ref) / np.spacing(np.abs(ref))
+
+
+RNG = np.random.default_rng(7)
+CASES = [  # function, arguments, exponents, ulp bound, what the model visits there
+    (0, RNG.uniform(-708, 708, 50000), None, 2, "the whole range"),
+    (0, RNG.uniform(-30, 30, 50000), None, 2, "g1 s, -g3 |V/vmax|^r"),
+    (1, RNG.uniform(0, 2, 50000), RNG.uniform(0.5, 3, 50000), 2, "(s/xmax)^p, |V/vmax|^r"),
+    (1, np.exp(RNG.uniform(-40, 5, 50000)), RNG.uniform(0.3, 4, 50000), 2, "small strokes"),
+    (2, RNG.uniform(-25, 25, 50000), None, 6, "w/eps, the blend"),
+    (2, RNG.uniform(-0.6, 0.6, 50000), None, 6, "near zero rate"),
+    (2, 10.0 ** RNG.uniform(-300, -1, 50000), None, 6, "tiny arguments"),
+]
+
+
+@pytest.mark.parametrize("which, x, e, bound, where", CASES, ids=[c[4] for c in CASES])
+def test_within_a_few_ulp(which, x, e, bound, where):
+    e = np.zeros_like(x) if e is None else e
+    ref = (np.exp(x), x**e, np.tanh(x))[which]
+    assert _ulps(_apply(which, x, e), ref).max() <= bound
+
+
+@settings(max_examples=300, deadline=None)
+@given(x=st.floats(-745, 710, allow_nan=False))
+def test_exp_anywhere(x):
+    got = _apply(0, np.array([x]), np.zeros(1))[0]
+    ref = math.exp(x) if x <= 709.782712893384 else math.inf
+    assert got == ref or abs(got - ref) <= 2 * np.spacing(ref) or (x < -708.0 and got == 0.0)
+
+
+def test_special_values():
+    nan, inf = math.nan, math.inf
+    e = np.array([1.5, 0.0, 1.5, -1.0, 1.5])
+    assert list(_apply(1, np.array([0.0, 2.0, inf, 0.0, 1.0]), e)) == [0.0, 1.0, inf, inf, 1.0]
+    assert math.isnan(_apply(1, np.array([-1.0]), np.array([1.5]))[0])
+    assert math.isnan(_apply(0, np.array([nan]), np.zeros(1))[0])
+    assert list(_apply(0, np.array([1000.0, -1000.0]), np.zeros(2))) == [inf, 0.0]
+    assert list(_apply(2, np.array([inf, -inf, 0.0]), np.zeros(3))) == [1.0, -1.0, 0.0]
+    assert math.isnan(_apply(2, np.array([nan]), np.zeros(1))[0])
