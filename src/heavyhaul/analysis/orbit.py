@@ -147,12 +147,11 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         on its workers (a few per task, one Numba thread per worker) instead of
         Numba threads here; results identical. Default: local, no server.
     kernel
-        ``"lanes"`` (default): with ``integrator="rk4"``, groups of at least 16 points
-        that share their steps per period run in SIMD lane blocks
-        (:mod:`heavyhaul.integrate.lanes`, 2.6-3x the scalar sweep on the paper
-        preset; a new chain structure compiles for about 1.5 minutes once); the
-        rest, and every ``rk4_event`` sweep, one point at a time. ``"scalar"``: one
-        point at a time always; ``"core"``: the generic kernel only.
+        ``"lanes"`` (default): groups of at least 16 points that share their steps
+        per period run in SIMD lane blocks (:mod:`heavyhaul.integrate.lanes`, 2.8-2.9x
+        the scalar sweep on the paper preset; a new chain structure compiles for 1-2
+        minutes once); the rest one point at a time. ``"scalar"``: one point at a
+        time always; ``"core"``: the generic kernel only.
     check_step
         rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture

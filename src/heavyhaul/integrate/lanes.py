@@ -15,20 +15,21 @@ AVX-512). The forcing ``Ft sin(omega t + phi)`` is read from a table of the step
 grid (an integer number of steps per period, the same phase in every lane), so
 no lane computes a sine.
 
-Events are handled apart: the vector step flags a lane whose step holds a contact
-entry to record (during the record) or that failed its check; a flagged lane's
-step is redone by the scalar core's :func:`heavyhaul.integrate.kernels.step`
-from the state the vector step started from, which locates and records the
-entry, and the lane rejoins the block. Entries are a few per period, so the block
-runs at the vector loop's speed. The period ends (strobe, Lyapunov
-renormalisation) run per lane through the scalar core's own functions. The lane
-path is plain RK4 only (see :func:`usable` for ``rk4_event``).
+Events are handled apart: with ``rk4_event`` the vector step is the first try of
+:func:`heavyhaul.integrate.kernels.event_step` (every element on its frozen
+branch, the branch a float in the block, see ``eq8_force``); a lane whose step
+ends off a branch, or holds a contact entry to record (``rk4``), or failed its
+check, is flagged, and its step is redone by the scalar core's
+:func:`heavyhaul.integrate.kernels.step` from the state the vector step started
+from; the lane rejoins the block. Events are a few per hundred steps, so the
+block runs at the vector loop's speed. The period ends (strobe, Lyapunov
+renormalisation) run per lane through the scalar core's own functions.
 
 What differs from the scalar path is the last bits of ``exp``/``pow``/``tanh``
 (``lanemath``: a few ulp) and of the forcing (the table is exact on the grid),
 so chaotic trajectories part after some periods:
-``tests/test_lanes.py`` holds periodic points to 1e-9, labels equal on a test
-sweep and chaotic exponents within 5 %.
+``tests/test_lanes.py`` holds settled periodic points to 1e-9 (median), labels
+equal on a test sweep and the mean chaotic exponent within 5 %.
 
 A block's kernel is generated per chain structure, as for the plain-RK4
 accelerator (:mod:`heavyhaul.integrate.codegen`, whose writer and cache it
@@ -105,7 +106,10 @@ def _source(struct, baked: dict) -> str:
     load_p = " + ".join(f"({', '.join(slots[i:i + 25])},)" for i in range(0, len(slots), 25))
     sn_stage = "".join(f"sn{h}, " for h in range(len(harm)))
 
-    def rhs():
+    def rhs(event):
+        """The right-hand side in a lane: natural laws, or with ``event`` each element's
+        law on its frozen branch ``md{e}`` (a float: see ``eq8_force``)."""
+        mds = "".join(f"md{e}, " for e in range(len(elems))) if event else ""
         body = []
         acc = {i: [] for i in range(n)}
         for e, (k, a, b, o) in enumerate(elems):
@@ -115,7 +119,9 @@ def _source(struct, baked: dict) -> str:
                 u, w = uw("y", a, b)
                 body.append(f"    u{e} = {u}")
                 body.append(f"    w{e} = {w}")
-                body.append(f"    f{e} = force_natural({k}, lp, {o}, ls, {soff[e]}, u{e}, w{e}, 0.0)")
+                law = (f"force({k}, lp, {o}, ls, {soff[e]}, u{e}, w{e}, 0.0, md{e})" if event
+                       else f"force_natural({k}, lp, {o}, ls, {soff[e]}, u{e}, w{e}, 0.0)")
+                body.append(f"    f{e} = {law}")
             if a >= 0:
                 acc[a].append(f"- f{e}")
             if b >= 0:
@@ -124,24 +130,28 @@ def _source(struct, baked: dict) -> str:
         ret = ", ".join([f"y{n + i}" for i in range(n)] + [f"a{i}" for i in range(n)])
         return [
             '@njit(inline="always")',
-            f"def rhs(lp, ls, {sn_stage}{Y}):",
+            f"def rhs_{'event' if event else 'plain'}(lp, ls, {sn_stage}{mds}{Y}):",
             *body,
             f"    return {ret}",
             "",
             "",
         ]
 
-    def vector_step():
-        """The lanes' plain RK4 step over the lane block ``W`` (rows of ``NL`` lanes,
-        see ``layout``). Each stage is one loop over the lanes that reads and
+    def vector_step(event):
+        """The lanes' RK4 step over the lane block ``W`` (rows of ``NL`` lanes, see
+        ``layout``): plain, or with ``event`` each element's branch frozen (the first
+        try of ``kernels.event_step``; a lane whose end left a branch is flagged for the
+        scalar event step). Each stage is one loop over the lanes that reads and
         writes rows at constant offsets, so that LLVM needs no runtime overlap checks to
         vectorise it; the stage's input and the copy of its slopes are small loops."""
+        name = "event" if event else "plain"
+        mds = "".join(f"md{e}, " for e in range(len(elems))) if event else ""
         ks = ", ".join(f"k{i}" for i in range(m))
         lines = [
             codegen.HOT_FLAGS,
-            "def step_plain(W, SN, nrec, u_bound):",
-            '    """One RK4 step of every lane; the flag row: 0 done, REDO (a contact entry to '
-            'record), FAIL_NONFINITE, FAIL_BOUND."""',
+            f"def step_{name}(W, SN, nrec, u_bound):",
+            '    """One RK4 step of every lane; the flag row: 0 done, REDO (an event, or a '
+            'contact entry to record), FAIL_NONFINITE, FAIL_BOUND."""',
             *[f"    sn{h}_{c} = SN[{h}, {c}]" for h in range(len(harm)) for c in range(3)],
         ]
         lines += [
@@ -158,7 +168,8 @@ def _source(struct, baked: dict) -> str:
             f"            lp = {load_p}",
             f"            ls = Lane(W, {lay.s * NL} + l)",
             *[f"            y{i} = {W(lay.t + i)}" for i in range(m)],
-            f"            {ks} = rhs(lp, ls, {sn_stage}{Y})",
+            *([f"            md{e} = {W(lay.m + e)}" for e in range(len(elems))] if event else []),
+            f"            {ks} = rhs_{name}(lp, ls, {sn_stage}{mds}{Y})",
             *[f"            {W(lay.ko + i)} = k{i}" for i in range(m)],
         ]
         lines += [f"        for l in range({NL}):",
@@ -179,7 +190,12 @@ def _source(struct, baked: dict) -> str:
             u1, w1 = uw("z", a, b)
             lines += [f"        u{e} = {u1}", f"        w{e} = {w1}"]
             bound.append(f"abs(u{e}) <= u_bound")
-            if k == el.CONTACT:
+            if event:
+                lines.append(f"        md = {W(lay.m + e)}")
+                for j in range(el.KINDS[k].switches):
+                    lines.append(f"        redo = redo | (switching({k}, lp, {o}, u{e}, w{e}, md, {j})"
+                                 f" * inside({k}, md, {j}) < 0.0)")
+            elif k == el.CONTACT:
                 u0, _ = uw("y", a, b)
                 lines += [f"        d = lp[{o + el.C_D}]",
                           f"        u0 = {u0}",
@@ -187,10 +203,12 @@ def _source(struct, baked: dict) -> str:
                           f"| ((-u0 - d < 0.0) & (0.0 <= -u{e} - d))))"]
         finite = " & ".join(f"(z{i} - z{i} == 0.0)" for i in range(m))
         lines += [
-            f"        fl = {float(REDO)} if redo else 0.0",
-            f"        fl = fl if ({finite}) else {float(FAIL_NONFINITE)}",
-            f"        fl = fl if (fl != 0.0) | ({' & '.join(f'({b})' for b in bound) or 'True'}) "
+            # a flagged step goes to the scalar step whatever its end: an event located
+            # there cuts the step before a frozen branch's extension blows up
+            f"        fl = 0.0 if ({' & '.join(f'({b})' for b in bound) or 'True'}) "
             f"else {float(FAIL_BOUND)}",
+            f"        fl = fl if ({finite}) else {float(FAIL_NONFINITE)}",
+            f"        fl = {float(REDO)} if redo else fl",
             f"        {W(lay.f)} = fl",
         ]
         for e, (k, a, b, o) in enumerate(elems):
@@ -208,17 +226,20 @@ def _source(struct, baked: dict) -> str:
     lines = [
         '"""Generated by heavyhaul.integrate.lanes: do not edit."""',
         "from numba import njit, prange",
-        "from heavyhaul.models.elements import commit_state, force_natural",
+        "from heavyhaul.models.elements import commit_state, force, force_natural, inside, "
+        "switching",
         "from heavyhaul.models.lanemath import Lane",
         "from heavyhaul.integrate.lanes import run_block",
         "",
         "",
-        *rhs(),
-        *vector_step(),
+        *rhs(False),
+        *rhs(True),
+        *vector_step(False),
+        *vector_step(True),
         codegen.FLAGS,
         "def block(idx, starts, pts, op, ch, out, TAB, LAY):",
         '    """One block of lanes (see heavyhaul.integrate.lanes.run_block)."""',
-        "    run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain)",
+        "    run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain, step_event)",
         "",
         "",
         '@njit(cache=True, parallel=True)',
@@ -261,7 +282,7 @@ def _state_offsets(elems):
 
 
 @njit(**K.FLAGS)
-def run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain):
+def run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain, step_event):
     """Integrate the points ``idx`` (-1: an empty lane) of a sweep in lock step.
 
     Same arguments as :func:`sections.sweep` for one block, plus the forcing table
@@ -325,7 +346,10 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain):
         for hh in range(TAB.shape[0]):
             for c in range(3):
                 SN[hh, c] = TAB[hh, (2 * k + c) % (2 * n_per)]
-        step_plain(W, SN, L if rec else 0, op.u_bound)
+        if op.method == K.RK4_EVENT:
+            step_event(W, SN, L if rec else 0, op.u_bound)
+        else:
+            step_plain(W, SN, L if rec else 0, op.u_bound)
         for l in range(nl):
             fl = int(W[rf * NL + l])
             if fl == 0 or not live[l]:
@@ -431,14 +455,9 @@ def module(pk, baked: dict):
 
 
 def usable(pk, method) -> bool:
-    """True if the lane path takes this chain and method: plain RK4, at most
-    ``codegen.MAX_MASSES`` masses.
-
-    ``rk4_event`` is not taken: its vector step (the natural laws, a lane flagged
-    wherever a stage point is off its frozen branch) flagged about 80 % of the steps of
-    the paper preset for the scalar event step, and ran no faster than the scalar
-    sweep (docs/speed.md)."""
-    return method == K.RK4 and len(pk.minv) <= codegen.MAX_MASSES
+    """True if the lane path takes this chain: at most ``codegen.MAX_MASSES`` masses
+    (``rk4`` and ``rk4_event`` alike)."""
+    return method in (K.RK4, K.RK4_EVENT) and len(pk.minv) <= codegen.MAX_MASSES
 
 
 def forcing_table(pk, PS, H, nper):

@@ -127,7 +127,10 @@ def eq8_force(p, o, u, w, mode):
     solid stiffness ``K_solid (s - travel)`` adds to both branches (``travel``
     infinite: Eq. 8 as printed).
     """
-    return _eq8(p, o, u, w, 1.0 if mode & 2 else -1.0, 1.0 if mode & 1 else -1.0)
+    # the bits read by comparison, so that a lane kernel may hold the mode as a float
+    # (an integer compared with several constants becomes a switch, which LLVM's
+    # vectoriser does not take)
+    return _eq8(p, o, u, w, 1.0 if mode >= 2 else -1.0, 1.0 if mode == 1 or mode == 3 else -1.0)
 
 
 @njit(inline="always")
@@ -354,8 +357,8 @@ def eq8_transition(mode, k):
 @njit(inline="always")
 def eq8_inside(mode, k):
     if k == 0:
-        return 1.0 if mode & 2 else -1.0
-    return 1.0 if mode & 1 else -1.0
+        return 1.0 if mode >= 2 else -1.0
+    return 1.0 if mode == 1 or mode == 3 else -1.0
 
 
 @njit(inline="always")
