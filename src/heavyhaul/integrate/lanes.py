@@ -38,6 +38,7 @@ shares), with the element kinds, nodes and offsets as literals.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections import namedtuple
 
@@ -229,7 +230,10 @@ def _source(struct, baked: dict) -> str:
         "from heavyhaul.models.elements import commit_state, force, force_natural, inside, "
         "switching",
         "from heavyhaul.models.lanemath import Lane",
-        "from heavyhaul.integrate.lanes import run_block",
+        "import math",
+        "",
+        "import numpy as np",
+        "from heavyhaul.integrate.lanes import K, NL, REDO, _chain, _fail, _put, _take, sec",
         "",
         "",
         *rhs(False),
@@ -237,16 +241,13 @@ def _source(struct, baked: dict) -> str:
         *vector_step(False),
         *vector_step(True),
         codegen.FLAGS,
-        "def block(idx, starts, pts, op, ch, out, TAB, LAY):",
-        '    """One block of lanes (see heavyhaul.integrate.lanes.run_block)."""',
-        "    run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain, step_event)",
-        "",
+        inspect.getsource(run_block),
         "",
         '@njit(cache=True, parallel=True)',
         "def sweep(IDX, starts, pts, op, ch, out, TAB, LAY):",
         '    """Every block of IDX (rows of point indices, -1: an empty lane), in parallel."""',
         "    for b in prange(IDX.shape[0]):",
-        "        block(IDX[b], starts, pts, op, ch, out, TAB, LAY)",
+        "        run_block(IDX[b], starts, pts, op, ch, out, TAB, LAY)",
         "",
     ]
     return "\n".join(lines)
@@ -281,14 +282,16 @@ def _state_offsets(elems):
     return out
 
 
-@njit(**K.FLAGS)
-def run_block(idx, starts, pts, op, ch, out, TAB, LAY, step_plain, step_event):
+def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
     """Integrate the points ``idx`` (-1: an empty lane) of a sweep in lock step.
 
     Same arguments as :func:`sections.sweep` for one block, plus the forcing table
-    ``TAB[h, i] = sin(pi i / n_per + phi_h)`` of every harmonic element, the block's
-    ``layout`` and its generated vector steps. Every output of a point is what
-    ``sections.orbit_point`` writes for it.
+    ``TAB[h, i] = sin(pi i / n_per + phi_h)`` of every harmonic element and the block's
+    ``layout``. Every output of a point is what ``sections.orbit_point`` writes for it.
+
+    A template: its source is written into each generated module beside the vector
+    steps ``step_plain`` and ``step_event`` it calls (passed as arguments, compiled
+    functions would keep it out of Numba's disk cache).
     """
     L = idx.shape[0]
     twin = op.d0 > 0
