@@ -33,10 +33,12 @@ serves both paths.
 
 import math
 import operator
+import warnings
 
 from llvmlite import ir
 from numba import njit, types
 from numba.core import cgutils
+from numba.core.errors import NumbaIRAssumptionWarning
 from numba.core.imputils import impl_ret_borrowed
 from numba.extending import (intrinsic, lower_builtin, make_attribute_wrapper, models, overload,
                              register_model, type_callable)
@@ -265,6 +267,12 @@ def ftanh(p, x):
 def fpow(p, x, e):
     """x^e (x >= 0): ``x ** e`` for an array, :func:`vpow` for a :class:`Lane`."""
     return x**e
+
+
+# Numba's pedantic SSA check warns about the inlined lane overloads below ("variable
+# ... is not in scope"): an internal note, not about the user's code.
+warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning,
+                        message=r".*_f(exp|tanh|pow)__locals__lane")
 
 
 def _is_lane(t):
