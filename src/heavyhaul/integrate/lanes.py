@@ -4,8 +4,8 @@ The scalar sweep (:func:`heavyhaul.integrate.sections.sweep`) integrates one
 parameter point at a time; its step is as fast as plain C of the same model, and
 no faster, because ``exp``, ``pow`` and ``tanh`` are library calls that do not
 vectorise. Here the points of a sweep that share their steps per period and
-strobe phase are packed in blocks of ``NL`` lanes (with Lyapunov twins, half the
-lanes more), parameters, masses and states as quantity-by-lane arrays (structure
+strobe phase are packed in blocks of ``NL`` lanes (with Lyapunov twins, half of
+them the twins), parameters, masses and states as quantity-by-lane arrays (structure
 of arrays), and every RK4 step is one loop over the lanes whose body is the whole
 step: state in registers, the element laws of ``models.elements`` (the same
 source as the scalar path; ``lanemath.Lane`` makes them read a lane's column and
