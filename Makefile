@@ -21,7 +21,7 @@ demo: $(STAMP)
 	@echo "demo: data in demo/paper.nc, figures in demo/paper_time.png and demo/paper_phase.png"
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=20
 
 test-slow: $(STAMP)  # the cases marked slow (none yet: pytest's "no tests" exit 5 is fine)
 	$(BIN)/python -m pytest -q -m slow; s=$$?; [ $$s -eq 0 ] || [ $$s -eq 5 ]

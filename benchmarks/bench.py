@@ -109,9 +109,9 @@ GEARS = {"sharp": (dict(branch_switch="sharp"), 0),
          "envelope": (dict(gear_model="envelope"), 2)}
 CONFIGS = (("sharp", "rk4"), ("smooth", "rk4"), ("smooth", "rk4_event"),
            ("envelope", "rk4"), ("envelope", "rk4_event"))
-# A smaller sweep than OD (the whole section takes about 2 minutes on the 2-core machine):
-# 32 omega in [4, 6], 2000 steps per period, 30 transient + 20 recorded periods.
-CONF_OD = dict(lo=4.0, hi=6.0, n=32, nper=2000, trans=30, rec=20)
+# The issue's sweep shape, smaller: 16 omega in [4, 6] (one lane group), 20000 steps per
+# period (events a few per thousand steps, as at the default step), 5 + 5 periods.
+CONF_OD = dict(lo=4.0, hi=6.0, n=16, nper=20000, trans=5, rec=5)
 AGREE_STEPS, AGREE_DT, AGREE_OMEGA = 5000, 1e-4, 5.0  # 0.5 s: not yet chaotic
 
 
@@ -138,8 +138,9 @@ def c_agreement(exe):
 
 def configurations():
     """Issue 13: heavyhaul's orbit-diagram sweep on one thread per gear and integrator,
-    against the plain C RK4 sweep of the same gear (benchmarks/orbit_paper.c), best of 3
-    after a warm-up call, C and heavyhaul runs alternated."""
+    on the SIMD lanes and on the scalar sweep, against the plain C RK4 sweep of the
+    same gear (benchmarks/orbit_paper.c), best of 3 after a warm-up call, C and
+    heavyhaul runs alternated."""
     import numba
 
     from heavyhaul.analysis.orbit import orbit_diagram
@@ -156,12 +157,13 @@ def configurations():
                            capture_output=True, text=True, check=True)
         return float(r.stdout.split()[0])
 
-    def ours(P, integrator):
+    def ours(P, integrator, kernel):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             t = time.perf_counter()
             orbit_diagram(P, "omega", vals, transient=od["trans"], record=od["rec"],
-                          integrator=integrator, steps_per_period=od["nper"], lyapunov=False)
+                          integrator=integrator, steps_per_period=od["nper"], lyapunov=False,
+                          kernel=kernel)
             return time.perf_counter() - t
 
     threads = numba.get_num_threads()
@@ -171,23 +173,29 @@ def configurations():
         for gear, integrator in CONFIGS:
             kw, code = GEARS[gear]
             P = hh.preset("paper", **kw)
-            ours(P, integrator)  # compile / load
-            tc, th = np.inf, np.inf
+            for kernel in ("lanes", "scalar"):
+                ours(P, integrator, kernel)  # compile / load
+            tc, tl, ts = np.inf, np.inf, np.inf
             for _ in range(3):
                 tc = min(tc, c_run(code))
-                th = min(th, ours(P, integrator))
-            rows.append((gear, integrator, tc, th))
+                tl = min(tl, ours(P, integrator, "lanes"))
+                ts = min(ts, ours(P, integrator, "scalar"))
+            rows.append((gear, integrator, tc, tl, ts))
     finally:
         numba.set_num_threads(threads)
-    rk4 = {g: th for g, i, _, th in rows if i == "rk4"}
+    rk4 = {(g, 0): tl for g, i, _, tl, _ in rows if i == "rk4"}
+    rk4.update({(g, 1): ts for g, i, _, _, ts in rows if i == "rk4"})
     print(f"orbit diagram: {od['n']} omega in [{od['lo']}, {od['hi']}], {od['nper']} steps per "
           f"period, {od['trans']} + {od['rec']} periods, lyapunov=False, 1 thread, best of 3; "
           f"the C baseline is plain RK4 for both rk4 and rk4_event")
-    print(f"{'configuration':20s} {'C (s)':>8s} {'heavyhaul (s)':>14s} {'speed vs C':>11s} "
-          f"{'rk4_event / rk4':>16s}")
-    for gear, integrator, tc, th in rows:
-        ratio = f"{th / rk4[gear]:.2f}x" if integrator != "rk4" else ""
-        print(f"{gear + '/' + integrator:20s} {tc:8.3f} {th:14.3f} {tc / th:10.2f}x {ratio:>16s}")
+    print(f"{'configuration':20s} {'C (s)':>7s} {'lanes (s)':>10s} {'vs C':>6s} "
+          f"{'event/rk4':>10s} {'scalar (s)':>11s} {'vs C':>6s} {'event/rk4':>10s} "
+          f"{'lanes/scalar':>13s}")
+    for gear, integrator, tc, tl, ts in rows:
+        el = f"{tl / rk4[gear, 0]:.2f}x" if integrator != "rk4" else ""
+        es = f"{ts / rk4[gear, 1]:.2f}x" if integrator != "rk4" else ""
+        print(f"{gear + '/' + integrator:20s} {tc:7.3f} {tl:10.3f} {tc / tl:5.2f}x {el:>10s} "
+              f"{ts:11.3f} {tc / ts:5.2f}x {es:>10s} {ts / tl:12.2f}x")
     return rows
 
 

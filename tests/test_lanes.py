@@ -14,13 +14,18 @@ import heavyhaul as hh
 from heavyhaul.integrate import lanes
 
 
+# rk4 with one step count; rk4_event with a different one at every point, as an omega
+# sweep at the default step has (each lane its own step, period and strobe phase)
+STEPS = {"rk4": 1000, "rk4_event": 1000 + 9 * np.arange(lanes.MIN_POINTS)}
+
+
 @pytest.fixture(scope="module", params=["rk4", "rk4_event"])
 def both(request):
     P = hh.preset("paper", Ft=1e5)  # periodic and chaotic points along omega
     # from rest: the preset's x0 starts in a violent chaotic transient, after which
     # rounding picks one of two coexisting 1P orbits at some omega
-    kw = dict(transient=150, record=60, integrator=request.param, steps_per_period=1000,
-              x0=np.zeros(4))
+    kw = dict(transient=150, record=60, integrator=request.param,
+              steps_per_period=STEPS[request.param], x0=np.zeros(4))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return [hh.orbit_diagram(P, "omega", np.linspace(4, 6, lanes.MIN_POINTS), kernel=k, **kw)
@@ -29,6 +34,7 @@ def both(request):
 
 def test_lanes_ran(both):
     a, b = both
+    assert len(set(a["steps_per_period"].values)) in (1, lanes.MIN_POINTS)
     # the lane path computes the last bits differently: a fallback to the scalar sweep
     # would give the same bits
     assert not np.array_equal(a["strobe"].values, b["strobe"].values)
@@ -73,3 +79,18 @@ def test_chaotic_exponents_agree(both):
     # scatters (by up to a factor 2 near the onset), their mean over the sweep agrees
     assert chaos.sum() >= 4
     assert abs(lam_a.mean() - lam_b.mean()) <= 0.05 * abs(lam_b.mean())
+
+
+def test_a_lane_kernel_about_to_compile_says_so(monkeypatch, caplog):
+    import logging
+
+    from heavyhaul.models.chain import build_chain
+
+    pk = build_chain(hh.preset("paper")).pack()
+    monkeypatch.setattr(lanes, "_noted", set())
+    monkeypatch.setattr(lanes, "cold", lambda f: True)  # as on the first run
+    with caplog.at_level(logging.INFO, logger="heavyhaul"):
+        lanes.module(pk, {})
+        lanes.module(pk, {})  # once per process
+    said = [r.message for r in caplog.records if "SIMD lane kernel" in r.message]
+    assert len(said) == 1 and "1-2 minutes" in said[0]

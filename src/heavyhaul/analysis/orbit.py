@@ -123,8 +123,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     integrator
         ``rk4_event`` or ``rk4``.
     steps_per_period
-        RK4 steps per forcing period; default from
-        :func:`heavyhaul.integrate.step.default_step` at each point.
+        RK4 steps per forcing period, one for every point or one per point; default
+        from :func:`heavyhaul.integrate.step.default_step` at each point.
     phi0
         forcing phase of the stroboscopic section (rad), rounded to the step grid.
     lyapunov, d0
@@ -147,11 +147,13 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         on its workers (a few per task, one Numba thread per worker) instead of
         Numba threads here; results identical. Default: local, no server.
     kernel
-        ``"lanes"`` (default): groups of at least 16 points that share their steps
-        per period run in SIMD lane blocks (:mod:`heavyhaul.integrate.lanes`, 2.8-2.9x
-        the scalar sweep on the paper preset; a new chain structure compiles for 1-2
-        minutes once); the rest one point at a time. ``"scalar"``: one point at a
-        time always; ``"core"``: the generic kernel only.
+        ``"lanes"`` (default): sweeps of at least 16 points run in SIMD lane blocks
+        (:mod:`heavyhaul.integrate.lanes`, each lane with its own step; 2.8-2.9x the
+        scalar sweep on the paper preset; a new chain structure compiles for 1-2
+        minutes once). Points run one at a time where fewer than 16 share the
+        parameters that choose a law's form (a gear's branch switch, the friction
+        law). ``"scalar"``: one point at a time always; ``"core"``: the generic
+        kernel only.
     check_step
         rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
@@ -225,14 +227,16 @@ def poincare(params="paper", *, transient: int = 300, record: int = 100,
 def estimate_time(params, param: str, values: Sequence[float], *, transient: int = 300,
                   record: int = 100, integrator: str = "rk4_event",
                   steps_per_period=None, lyapunov: bool = True, check_step: bool = False,
-                  seed: str = "fixed", calibration: int = 3) -> dict:
-    """How long :func:`orbit_diagram` with these arguments will take here, in s: one
-    point (the middle value) is run for ``calibration`` forcing periods (after a
-    first call that compiles, which the sweep would do anyway), and its time per RK4
-    step is scaled by every point's steps, the periods, the Numba threads the points
-    share (``seed = "fixed"``; one after another with ``"continue"``) and the half-step
-    rerun of ``check_step`` (twice the steps). Returns ``seconds``, ``per_step`` (s),
-    ``threads``, ``calibrated_at`` (the value) and ``calibration_s``.
+                  seed: str = "fixed", calibration: int = 2, kernel: str = "lanes") -> dict:
+    """How long :func:`orbit_diagram` with these arguments will take here, in s: the
+    middle value is run for ``calibration`` forcing periods, as one point or, where the
+    sweep will run on the SIMD lanes, as a lane group of 16 (after a first call at 64
+    steps per period that loads the compiled kernels, which the sweep would do anyway),
+    and its time per point and RK4 step is scaled by every point's steps, the periods,
+    the Numba threads the points share (``seed = "fixed"``; one after another with
+    ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps). Returns
+    ``seconds``, ``per_step`` (s per point and step), ``threads``, ``calibrated_at``
+    (the value), ``calibration_s`` and ``lanes`` (whether the lanes were calibrated).
 
     >>> estimate_time("paper", "omega", np.linspace(4, 6, 100))["seconds"]  # doctest: +SKIP
     """
@@ -240,31 +244,38 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
 
     import numba
 
+    from ..integrate import lanes as LN
+
     model = as_model(params)
     values = model.sweep_values(param, values, "values", "e.g. values=[4.0, 5.0]")
     mid = int(np.argsort(values, kind="stable")[len(values) // 2])
     v = float(values[mid])
-    kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov)
+    on_lanes = (kernel == "lanes" and seed == "fixed" and len(values) >= LN.MIN_POINTS
+                and LN.usable(model.chain.pack(), K.METHODS.get(integrator, -1)))
+    width = LN.MIN_POINTS if on_lanes else 1
+    kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov, kernel=kernel)
     steps = None if steps_per_period is None else np.broadcast_to(
         np.asarray(steps_per_period, dtype=np.int64), values.shape)
     cal_steps = None if steps is None else int(steps[mid])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        orbit_diagram(model, param, [v], record=2, steps_per_period=cal_steps, **kw)  # compiles
+        orbit_diagram(model, param, [v] * width, record=2, steps_per_period=64, **kw)  # loads
         t0 = time.perf_counter()
-        cal = orbit_diagram(model, param, [v], record=calibration, steps_per_period=cal_steps,
-                            **kw)
+        cal = orbit_diagram(model, param, [v] * width, record=calibration,
+                            steps_per_period=cal_steps, **kw)
         elapsed = time.perf_counter() - t0
     n_cal = int(cal["steps_per_period"].values[0])
-    per_step = elapsed / (calibration * n_cal)
+    threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
+    # the lane group ran on the threads its blocks could fill; a single point on one
+    share = min(threads, -(-width // (LN.NL // 2 if lyapunov else LN.NL))) if on_lanes else 1
+    per_step = elapsed * share / (calibration * n_cal * width)
     if steps is None:  # the rule's steps of every point, relative to the calibrated one
         T = np.array([2 * math.pi / model.at(param, float(x)).omega for x in values])
         steps = n_cal * T / T[mid]
-    threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
     work = float(np.sum(steps)) * (transient + record) * (3 if check_step else 1)
-    lanes = min(threads, len(values))
-    return dict(seconds=per_step * work / lanes, per_step=per_step, threads=lanes,
-                calibrated_at=v, calibration_s=elapsed)
+    used = min(threads, len(values))
+    return dict(seconds=per_step * work / used, per_step=per_step, threads=used,
+                calibrated_at=v, calibration_s=elapsed, lanes=on_lanes)
 
 
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,

@@ -60,8 +60,9 @@ def _estimate(P, param, vals, n_diagrams, resume_file, **kw) -> float:
     points = round(len(vals) * n_diagrams * share)
     typer.echo(f"estimate: about {duration(seconds)} for {points} point(s) x "
                f"{kw['transient'] + kw['record']} forcing periods on {e['threads']} thread(s) "
-               f"(calibrated: {e['per_step'] * 1e6:.3g} us per RK4 step at {param} = "
-               f"{e['calibrated_at']:.6g})", err=True)
+               f"(calibrated: {e['per_step'] * 1e6:.3g} us per point and RK4 step at {param} = "
+               f"{e['calibrated_at']:.6g}{', on the SIMD lanes' if e['lanes'] else ''})",
+               err=True)
     return seconds
 
 
@@ -105,12 +106,14 @@ def orbit_cmd(
     dask: str = typer.Option(None, "--dask", help="run the points on a Dask cluster: its "
                              "scheduler address (tcp://host:8786), or 'local' for processes "
                              "on this machine [default: Numba threads here, no server]"),
+    kernel: str = typer.Option("lanes", "--kernel", help="lanes (SIMD blocks of 16 points "
+                               "where 16 or more share a law's form), scalar (one point at a "
+                               "time) or core (the generic kernel)"),
 ):
     """Orbit diagram: section points, labels and Lyapunov exponents over a parameter.
 
     Labels: nP, quasi-periodic, chaotic, unresolved, aperiodic, diverged. The points
     run in parallel on all cores (or on a Dask cluster with --dask)."""
-    from .. import plot as PL
     from ..analysis.orbit import orbit_diagram
     from ..results import check_output, save
     from ..sweep import dask_client, orbit_stack
@@ -130,12 +133,12 @@ def orbit_cmd(
                              "e.g. --values2 1e5,2e5,3e5")
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap,
-              tol=tol, max_period=max_period, check_step=check_step)
+              tol=tol, max_period=max_period, check_step=check_step, kernel=kernel)
     n2 = len(parse_values(None, None, values2)) if param2 else 1
     seconds = None if dask else _estimate(
         P, param, vals, n2, out if resume else None, transient=transient, record=record,
         integrator=integrator, steps_per_period=steps, lyapunov=not no_lyap,
-        check_step=check_step, seed=seed)
+        check_step=check_step, seed=seed, kernel=kernel)
     total = len(vals) * n2 * (2 if check_step else 1)
     label = f"{param} sweep" + (f" x {param2}" if param2 else "")
     with dask_client(dask, seed) as client, Reporter(label, total, "points", seconds) as rep:
@@ -173,6 +176,8 @@ def orbit_cmd(
                        f"{', '.join(f'{c:.6g}' for c in changed) or 'none'}")
     typer.echo(f"wrote {out}")
     if plot:
+        from .. import plot as PL  # matplotlib: imported only when a figure is drawn
+
         if param2 is None:
             PL.orbit(ds, plot, coord=coord, section=section)
         else:
@@ -196,7 +201,6 @@ def poincare_cmd(
     section: str = typer.Option("both", "--section", help="strobe, impact or both (the figure)"),
 ):
     """Stroboscopic and impact Poincare sections of one parameter set, with its label."""
-    from .. import plot as PL
     from ..analysis.orbit import poincare
     from ..results import check_output, save
 
@@ -217,5 +221,7 @@ def poincare_cmd(
                f"{ds['lyapunov'].values[0]:.4g} 1/s, {ds['impacts_per_period'].values[0]:.3g} "
                f"impacts per period -> {out}")
     if plot:
+        from .. import plot as PL
+
         PL.poincare(ds, plot, section=section)
         typer.echo(f"wrote {plot}")

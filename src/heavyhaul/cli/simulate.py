@@ -28,7 +28,6 @@ def simulate_cmd(
     plot: bool = typer.Option(False, "--plot", help="also draw time history and phase planes"),
 ):
     """Integrate a preset and write its time history (units in the file)."""
-    from .. import plot as P
     from ..results import check_output, save
     from ..params import describe
     from ..simulation import simulate
@@ -65,6 +64,8 @@ def simulate_cmd(
                f"dt = {a['dt']:.4g} s ({a['integrator']}, {a['n_events']} switch events, "
                f"{a['n_chatter_steps']} chattering steps) -> {out_path}")
     if plot:
+        from .. import plot as P  # matplotlib: imported only when a figure is drawn
+
         for draw, name in ((P.time_history, "_time.png"), (P.phase_planes, "_phase.png")):
             f = out_path.with_name(out_path.stem + name)
             draw(ds, f)

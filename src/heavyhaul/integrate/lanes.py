@@ -3,17 +3,18 @@
 The scalar sweep (:func:`heavyhaul.integrate.sections.sweep`) integrates one
 parameter point at a time; its step is as fast as plain C of the same model, and
 no faster, because ``exp``, ``pow`` and ``tanh`` are library calls that do not
-vectorise. Here the points of a sweep that share their steps per period and
-strobe phase are packed in blocks of ``NL`` lanes (with Lyapunov twins, half of
+vectorise. Here the points of a sweep are packed in blocks of ``NL`` lanes (with Lyapunov twins, half of
 them the twins), parameters, masses and states as quantity-by-lane arrays (structure
 of arrays), and every RK4 step is one loop over the lanes whose body is the whole
 step: state in registers, the element laws of ``models.elements`` (the same
 source as the scalar path; ``lanemath.Lane`` makes them read a lane's column and
 use the branch-free ``vexp``/``vpow``/``vtanh``), selects for branches. LLVM
 turns that loop into vector code (4 lanes of float64 per instruction on AVX2 and
-AVX-512). The forcing ``Ft sin(omega t + phi)`` is read from a table of the step
-grid (an integer number of steps per period, the same phase in every lane), so
-no lane computes a sine.
+AVX-512). Each lane has its own step, steps per period and strobe phase (an omega
+sweep at the default step has a different step at every point); a block runs as
+long as its longest lane, so blocks are made of neighbours in steps per period.
+The forcing ``Ft sin(omega t + phi)`` is read from a table of each lane's step grid
+(an integer number of steps per period), so no lane computes a sine.
 
 Events are handled apart: with ``rk4_event`` the vector step is the first try of
 :func:`heavyhaul.integrate.kernels.event_step` (every element on its frozen
@@ -51,7 +52,7 @@ from ..models.lanemath import LANE_STRIDE
 from . import codegen
 from . import kernels as K
 from . import sections as sec
-from ._cache import guard
+from ._cache import LOG, cold, guard
 
 guard(__file__)
 
@@ -63,9 +64,9 @@ for _opt in ("-runtime-memory-check-threshold=100000", "-vectorize-memory-check-
     llvm.set_option("", _opt)
 
 NL = LANE_STRIDE  # lanes per block: points, or points and their Lyapunov twins (half each)
-Layout = namedtuple("Layout", "p y t k ko s s2 h m f rows")
+Layout = namedtuple("Layout", "p y t k ko s s2 h m f sn r rows")
 MIN_POINTS = 16  # fewer points in a group: the scalar sweep (a new lane kernel compiles ~1.5 min)
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 REDO, FAIL_NONFINITE, FAIL_BOUND = 1, 2, 3  # lane flags after a vector step (0: fine)
 
 
@@ -150,16 +151,14 @@ def _source(struct, baked: dict) -> str:
         ks = ", ".join(f"k{i}" for i in range(m))
         lines = [
             codegen.HOT_FLAGS,
-            f"def step_{name}(W, SN, nrec, u_bound):",
+            f"def step_{name}(W, u_bound):",
             '    """One RK4 step of every lane; the flag row: 0 done, REDO (an event, or a '
             'contact entry to record), FAIL_NONFINITE, FAIL_BOUND."""',
-            *[f"    sn{h}_{c} = SN[{h}, {c}]" for h in range(len(harm)) for c in range(3)],
         ]
         lines += [
             "    for c in range(4):  # the stages",
             "        a = 0.0 if c == 0 else (1.0 if c == 3 else 0.5)",
-            *[f"        sn{h} = sn{h}_0 if c == 0 else (sn{h}_2 if c == 3 else sn{h}_1)"
-              for h in range(len(harm))],
+            f"        fsn = {lay.sn * NL} + (0 if c == 0 else (2 if c == 3 else 1)) * {NL}",
             f"        kin = {lay.k * NL} + (c - 1 if c > 0 else 0) * {m * NL}",
             f"        kout = {lay.k * NL} + c * {m * NL}",
             f"        for l in range({NL}):  # the stage's point",
@@ -168,6 +167,7 @@ def _source(struct, baked: dict) -> str:
             f"        for l in range({NL}):  # its slopes: the vector loop",
             f"            lp = {load_p}",
             f"            ls = Lane(W, {lay.s * NL} + l)",
+            *[f"            sn{h} = W[fsn + {3 * h * NL} + l]" for h in range(len(harm))],
             *[f"            y{i} = {W(lay.t + i)}" for i in range(m)],
             *([f"            md{e} = {W(lay.m + e)}" for e in range(len(elems))] if event else []),
             f"            {ks} = rhs_{name}(lp, ls, {sn_stage}{mds}{Y})",
@@ -200,7 +200,7 @@ def _source(struct, baked: dict) -> str:
                 u0, _ = uw("y", a, b)
                 lines += [f"        d = lp[{o + el.C_D}]",
                           f"        u0 = {u0}",
-                          f"        redo = redo | ((l < nrec) & (((u0 - d < 0.0) & (0.0 <= u{e} - d)) "
+                          f"        redo = redo | (({W(lay.r)} > 0.0) & (((u0 - d < 0.0) & (0.0 <= u{e} - d)) "
                           f"| ((-u0 - d < 0.0) & (0.0 <= -u{e} - d))))"]
         finite = " & ".join(f"(z{i} - z{i} == 0.0)" for i in range(m))
         lines += [
@@ -233,7 +233,7 @@ def _source(struct, baked: dict) -> str:
         "import math",
         "",
         "import numpy as np",
-        "from heavyhaul.integrate.lanes import K, NL, REDO, _chain, _fail, _put, _take, sec",
+        "from heavyhaul.integrate.lanes import K, NL, REDO, _chain, _fail, _finish, _put, _take, sec",
         "",
         "",
         *rhs(False),
@@ -244,10 +244,10 @@ def _source(struct, baked: dict) -> str:
         inspect.getsource(run_block),
         "",
         '@njit(cache=True, parallel=True)',
-        "def sweep(IDX, starts, pts, op, ch, out, TAB, LAY):",
+        "def sweep(IDX, starts, pts, op, ch, out, HOFF, LAY):",
         '    """Every block of IDX (rows of point indices, -1: an empty lane), in parallel."""',
         "    for b in prange(IDX.shape[0]):",
-        "        run_block(IDX[b], starts, pts, op, ch, out, TAB, LAY)",
+        "        run_block(IDX[b], starts, pts, op, ch, out, HOFF, LAY)",
         "",
     ]
     return "\n".join(lines)
@@ -256,7 +256,8 @@ def _source(struct, baked: dict) -> str:
 def layout(struct) -> Layout:
     """Rows of a block ``W`` (each ``NL`` lanes): parameters and inverse masses, state,
     a stage's point, the four stages' slopes, the current slopes, element state and its
-    committed copy, step, branches, flag."""
+    committed copy, step, branches, flag, the forcing's sines at the step's start, middle
+    and end (three rows per harmonic element), whether contact entries are recorded."""
     n, elems = struct
     m = 2 * n
     NP = max((o + el.BLOCK_SIZES[k] for k, _a, _b, o in elems), default=0)
@@ -270,7 +271,9 @@ def layout(struct) -> Layout:
     h = s2 + ns
     mr = h + 1
     f = mr + len(elems)
-    return Layout(0, y, t, k, ko, s, s2, h, mr, f, f + 1)
+    sn = f + 1
+    r = sn + 3 * sum(1 for k, *_r in elems if k == el.HARMONIC)
+    return Layout(0, y, t, k, ko, s, s2, h, mr, f, sn, r, r + 1)
 
 
 def _state_offsets(elems):
@@ -282,12 +285,15 @@ def _state_offsets(elems):
     return out
 
 
-def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
+def run_block(idx, starts, pts, op, ch, out, HOFF, LAY):
     """Integrate the points ``idx`` (-1: an empty lane) of a sweep in lock step.
 
-    Same arguments as :func:`sections.sweep` for one block, plus the forcing table
-    ``TAB[h, i] = sin(pi i / n_per + phi_h)`` of every harmonic element and the block's
-    ``layout``. Every output of a point is what ``sections.orbit_point`` writes for it.
+    Same arguments as :func:`sections.sweep` for one block, plus the parameter offsets
+    ``HOFF`` of the harmonic elements and the block's ``layout``. Every lane has its own
+    step, steps per period and strobe phase; its forcing comes from a table of its step
+    grid, ``sin(pi i / n_per + phi)``. Every output of a point is what
+    ``sections.orbit_point`` writes for it; a point whose run ends (its last period, or
+    a failure) is written out then, and its lanes run on unread until the block ends.
 
     A template: its source is written into each generated module beside the vector
     steps ``step_plain`` and ``step_event`` it calls (passed as arguments, compiled
@@ -299,9 +305,10 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
     m = 2 * n
     ne = ch.kind.shape[0]
     NP = pts.PS.shape[1]
+    nh = HOFF.shape[0]
     first = idx[0]
-    ry, rs, rh, rm, rf = LAY[1], LAY[5], LAY[7], LAY[8], LAY[9]
-    W = np.zeros(LAY[10] * NL)
+    ry, rs, rh, rm, rf, rsn, rr = LAY[1], LAY[5], LAY[7], LAY[8], LAY[9], LAY[10], LAY[11]
+    W = np.zeros(LAY[12] * NL)
     live = np.zeros(NL, dtype=np.bool_)
     acc = np.zeros(L)
     RI = np.zeros((L, 4), dtype=np.int64)
@@ -313,6 +320,26 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
     wk = K.new_work(m, ne, STAT[0])
     norec = K.no_recorder(m)
     nl = 2 * L if twin else L
+    NPER = np.empty(L, dtype=np.int64)
+    NPRE = np.empty(L, dtype=np.int64)
+    END = np.empty(L, dtype=np.int64)  # the lane's next period end (a step count)
+    PK = np.empty(L, dtype=np.int64)  # and its number (-1: the end of the first n_pre steps)
+    PH = np.zeros(L, dtype=np.int64)  # 2 k modulo 2 n_per: its place in its forcing table
+    last = 0
+    for l in range(L):
+        j = idx[l] if idx[l] >= 0 else first
+        NPER[l], NPRE[l] = pts.NPER[j], pts.NPRE[j]
+        END[l] = NPRE[l] if NPRE[l] > 0 else NPER[l]
+        PK[l] = -1 if NPRE[l] > 0 else 0
+        if idx[l] >= 0:
+            last = max(last, NPRE[l] + (op.n_trans + op.n_rec) * NPER[l])
+    TAB = np.empty((nh, L, 2 * NPER.max()))
+    for l in range(L):
+        j = idx[l] if idx[l] >= 0 else first
+        for hh in range(nh):
+            phi = pts.PS[j, HOFF[hh] + 2]
+            for i in range(2 * NPER[l]):
+                TAB[hh, l, i] = math.sin(math.pi * i / NPER[l] + phi)
     for l in range(NL):
         j = idx[l % L] if l < nl else -1
         live[l] = j >= 0
@@ -339,20 +366,22 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
             out.res[j, :] = 0
             out.lam[j, 0] = math.nan
             RI[l, K.R_E] = op.contact_e
-    n_per = pts.NPER[first]
-    n_pre = pts.NPRE[first]
-    total = n_pre + (op.n_trans + op.n_rec) * n_per
-    SN = np.zeros((max(1, TAB.shape[0]), 3))
-    for k in range(total):
-        period = (k - n_pre) // n_per if k >= n_pre else -1
-        rec = period >= op.n_trans and op.contact_e >= 0
-        for hh in range(TAB.shape[0]):
-            for c in range(3):
-                SN[hh, c] = TAB[hh, (2 * k + c) % (2 * n_per)]
+    for k in range(last):
+        for l in range(nl):  # the lane's forcing over this step, its recording flag
+            pl = l % L
+            n2 = 2 * NPER[pl]
+            for hh in range(nh):
+                for c in range(3):
+                    i = PH[pl] + c
+                    W[(rsn + 3 * hh + c) * NL + l] = TAB[hh, pl, i if i < n2 else i - n2]
+            rec = l < L and PK[pl] >= op.n_trans and op.contact_e >= 0
+            W[rr * NL + l] = 1.0 if rec else 0.0
+        for l in range(L):
+            PH[l] = PH[l] + 2 if PH[l] + 2 < 2 * NPER[l] else PH[l] + 2 - 2 * NPER[l]
         if op.method == K.RK4_EVENT:
-            step_event(W, SN, L if rec else 0, op.u_bound)
+            step_event(W, op.u_bound)
         else:
-            step_plain(W, SN, L if rec else 0, op.u_bound)
+            step_plain(W, op.u_bound)
         for l in range(nl):
             fl = int(W[rf * NL + l])
             if fl == 0 or not live[l]:
@@ -361,6 +390,7 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
             if fl != REDO:
                 if l < L:  # a twin is not checked (as in the scalar path): its distance is
                     _fail(out.res[j], live, l, fl - 1, k + 1)
+                    _finish(idx, l, L, twin, live, RI, STAT, acc, op, NPER, W, LAY, yb, sb, wk, out)
                 continue
             chl = _chain(ch, pts, j)
             _take(W, ry, rs, rm, l, yb, sb, wk.modes)
@@ -368,7 +398,7 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
                        STAT[l % L])
             h = W[rh * NL + l]
             if l < L:
-                RI[l, K.R_ON] = 1 if rec else 0
+                RI[l, K.R_ON] = 1 if W[rr * NL + l] > 0.0 else 0
                 r = K.Recorder(RI[l], out.rt[j], out.ry[j], out.rs[j])
                 K.step(k * h, h, yb, sb, chl, w, r, op.method)
             else:
@@ -378,13 +408,17 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
             st = K.check(yb, chl, op.u_bound)
             if st != 0 and l < L:
                 _fail(out.res[j], live, l, st, k + 1)
+                _finish(idx, l, L, twin, live, RI, STAT, acc, op, NPER, W, LAY, yb, sb, wk, out)
         kk = k + 1
-        if kk >= n_pre and (kk - n_pre) % n_per == 0:
-            pk = (kk - n_pre) // n_per - 1
-            for l in range(L):
+        alive = False
+        for l in range(L):
+            if not live[l]:
+                continue
+            if kk == END[l]:  # a period end
                 j = idx[l]
-                if not live[l]:
-                    continue
+                pk = PK[l]
+                PK[l] += 1
+                END[l] = kk + NPER[l]
                 if pk >= op.n_trans:
                     for i in range(m):
                         out.strobe[j, pk - op.n_trans, i] = W[(ry + i) * NL + l]
@@ -396,26 +430,35 @@ def run_block(idx, starts, pts, op, ch, out, TAB, LAY):
                                              pk >= op.n_trans, out.res[j])
                     if not ok:
                         _fail(out.res[j], live, l, K.NONFINITE, kk)
+                        _finish(idx, l, L, twin, live, RI, STAT, acc, op, NPER, W, LAY, yb, sb,
+                                wk, out)
                         continue
                     acc[l] += da
                     _put(W, ry, rs, rm, l + L, zb, zsb, wk.modes)
-        alive = False
-        for l in range(L):
-            alive = alive or live[l]
+                if pk == op.n_trans + op.n_rec - 1:
+                    _finish(idx, l, L, twin, live, RI, STAT, acc, op, NPER, W, LAY, yb, sb, wk, out)
+                    continue
+            alive = True
         if not alive:
             break
-    for l in range(L):
-        j = idx[l]
-        if j < 0:
-            continue
-        res = out.res[j]
-        res[sec.P_NIMP] = RI[l, K.R_COUNT]
-        res[sec.P_LOST] = RI[l, K.R_LOST]
-        res[sec.P_CHATTER] = STAT[l, K.S_CHATTER]
-        if twin and res[sec.P_STATUS] == 0 and op.n_rec > 0:
-            out.lam[j, 0] = acc[l] / (op.n_rec * n_per * W[rh * NL + l])
-        _take(W, ry, rs, rm, l, yb, sb, wk.modes)
-        K.save_row(out.yend[j], yb, sb)
+
+
+@njit(inline="always")
+def _finish(idx, l, L, twin, live, RI, STAT, acc, op, NPER, W, LAY, yb, sb, wk, out):
+    """The end of point lane ``l``'s run (its last period, or a failure): its counts,
+    exponent and final state written out; it and its twin are not stepped again."""
+    j = idx[l]
+    res = out.res[j]
+    res[sec.P_NIMP] = RI[l, K.R_COUNT]
+    res[sec.P_LOST] = RI[l, K.R_LOST]
+    res[sec.P_CHATTER] = STAT[l, K.S_CHATTER]
+    if twin and res[sec.P_STATUS] == 0 and op.n_rec > 0:
+        out.lam[j, 0] = acc[l] / (op.n_rec * NPER[l] * W[LAY[7] * NL + l])
+    _take(W, LAY[1], LAY[5], LAY[8], l, yb, sb, wk.modes)
+    K.save_row(out.yend[j], yb, sb)
+    live[l] = False
+    if twin:
+        live[l + L] = False
 
 
 @njit(inline="always")
@@ -454,7 +497,15 @@ def _put(W, ry, rs, rm, l, y, s, modes):
 def module(pk, baked: dict):
     """The generated lane module for the structure of packed chain ``pk`` with the
     parameter slots ``baked`` (slot: value) as constants."""
-    return codegen.load(_source(codegen.structure(pk), baked), "lanes", GENERATOR_VERSION)
+    mod = codegen.load(_source(codegen.structure(pk), baked), "lanes", GENERATOR_VERSION)
+    if mod not in _noted and cold(mod.__file__):
+        LOG.info("compiling the SIMD lane kernel for this chain and law form: 1-2 minutes, "
+                 "once; later runs load it from Numba's cache")
+    _noted.add(mod)
+    return mod
+
+
+_noted = set()
 
 
 def usable(pk, method) -> bool:
@@ -463,47 +514,47 @@ def usable(pk, method) -> bool:
     return method in (K.RK4, K.RK4_EVENT) and len(pk.minv) <= codegen.MAX_MASSES
 
 
-def forcing_table(pk, PS, H, nper):
-    """``TAB[h, i] = sin(pi i / n_per + phi_h)`` for every harmonic element of the
-    points ``PS`` (same steps per period), or None where the grid does not allow it: a
-    point whose ``omega h n_per`` is not ``2 pi`` (to 1e-12), or phases that differ."""
-    offs = [int(o) for k, o in zip(pk.kind, pk.off) if k == el.HARMONIC]
-    n = int(nper[0])
-    tab = np.empty((len(offs), 2 * n))
-    for r, o in enumerate(offs):
-        omega, phi = PS[:, o + 1], PS[:, o + 2]
-        if (np.any(np.abs(omega * H * n - 2 * math.pi) > 1e-12 * 2 * math.pi)
-                or np.any(phi != phi[0])):
-            return None
-        tab[r] = np.sin(np.pi * np.arange(2 * n) / n + phi[0])
-    return tab
+def harmonic_offsets(pk) -> np.ndarray:
+    """The parameter offsets of the harmonic elements (their forcing is tabled)."""
+    return np.array([int(o) for k, o in zip(pk.kind, pk.off) if k == el.HARMONIC],
+                    dtype=np.int64)
+
+
+def on_grid(pk, PS, H, nper) -> np.ndarray:
+    """Per point: does every harmonic element's period hold ``n_per`` steps
+    (``omega h n_per = 2 pi`` to 1e-12), so that its forcing is the table
+    ``sin(pi i / n_per + phi)`` of the step grid?"""
+    ok = np.ones(len(H), dtype=bool)
+    for o in harmonic_offsets(pk):
+        ok &= np.abs(PS[:, o + 1] * H * nper - 2 * math.pi) <= 1e-12 * 2 * math.pi
+    return ok
 
 
 def sweep(pk, pts, op, ch, out) -> np.ndarray:
     """Run the points of ``pts`` (as :func:`sections.sweep`) in lane blocks where they
-    can go: groups of at least ``MIN_POINTS`` with the same steps per period, strobe
-    phase and forcing table. Returns a mask of the points it ran (the rest are for the
-    scalar sweep)."""
+    can go: groups of at least ``MIN_POINTS`` on their forcing's step grid that share
+    the baked slots (``baked_slots``), in blocks of neighbours in steps per period (a
+    block runs as long as its longest lane). Returns a mask of the points it ran (the
+    rest are for the scalar sweep)."""
     npts = pts.PS.shape[0]
     ran = np.zeros(npts, dtype=bool)
     slots = baked_slots(pk)
+    grid = on_grid(pk, pts.PS, pts.H, pts.NPER)
     groups = {}
-    for j in range(npts):
-        key = (int(pts.NPER[j]), int(pts.NPRE[j]), tuple(float(pts.PS[j, i]) for i in slots))
-        groups.setdefault(key, []).append(j)
-    for (_n, _pre, values), group in groups.items():
+    for j in np.flatnonzero(grid):
+        groups.setdefault(tuple(float(pts.PS[j, i]) for i in slots), []).append(j)
+    LAY = np.array(layout(codegen.structure(pk)), dtype=np.int64)
+    for values, group in groups.items():
+        if len(group) < MIN_POINTS:
+            continue
         g = np.asarray(group)
-        if len(g) < MIN_POINTS:
-            continue
-        tab = forcing_table(pk, pts.PS[g], pts.H[g], pts.NPER[g])
-        if tab is None:
-            continue
+        work = pts.NPRE[g] + (op.n_trans + op.n_rec) * pts.NPER[g]
+        g = g[np.argsort(work, kind="stable")]
         width = NL // 2 if op.d0 > 0 else NL  # points per block
         nb = -(-len(g) // width)
         IDX = np.full(nb * width, -1, dtype=np.int64)
         IDX[:len(g)] = g
-        LAY = np.array(layout(codegen.structure(pk)), dtype=np.int64)
         module(pk, dict(zip(slots, values))).sweep(IDX.reshape(nb, width), pts.Y0, pts, op, ch,
-                                                   out, tab, LAY)
+                                                   out, harmonic_offsets(pk), LAY)
         ran[g] = True
     return ran
