@@ -195,8 +195,11 @@ def run_jax(params, x0, repeat):
                params={g: dict(P.items()) for g, P in params.items()})
     env = dict(os.environ, XLA_FLAGS="--xla_cpu_multi_thread_eigen=false "
                "intra_op_parallelism_threads=1", JAX_PLATFORMS="cpu")
-    r = subprocess.run([exe, __file__, "--jax-worker"], input=json.dumps(cfg), env=env,
-                       capture_output=True, text=True)
+    try:
+        r = subprocess.run([exe, __file__, "--jax-worker"], input=json.dumps(cfg), env=env,
+                           capture_output=True, text=True)
+    except OSError as e:
+        return None, f"HEAVYHAUL_JAX_PYTHON={exe} does not run: {e}"
     if r.returncode != 0:
         return None, f"the JAX run failed ({exe}):\n{r.stderr[-2000:]}"
     return json.loads(r.stdout.strip().splitlines()[-1]), None
