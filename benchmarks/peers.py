@@ -10,7 +10,7 @@ On one core each, in one run, so that every ratio has the same baseline:
 * plain C: ``benchmarks/orbit_paper.c`` (plain RK4, -O3 -march=native), the common baseline;
 * scipy ``solve_ivp`` DOP853 with event location at every switch and a Python right-hand
   side (``heavyhaul.integrate.reference``). It runs on short horizons (the whole sweep would
-  take a CPU-hour or so, and the reference refuses the sharp switch's sliding) and is
+  take CPU-hours, and the reference refuses the sharp switch's sliding) and is
   compared per step, per right-hand-side evaluation and, at matched accuracy, per
   simulated second;
 * JAX (+ diffrax) on the CPU, float64, ``vmap`` over the 64 omega, one core: a hand-written
@@ -20,9 +20,10 @@ On one core each, in one run, so that every ratio has the same baseline:
   interpreter if it can import jax; otherwise that part is skipped with a message.
 
 Options: ``--repeat N`` (best of N, default 3; the sharp switch under rk4_event, several
-minutes a sweep, always runs once), ``--no-sharp-event`` (skip that row). Results and
-what they mean: benchmarks/results/peers.md. The whole run takes about 20 minutes on the
-2-core machine.
+minutes a sweep, always runs once), ``--no-sharp-event`` (skip that row). Times are CPU
+times (the benchmark machine is shared; wall times are printed beside them). Results and
+what they mean: benchmarks/results/peers.md. The whole run takes about 13 CPU-minutes,
+8 of them the sharp switch under rk4_event.
 """
 
 from __future__ import annotations
@@ -76,7 +77,8 @@ def jax_worker(cfg):
 
     od, repeat = cfg["od"], cfg["repeat"]
     x0 = jnp.array(cfg["x0"])
-    out = {"jax": jax.__version__, "diffrax": diffrax.__version__, "rows": [], "agree": {}}
+    out = {"jax": jax.__version__, "diffrax": diffrax.__version__, "rows": [], "agree": {},
+           "cores": len(os.sched_getaffinity(0))}
     for gear, P in cfg["params"].items():
         rhs, pars = jax_model(jnp, P)
 
@@ -414,7 +416,8 @@ def main(argv):
         print(f"{name:34s} {conf:18s} {cpu:8.2f} {wall:9.2f} {cpu / res['rk4', gear][0]:15.2f}x "
               f"{res['C', gear][0] / cpu:10.2f}x")
     if jax_out:
-        print(f"JAX {jax_out['jax']}, diffrax {jax_out['diffrax']}; compile times (not in the "
+        print(f"JAX {jax_out['jax']}, diffrax {jax_out['diffrax']}, on {jax_out['cores']} "
+              "core(s); compile times (not in the "
               "times above): " + ", ".join(f"{r['gear']}/{r['method']} {r['compile']:.1f} s"
                                            for r in jax_out["rows"]))
         print("diffrax steps per period (min, max): " + ", ".join(
