@@ -22,7 +22,7 @@ On one core each, in one run, so that every ratio has the same baseline:
 Options: ``--repeat N`` (best of N, default 3; the sharp switch under rk4_event, several
 minutes a sweep, always runs once), ``--no-sharp-event`` (skip that row). Times are CPU
 times (the benchmark machine is shared; wall times are printed beside them). Results and
-what they mean: benchmarks/results/peers.md. The whole run takes about 13 CPU-minutes,
+what they mean: benchmarks/results/peers.md. The whole run takes about 12 CPU-minutes,
 8 of them the sharp switch under rk4_event.
 """
 
@@ -50,11 +50,12 @@ REF_OMEGAS = (4.0, 5.0, 6.0)
 SHARP_HORIZON = 0.05
 REF_RTOL, REF_ATOL = 1e-11, 1e-13  # reference()'s defaults: the truth of the short horizons
 LOOSE_RTOL, LOOSE_ATOL = 1e-6, 1e-8  # solve_ivp at an everyday tolerance
-MATCH_NPER = (8000, 32000, 128000, 512000)  # heavyhaul rk4_event steps per period tried to match it
+MATCH_NPER = (8000, 32000, 128000, 512000)  # heavyhaul rk4_event steps per period tried
 
 
 # ----------------------------------------------------------------------------- JAX part
-# Runs in its own interpreter (``--jax-worker CONFIG``): no heavyhaul, numba or scipy there.
+# Runs in its own interpreter (``--jax-worker``, its configuration as JSON on stdin): no
+# heavyhaul, numba or scipy there.
 
 def jax_worker(cfg):
     os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})  # one core, before jax starts
