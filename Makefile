@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 
-.PHONY: setup demo test test-slow mutate bench bench-compile docs clean
+.PHONY: setup demo test test-slow mutate bench bench-peers bench-startup bench-compile docs clean
 
 $(STAMP): pyproject.toml
 	@$(PY) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -29,8 +29,16 @@ test-slow: $(STAMP)  # the cases marked slow (none yet: pytest's "no tests" exit
 mutate: $(STAMP)  # one-line mutations of a copy of the source, each against its tests
 	$(BIN)/python tools/mutate.py
 
-bench: $(STAMP)
+bench: $(STAMP)  # every table of docs/speed.md: C baselines, lanes, threads, fixed cost, peers
 	$(BIN)/python benchmarks/bench.py
+	$(BIN)/python benchmarks/startup.py
+	$(BIN)/python benchmarks/peers.py --no-sharp-event
+
+bench-peers: $(STAMP)  # with the sharp switch under rk4_event too (12 more CPU-minutes: it chatters)
+	$(BIN)/python benchmarks/peers.py
+
+bench-startup: $(STAMP)  # the CLI's fixed cost before the first step, warm cache
+	$(BIN)/python benchmarks/startup.py
 
 bench-compile: $(STAMP)  # first-call compile time of the generated kernel as the chain grows
 	$(BIN)/python benchmarks/compile_scaling.py

@@ -109,9 +109,21 @@ GEARS = {"sharp": (dict(branch_switch="sharp"), 0),
          "envelope": (dict(gear_model="envelope"), 2)}
 CONFIGS = (("sharp", "rk4"), ("smooth", "rk4"), ("smooth", "rk4_event"),
            ("envelope", "rk4"), ("envelope", "rk4_event"))
-# The issue's sweep shape, smaller: 16 omega in [4, 6] (one lane group), 20000 steps per
-# period (events a few per thousand steps, as at the default step), 5 + 5 periods.
-CONF_OD = dict(lo=4.0, hi=6.0, n=16, nper=20000, trans=5, rec=5)
+# 16 omega in [4, 6] (one lane group), each at its gear's default step (a different
+# number of steps per period at every point; the smooth blend needs 31000-46000 for
+# RK4's stability, where 2000 would be 13x beyond it), 5 + 5 periods.
+CONF_OD = dict(lo=4.0, hi=6.0, n=16, trans=5, rec=5)
+
+
+def default_steps(P, vals):
+    """The default step's steps per period at each value of omega."""
+    from heavyhaul.integrate.step import default_step
+
+    out = []
+    for w in vals:
+        Q = P.replace(omega=float(w))
+        out.append(round(2 * np.pi / w / default_step(build_chain(Q), Q)))
+    return np.array(out)
 AGREE_STEPS, AGREE_DT, AGREE_OMEGA = 5000, 1e-4, 5.0  # 0.5 s: not yet chaotic
 
 
@@ -151,18 +163,21 @@ def configurations():
     exe = build_c("orbit_paper")
     vals = np.linspace(od["lo"], od["hi"], od["n"])
 
-    def c_run(code):
-        r = subprocess.run([str(exe), str(code), str(od["lo"]), str(od["hi"]), str(od["n"]),
-                            str(od["nper"]), str(od["trans"]), str(od["rec"])],
-                           capture_output=True, text=True, check=True)
-        return float(r.stdout.split()[0])
+    def c_run(code, steps):  # one point per call: each its own steps per period
+        t = 0.0
+        for w, n in zip(vals, steps):
+            r = subprocess.run([str(exe), str(code), repr(float(w)), repr(float(w)), "1",
+                                str(n), str(od["trans"]), str(od["rec"])],
+                               capture_output=True, text=True, check=True)
+            t += float(r.stdout.split()[0])
+        return t
 
-    def ours(P, integrator, kernel):
+    def ours(P, integrator, kernel, steps):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             t = time.perf_counter()
             orbit_diagram(P, "omega", vals, transient=od["trans"], record=od["rec"],
-                          integrator=integrator, steps_per_period=od["nper"], lyapunov=False,
+                          integrator=integrator, steps_per_period=steps, lyapunov=False,
                           kernel=kernel)
             return time.perf_counter() - t
 
@@ -173,21 +188,22 @@ def configurations():
         for gear, integrator in CONFIGS:
             kw, code = GEARS[gear]
             P = hh.preset("paper", **kw)
+            steps = default_steps(P, vals)
             for kernel in ("lanes", "scalar"):
-                ours(P, integrator, kernel)  # compile / load
+                ours(P, integrator, kernel, steps)  # compile / load
             tc, tl, ts = np.inf, np.inf, np.inf
             for _ in range(3):
-                tc = min(tc, c_run(code))
-                tl = min(tl, ours(P, integrator, "lanes"))
-                ts = min(ts, ours(P, integrator, "scalar"))
+                tc = min(tc, c_run(code, steps))
+                tl = min(tl, ours(P, integrator, "lanes", steps))
+                ts = min(ts, ours(P, integrator, "scalar", steps))
             rows.append((gear, integrator, tc, tl, ts))
     finally:
         numba.set_num_threads(threads)
     rk4 = {(g, 0): tl for g, i, _, tl, _ in rows if i == "rk4"}
     rk4.update({(g, 1): ts for g, i, _, _, ts in rows if i == "rk4"})
-    print(f"orbit diagram: {od['n']} omega in [{od['lo']}, {od['hi']}], {od['nper']} steps per "
-          f"period, {od['trans']} + {od['rec']} periods, lyapunov=False, 1 thread, best of 3; "
-          f"the C baseline is plain RK4 for both rk4 and rk4_event")
+    print(f"orbit diagram: {od['n']} omega in [{od['lo']}, {od['hi']}], each gear's default "
+          f"step at every point, {od['trans']} + {od['rec']} periods, lyapunov=False, 1 thread, "
+          f"best of 3; the C baseline is plain RK4 for both rk4 and rk4_event")
     print(f"{'configuration':20s} {'C (s)':>7s} {'lanes (s)':>10s} {'vs C':>6s} "
           f"{'event/rk4':>10s} {'scalar (s)':>11s} {'vs C':>6s} {'event/rk4':>10s} "
           f"{'lanes/scalar':>13s}")
