@@ -171,6 +171,48 @@ def twin_period(y, s, z, zs, ch, zmodes, d0, recorded, res):
     return True, da
 
 
+@njit(**HOT)
+def start_point(y0, y, s, z, zs, op, ch, wk, wz):
+    """The start of one point into given buffers: the trajectory ``(y, s)`` from the row
+    ``y0 = [y, s]`` (element states nan where the row has none, then set from ``y``), its
+    twin ``(z, zs)`` ``op.d0`` away in the first coordinate, the branches of both in
+    ``wk.modes`` and ``wz.modes``. ``orbit_point`` allocates the buffers; the CUDA
+    kernel (:mod:`heavyhaul.integrate.gpu`) passes its thread's own."""
+    m = y.shape[0]
+    for i in range(m):
+        y[i] = y0[i]
+    for i in range(s.shape[0]):
+        s[i] = math.nan
+    for i in range(min(s.shape[0], y0.shape[0] - m)):
+        s[i] = y0[m + i]
+    init_states(y, s, ch)
+    for i in range(m):
+        z[i] = y[i]
+    for i in range(s.shape[0]):
+        zs[i] = s[i]
+    if op.d0 > 0:
+        z[0] += op.d0
+    set_modes(y, s, ch, wk.modes)
+    set_modes(z, zs, ch, wz.modes)
+
+
+@njit(**HOT)
+def run_point(y, s, z, zs, op, ch, wk, wz, rec, norec, out):
+    """The periods of one point started by ``start_point`` and its outputs into the
+    ``Sections`` ``out`` (see ``orbit_point``); ``rec`` records the impact section,
+    ``norec`` is the twin's recorder that records nothing."""
+    for i in range(out.res.shape[0]):
+        out.res[i] = 0
+    out.lam[0] = math.nan
+    acc = _orbit(y, s, z, zs, op, ch, wk, wz, rec, norec, out)
+    out.res[P_NIMP] = rec.ri[R_COUNT]
+    out.res[P_LOST] = rec.ri[R_LOST]
+    out.res[P_CHATTER] = wk.stat[S_CHATTER]
+    if op.d0 > 0 and out.res[P_STATUS] == 0 and op.n_rec > 0:
+        out.lam[0] = acc / (op.n_rec * op.n_per * op.h)
+    save_row(out.yend, y, s)
+
+
 @njit(**FLAGS)
 def orbit_point(y0, op, ch, out):
     """Integrate one parameter set from ``y0 = [y, s]``; fill the ``Sections`` ``out``.
@@ -183,32 +225,18 @@ def orbit_point(y0, op, ch, out):
     """
     m = 2 * ch.minv.shape[0]
     ne = ch.kind.shape[0]
-    y = y0[:m].copy()
-    s = np.full(ch.n_state, np.nan)
-    for i in range(min(s.shape[0], y0.shape[0] - m)):
-        s[i] = y0[m + i]
-    init_states(y, s, ch)
-    z = y.copy()
-    zs = s.copy()
-    if op.d0 > 0:
-        z[0] += op.d0
+    y = np.empty(m)
+    s = np.empty(ch.n_state)
+    z = np.empty(m)
+    zs = np.empty(ch.n_state)
     stat = np.zeros(STAT_SIZE, dtype=np.int64)
     wk = new_work(m, ne, stat)
     wz = new_work(m, ne, stat)
-    set_modes(y, s, ch, wk.modes)
-    set_modes(z, zs, ch, wz.modes)
+    start_point(y0, y, s, z, zs, op, ch, wk, wz)
     ri = np.zeros(4, dtype=np.int64)
     ri[R_E] = op.contact_e
-    rec = Recorder(ri, out.rt, out.ry, out.rs)
-    out.res[:] = 0
-    out.lam[0] = math.nan
-    acc = _orbit(y, s, z, zs, op, ch, wk, wz, rec, no_recorder(m), out)
-    out.res[P_NIMP] = ri[R_COUNT]
-    out.res[P_LOST] = ri[R_LOST]
-    out.res[P_CHATTER] = stat[S_CHATTER]
-    if op.d0 > 0 and out.res[P_STATUS] == 0 and op.n_rec > 0:
-        out.lam[0] = acc / (op.n_rec * op.n_per * op.h)
-    save_row(out.yend, y, s)
+    run_point(y, s, z, zs, op, ch, wk, wz, Recorder(ri, out.rt, out.ry, out.rs), no_recorder(m),
+              out)
 
 
 @njit(cache=True, parallel=True)

@@ -25,10 +25,11 @@ ranges the model visits and beyond):
     accuracy. Within 4 ulp.
 
 The element laws call ``fexp(p, x)``, ``ftanh(p, x)`` and ``fpow(p, x, e)``: for a
-parameter array ``p`` they are ``math.exp``, ``math.tanh`` and ``x ** e``, so the
-scalar path computes what it always did; for a :class:`Lane` (one lane's column of
-a block of lanes) they are the functions above. One source of the laws
-serves both paths.
+parameter array ``p`` they are ``math.exp``, ``math.tanh`` and ``math.pow`` (in Numba
+the same code as ``x ** e``), so the scalar path computes what it always did; for a
+:class:`Lane` (one lane's column of a block of lanes) they are the functions above. One
+source of the laws serves both paths, and the CUDA kernels too
+(:mod:`heavyhaul.integrate.gpu`, where they are libdevice's).
 """
 
 import math
@@ -265,7 +266,8 @@ def ftanh(p, x):
 
 
 def fpow(p, x, e):
-    """x^e (x >= 0): ``x ** e`` for an array, :func:`vpow` for a :class:`Lane`."""
+    """x^e (x >= 0): ``math.pow(x, e)`` (the same as ``x ** e``) for an array, :func:`vpow`
+    for a :class:`Lane`."""
     return x**e
 
 
@@ -315,7 +317,10 @@ def _fpow(p, x, e):
         return lane
 
     def scalar(p, x, e):
-        return x**e
+        # math.pow: the same llvm.pow as ``x**e`` on the CPU; numba-cuda 0.30 cannot
+        # lower a binary operator inside an inlined overload (its IR's undefined marker
+        # is not numba.core's), math.pow it lowers to libdevice's pow
+        return math.pow(x, e)
     return scalar
 
 
