@@ -23,9 +23,9 @@ import heavyhaul
 from heavyhaul.integrate import gpu
 from heavyhaul.integrate import sections as S
 
+from gpu_sim import CASES, RUNS
+
 HERE = Path(__file__).parent
-sys.path.insert(0, str(HERE))
-from gpu_sim import CASES, RUNS  # noqa: E402
 
 
 def _env(**extra):

@@ -19,9 +19,13 @@ results are the same bits.
 
 Layout:
 
-* the chain's structure (nodes, kinds, offsets, the order by kind) is compiled in as
-  constants: one kernel per chain structure and method, so that NVVM unrolls the loops
-  over elements and keeps most of the state in registers rather than in local memory;
+* the chain's structure (nodes, kinds, offsets, the order by kind), the method, the
+  impact element and whether the twin runs are constants of the kernel (one kernel for
+  each): NVVM drops the code a sweep does not take and unrolls most loops over
+  elements, so that most of the state stays in registers. For the paper preset's plain
+  RK4 without the twin ptxas reports 168 registers and 176 bytes of stack per thread,
+  no spills (sm_90); what is on the stack is the state that the loops over the gears,
+  left rolled, index at run time (local memory, cached in L1);
 * what differs between points (start row, inverse masses, parameters) goes to the
   device parameter-major (``PS.T``: thread ``j`` reads column ``j``), so the threads of
   a warp read one parameter of 32 neighbouring points from one stretch of memory;
@@ -38,7 +42,8 @@ simulator checks the kernel's layout, chunking and buffers against the CPU path
 (``tests/test_gpu.py``), not the device's arithmetic.
 
 Requires numba-cuda (``pip install 'numba-cuda[cu12]'``; the ``cuda`` extra) and an
-NVIDIA driver; :func:`available` says whether a device can be used.
+NVIDIA driver; :func:`available` says whether a device can be used. Its speed on a
+device: ``benchmarks/gpu.py``.
 """
 
 from __future__ import annotations
