@@ -154,3 +154,44 @@ def test_the_kernels_compile_to_ptx(tmp_path):
         ptx = (tmp_path / f"{name}.ptx").read_text()
         assert ".target sm_90" in ptx and ".entry" in ptx
         assert "fma.rn.f64" in ptx and "div.rn.f64" in ptx  # the float64 arithmetic
+
+
+ORBIT_SIM = r"""
+import sys, warnings
+import numpy as np
+import heavyhaul as hh
+from heavyhaul.integrate import gpu
+warnings.simplefilter("ignore")
+kw = dict(transient=3, record=4, steps_per_period=400, integrator=sys.argv[1])
+a = hh.orbit_diagram("paper", "omega", [4.5, 5.0, 5.5], device="cuda", **kw)
+# the device runs the core's step (with rk4, the accelerator's fused sums differ in the
+# last bits)
+b = hh.orbit_diagram("paper", "omega", [4.5, 5.0, 5.5], device="cpu", kernel="core", **kw)
+c = hh.orbit_diagram("paper", "omega", [4.5, 5.0, 5.5], kernel="core", **kw)  # auto: a
+# simulator is no GPU
+for k in ("strobe", "lyapunov", "status", "impact_t"):
+    f = b[k].values.dtype.kind == "f"
+    assert np.array_equal(a[k].values, b[k].values, equal_nan=f), k
+    assert np.array_equal(c[k].values, b[k].values, equal_nan=f), k
+print("OK", gpu.available(), gpu.available(simulator=True))
+"""
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "rk4_event"])
+def test_orbit_diagram_on_the_device_is_the_cpu_diagram(integrator):
+    # device="cuda" routes the points to the CUDA sweep (here the simulator)
+    r = subprocess.run([sys.executable, "-c", ORBIT_SIM, integrator], capture_output=True,
+                       text=True, env=_env(NUMBA_ENABLE_CUDASIM="1"), timeout=900)
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert r.stdout.split() == ["OK", "False", "True"]
+
+
+def test_device_cuda_without_a_gpu_is_refused():
+    from heavyhaul.errors import ParameterError
+
+    if gpu.available():
+        pytest.skip("a GPU is present")
+    with pytest.raises(ParameterError, match="device.*numba-cuda"):
+        heavyhaul.orbit_diagram("paper", "omega", [5.0], device="cuda", transient=1, record=2)
+    with pytest.raises(ParameterError, match="device.*auto, cpu, cuda"):
+        heavyhaul.orbit_diagram("paper", "omega", [5.0], device="gpu", transient=1, record=2)

@@ -33,6 +33,7 @@ SECTIONS = ("strobe", "impact")
 # lane blocks where the points allow (heavyhaul.integrate.lanes), else one point at a
 # time: "scalar" the plain-RK4 accelerator where it applies, "core" the generic kernel
 KERNELS = ("lanes", "scalar", "core")
+DEVICES = ("auto", "cpu", "cuda")
 SEEDS = ("fixed", "continue")
 LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_UNRESOLVED, LABEL_APERIODIC, LABEL_NONE = (
     -1, -2, -3, -4, -5, 0)
@@ -99,7 +100,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   progress: Callable[[int, int], None] | None = None,
                   checkpoint: Callable[[xr.Dataset], None] | None = None,
                   resume: xr.Dataset | None = None, client=None,
-                  kernel: str = "lanes") -> xr.Dataset:
+                  kernel: str = "lanes", device: str = "auto") -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
     Parameters
@@ -154,6 +155,11 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         parameters that choose a law's form (a gear's branch switch, the friction
         law). ``"scalar"``: one point at a time always; ``"core"``: the generic
         kernel only.
+    device
+        ``"auto"`` (default): the CUDA path (:mod:`heavyhaul.integrate.gpu`, one GPU
+        thread per point, float64) where numba-cuda finds a GPU and the points run
+        from ``x0`` here (``seed = "fixed"``, no ``client``), else the CPU;
+        ``"cuda"``: the GPU or an error; ``"cpu"``: never the GPU.
     check_step
         rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
@@ -186,7 +192,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
-              max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel)
+              max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel,
+              device=device)
     ds = _orbit(model, param, values, steps_per_period, progress, checkpoint=checkpoint,
                 resume=resume, client=client, **kw)
     if check_step and ds.attrs["complete"]:
@@ -280,8 +287,8 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
 
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
-           max_impacts_per_period, u_bound, kernel="lanes", checkpoint=None, resume=None,
-           client=None):
+           max_impacts_per_period, u_bound, kernel="lanes", device="cpu", checkpoint=None,
+           resume=None, client=None):
     model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("transient", transient, 0, "e.g. transient=300")
@@ -353,6 +360,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     if kernel not in KERNELS:
         raise ParameterError("kernel", f"must be one of {', '.join(KERNELS)}", kernel,
                              "e.g. kernel='lanes'")
+    kernel = _device_kernel(device, kernel, seed, client)
     job = dict(ref=ref, method=method, kernel=kernel, transient=transient, record=record,
                u_bound=u_bound, contact_e=contact_e, d0=dd)
 
@@ -394,6 +402,27 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
 
 
 REFINE = 0.9  # a refined default step puts h*lambda at this fraction of RK4's bound
+
+
+def _device_kernel(device, kernel, seed, client):
+    """The kernel the points run on: ``"gpu"`` for ``device = "cuda"``, or ``"auto"`` with
+    a GPU present and the points from x0 here; else ``kernel``."""
+    from ..integrate import gpu
+
+    if device not in DEVICES:
+        raise ParameterError("device", f"must be one of {', '.join(DEVICES)}", device,
+                             "use device='auto'")
+    here = seed == "fixed" and client is None
+    if device == "cuda":
+        if not here:
+            raise ParameterError("device", "cuda runs the points from x0 on this machine's GPU "
+                                 "(seed='fixed', no client)", device,
+                                 "use device='cpu' with seed='continue' or a Dask client")
+        if not gpu.available(simulator=True):
+            raise ParameterError("device", "cuda needs numba-cuda, an NVIDIA driver and a GPU",
+                                 device, "use device='cpu', or pip install 'heavyhaul[cuda]'")
+        return "gpu"
+    return "gpu" if device == "auto" and here and gpu.available() else kernel
 
 
 def _pre_steps(phi0, nper):

@@ -109,6 +109,8 @@ def orbit_cmd(
     kernel: str = typer.Option("lanes", "--kernel", help="lanes (SIMD blocks of 16 points "
                                "where 16 or more share a law's form), scalar (one point at a "
                                "time) or core (the generic kernel)"),
+    device: str = typer.Option("auto", "--device", help="auto (a GPU where numba-cuda finds "
+                               "one), cpu or cuda"),
 ):
     """Orbit diagram: section points, labels and Lyapunov exponents over a parameter.
 
@@ -133,7 +135,7 @@ def orbit_cmd(
                              "e.g. --values2 1e5,2e5,3e5")
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap,
-              tol=tol, max_period=max_period, check_step=check_step, kernel=kernel)
+              tol=tol, max_period=max_period, check_step=check_step, kernel=kernel, device=device)
     n2 = len(parse_values(None, None, values2)) if param2 else 1
     seconds = None if dask else _estimate(
         P, param, vals, n2, out if resume else None, transient=transient, record=record,

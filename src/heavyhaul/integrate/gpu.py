@@ -86,6 +86,10 @@ def simulated() -> bool:
 
 @functools.lru_cache(maxsize=None)
 def _device_present() -> bool:
+    import importlib.util
+
+    if importlib.util.find_spec("numba_cuda") is None:  # no numba-cuda: no import of numba.cuda
+        return False
     try:
         c = _cuda()
         if getattr(c, "implementation", "") != "NVIDIA":

@@ -26,6 +26,11 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
                  job["d0"], job["contact_e"])
     kernel = job["kernel"]
+    if kernel == "gpu":
+        from ..integrate import gpu
+
+        gpu.sweep(ref, pts, op, ref.kernel(), outs)
+        return b
     if kernel == "lanes" and lanes.usable(ref, job["method"]):
         rest = np.flatnonzero(~lanes.sweep(ref, pts, op, ref.kernel(), outs))
         if len(rest) == 0:
