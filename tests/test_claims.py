@@ -68,6 +68,7 @@ def test_readme_default_model_is_1P_over_4_to_6():
     assert (round(lam.max(), 1), round(lam.min(), 1)) == (-2.0, -3.1)  # "-2.0 to -3.1 1/s"
 
 
+@pytest.mark.slow  # 2.4 minutes of a CI run's 21: the claim is checked by make test-slow
 def test_readme_sharp_switch_at_2000_steps_is_aperiodic_everywhere():
     # README "Analysis" / make bench: 64 omega in [4, 6], 2000 steps per period, 100 + 50
     # periods, sharp switch, plain RK4: aperiodic strobe points at every frequency
