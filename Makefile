@@ -23,7 +23,7 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q --durations=20
 
-test-slow: $(STAMP)  # the cases marked slow (none yet: pytest's "no tests" exit 5 is fine)
+test-slow: $(STAMP)  # the cases marked slow (pytest's "no tests" exit 5 is fine)
 	$(BIN)/python -m pytest -q -m slow; s=$$?; [ $$s -eq 0 ] || [ $$s -eq 5 ]
 
 mutate: $(STAMP)  # one-line mutations of a copy of the source, each against its tests
