@@ -257,8 +257,8 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     values = model.sweep_values(param, values, "values", "e.g. values=[4.0, 5.0]")
     mid = int(np.argsort(values, kind="stable")[len(values) // 2])
     v = float(values[mid])
-    on_lanes = (kernel == "lanes" and seed == "fixed" and len(values) >= LN.MIN_POINTS
-                and LN.usable(model.chain.pack(), K.METHODS.get(integrator, -1)))
+    on_lanes = seed == "fixed" and LN.takes(kernel, model.chain.pack(),
+                                             K.METHODS.get(integrator, -1), len(values))
     width = LN.MIN_POINTS if on_lanes else 1
     kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov, kernel=kernel)
     steps = None if steps_per_period is None else np.broadcast_to(

@@ -514,6 +514,12 @@ def usable(pk, method) -> bool:
     return method in (K.RK4, K.RK4_EVENT) and len(pk.minv) <= codegen.MAX_MASSES
 
 
+def takes(kernel: str, pk, method, n_points: int) -> bool:
+    """True if a sweep of ``n_points`` asked to run on ``kernel`` goes to the lanes: the
+    lane kernel, a chain and method they take, at least ``MIN_POINTS`` points."""
+    return kernel == "lanes" and n_points >= MIN_POINTS and usable(pk, method)
+
+
 def harmonic_offsets(pk) -> np.ndarray:
     """The parameter offsets of the harmonic elements (their forcing is tabled)."""
     return np.array([int(o) for k, o in zip(pk.kind, pk.off) if k == el.HARMONIC],

@@ -93,8 +93,8 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
             dask_sweep(client, job, take, store, order[~done[order]], y0, checkpoint, partial,
                        progress, done)
         elif seed == "fixed":
-            kernel = "lanes" if (job["kernel"] == "lanes" and nv >= lanes.MIN_POINTS
-                                 and lanes.usable(job["ref"], job["method"])) else "scalar"
+            kernel = ("lanes" if lanes.takes(job["kernel"], job["ref"], job["method"], nv)
+                      else "scalar")
             batch = batch_size(kernel, max(1, numba.get_num_threads()), nv)
             todo = order[~done[order]]
             for i in range(0, len(todo), batch):
