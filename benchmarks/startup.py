@@ -10,6 +10,10 @@ from the disk cache. The interpreter's own start (``python -c pass``) is measure
 and added. Best of REPEAT, wall and CPU time; a first run fills the cache.
 
     python benchmarks/startup.py
+
+Then the CPU time of the phases before the first step, in one fresh process: imports
+(the CLI, numpy, numba, xarray, the analysis modules), the first sweep call (loading the
+compiled kernels from the cache) and a calibration-sized call at the default step.
 """
 
 from __future__ import annotations
@@ -44,6 +48,35 @@ sys.stderr.write("\nSTARTUP " + json.dumps(dict(calls[-1], n=len(calls))) + "\n"
 """
 
 
+PHASES = r"""
+import json, time
+c = time.process_time()
+out = {}
+def lap(name):
+    global c
+    n = time.process_time(); out[name] = n - c; c = n
+import heavyhaul.cli; lap("import heavyhaul.cli")
+import numpy; lap("import numpy")
+import numba; lap("import numba")
+import xarray; lap("import xarray")
+from heavyhaul.analysis.orbit import orbit_diagram; lap("import heavyhaul.analysis.orbit")
+import warnings; warnings.simplefilter("ignore")
+v = [5.0] * 16
+orbit_diagram("paper", "omega", v, transient=0, record=2, steps_per_period=64)
+lap("first sweep call (kernels from the cache)")
+orbit_diagram("paper", "omega", v, transient=0, record=2); lap("a calibration run (2 periods)")
+print("PHASES " + json.dumps(out))
+"""
+
+
+def phases():
+    r = subprocess.run([sys.executable, "-c", PHASES], capture_output=True, text=True)
+    line = [x for x in r.stdout.splitlines() if x.startswith("PHASES ")]
+    if r.returncode or not line:
+        sys.exit(f"startup: the phases failed:\n{r.stderr[-2000:]}")
+    return json.loads(line[-1][7:])
+
+
 def once(args):
     r = subprocess.run([sys.executable, "-c", CHILD, *args], capture_output=True, text=True)
     line = [x for x in r.stderr.splitlines() if x.startswith("STARTUP ")]
@@ -72,6 +105,9 @@ def main():
     print(f"{'start to the first step, wall (best of %d)' % REPEAT:44s} {wall + py:7.3f} s   "
           f"(target < 0.5 s)")
     print(f"{'start to the first step, CPU (best of %d)' % REPEAT:44s} {cpu + py:7.3f} s")
+    print("of which, CPU in one process:")
+    for name, t in phases().items():
+        print(f"  {name:42s} {t:7.3f} s")
     return wall + py
 
 
