@@ -12,6 +12,7 @@ nav:
   - The model: model.md
   - Integration: integration.md
   - Analysis: analysis.md
+  - Periodic orbits: periodic.md
   - Command line: cli.md
   - Python: python.md
   - Speed: speed.md

@@ -453,6 +453,38 @@ MUTATIONS = [
       ("test_cache.py::test_a_first_run_says_that_it_compiles",),
       "the first run after installing sits silent while Numba compiles"),
 
+    # periodic orbits: the monodromy across events, shooting (tests/test_periodic.py)
+    M("saltation-off", "integrate/variational.py",
+      "            V[i, c] += (tw.fp[i] - tw.fm[i]) * fac", "            V[i, c] += 0.0 * fac",
+      ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts",),
+      "the tangent crosses impacts and branch switches without the saltation matrix"),
+    M("tangent-stage-weights", "integrate/variational.py",
+      "            V[i, c] += h6 * (tw.K1[i, c] + 2.0 * (tw.K2[i, c] + tw.K3[i, c]) + tw.K4[i, c])",
+      "            V[i, c] += h6 * (tw.K1[i, c] + 2.0 * (tw.K2[i, c] + tw.K2[i, c]) + tw.K4[i, c])",
+      ("test_periodic.py::test_linear_oscillator_monodromy_is_the_matrix_exponential",),
+      "the variational equations take the wrong RK4 stage"),
+    M("tangent-element-state-ignored", "integrate/variational.py",
+      "                    df += d[2 + i] * V[m + so + i, c]", "                    df += 0.0",
+      ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts",),
+      "the envelope gear's force state does not enter the tangent within a step"),
+    M("tangent-commit-elongation", "integrate/variational.py",
+      "            V[m + so + ES_U, c] = du", "            V[m + so + ES_U, c] = 0.0",
+      ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts",),
+      "the envelope gear's committed elongation loses its derivative"),
+    M("shooting-settles-at-phase-0", "analysis/periodic.py",
+      "        fl = self.run(z, transient + self.npre / self.nper, tangent=False, step0=0)[0]",
+      "        fl = self.run(z, transient, tangent=False, step0=0)[0]",
+      ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts",),
+      "the guess is taken at phase 0 whatever the strobe phase"),
+    M("newton-wrong-way", "analysis/periodic.py",
+      "            dz = -np.linalg.solve(A, r * scale)", "            dz = np.linalg.solve(A, r * scale)",
+      ("test_periodic.py::test_shooting_finds_the_unstable_1p_orbit_past_the_first_doubling",),
+      "Newton steps away from the orbit"),
+    M("least-period-never", "analysis/periodic.py",
+      "            return k\n    return n", "            return n\n    return n",
+      ("test_periodic.py::test_a_2p_search_on_a_1p_orbit_says_so",),
+      "a 2P search that lands on a 1P orbit calls it 2P"),
+
 ]
 
 

@@ -35,6 +35,8 @@ _API = {
     "fit_gear": ("analysis.fit", "fit_gear"), "read_record": ("analysis.fit", "read_record"),
     "synthetic_record": ("analysis.fit", "synthetic_record"),
     "lyapunov_spectrum": ("analysis.lyapunov", "lyapunov_spectrum"),
+    "periodic_orbit": ("analysis.periodic", "periodic_orbit"),
+    "flow_map": ("analysis.periodic", "flow_map"),
     "save": ("results", "save"), "load": ("results", "load"),
     "plot": ("plot", None),
     "simulate_model": ("model", "simulate_model"), "model_orbit": ("model", "model_orbit"),

@@ -443,3 +443,43 @@ def gear_fit(fit, path: str | Path | None = None) -> Figure:
                  f"absorption {100 * f['absorption_ratio'][0]:.4g} ± "
                  f"{100 * f['absorption_ratio'][1]:.1g} %", fontsize=10)
     return _finish(fig, path, 120)
+
+
+def periodic_orbit(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
+    """A periodic orbit found by shooting: its phase plane (the coupler's relative motion
+    for a preset, else the first mass) with the strobe points, and its Floquet
+    multipliers against the unit circle."""
+    if "Y" in ds:
+        x, v = "Y", "Ydot"
+    else:
+        x = next(n for n in ds.data_vars if n.startswith("x_"))
+        v = "v_" + x[2:]
+    fig, (ax, am) = plt.subplots(1, 2, figsize=(10, 4.4), gridspec_kw={"width_ratios": [1.6, 1]})
+    ax.plot(ds[x], ds[v], lw=1.0, color="C0")
+    ax.plot(ds[f"strobe_{x}"], ds[f"strobe_{v}"], "o", color="C3", ms=6,
+            label=f"strobe points (phase {ds.attrs['phi0']:.3g} rad)")
+    ax.set_xlabel(f"{x} ({ds[x].attrs.get('units', '')})")
+    ax.set_ylabel(f"{v} ({ds[v].attrs.get('units', '')})")
+    ax.legend(loc="best", fontsize=8)
+    th = np.linspace(0, 2 * np.pi, 400)
+    am.plot(np.cos(th), np.sin(th), color="0.6", lw=0.8)
+    mu_re, mu_im = ds["multiplier_re"].values, ds["multiplier_im"].values
+    big = np.hypot(mu_re, mu_im) > 1.0
+    am.plot(mu_re[~big], mu_im[~big], "o", color="C0", label="|mu| < 1")
+    am.plot(mu_re[big], mu_im[big], "s", color="C3", label="|mu| > 1")
+    r = max(1.2, 1.1 * float(np.hypot(mu_re, mu_im).max()))
+    am.set_xlim(-r, r)
+    am.set_ylim(-r, r)
+    am.set_aspect("equal")
+    am.axhline(0, color="0.85", lw=0.6)
+    am.axvline(0, color="0.85", lw=0.6)
+    am.set_xlabel("Re mu")
+    am.set_ylabel("Im mu")
+    am.legend(loc="lower left", fontsize=8)
+    a = ds.attrs
+    am.set_title(f"Floquet multipliers: {a['stability']}", fontsize=9)
+    fig.suptitle(f"{describe(a)}\n{a['minimal_period']}P orbit at omega = {a['omega']:.6g} "
+                 f"rad/s, max |mu| = {float(ds['multiplier_abs'][0]):.4g}, "
+                 f"exponent {a['floquet_exponent']:.4g} 1/s", fontsize=9)
+    fig.tight_layout()
+    return _finish(fig, path)

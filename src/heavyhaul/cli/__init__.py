@@ -32,6 +32,7 @@ from . import analyse as _analyse  # noqa: E402,F401
 from . import gears as _gears  # noqa: E402,F401
 from . import orbit as _orbit  # noqa: E402,F401
 from . import params as _params  # noqa: E402,F401
+from . import periodic as _periodic  # noqa: E402,F401
 from . import plot as _plot  # noqa: E402,F401
 from . import simulate as _simulate  # noqa: E402,F401
 

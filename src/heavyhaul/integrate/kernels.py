@@ -213,6 +213,47 @@ def set_modes(y, s, ch, modes):
         modes[e] = natural_mode(ch.kind[e], ch.p, ch.off[e], u, w)
 
 
+@njit(inline="always")
+def first_crossing(tc, rem, y, s, ch, wk):
+    """The earliest switching surface the step just taken (``y`` to ``wk.y1`` over
+    ``rem``, slope ``wk.k1``, branches ``wk.modes``) crosses: ``(fraction, element, k)``,
+    element -1 for none. Each crossing is bisected on the step's cubic Hermite
+    interpolant (``wk.f1`` is the end slope, evaluated only when something crossed)."""
+    n = y.shape[0] // 2
+    modes = wk.modes
+    first = 2.0
+    fe = -1
+    fk = 0
+    have_f1 = False
+    for e in range(ch.kind.shape[0]):
+        ke = ch.kind[e]
+        ai = ch.a[e]
+        bi = ch.b[e]
+        u1, w1 = _uw(wk.y1, n, ai, bi)
+        for k in range(MAX_SWITCHES):
+            s_in = _inside(ke, modes[e], k)
+            g1 = switching(ke, ch.p, ch.off[e], u1, w1, modes[e], k)
+            if not (g1 * s_in < 0.0):  # still inside (or no such surface)
+                continue
+            if not have_f1:
+                rhs(tc + rem, wk.y1, s, ch, wk, True, wk.f1)
+                have_f1 = True
+            lo = 0.0
+            hi = 1.0
+            for _it in range(52):  # bisection: lo inside, hi outside
+                mid = 0.5 * (lo + hi)
+                um, wm = _uw_hermite(mid, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi)
+                if switching(ke, ch.p, ch.off[e], um, wm, modes[e], k) * s_in >= 0.0:
+                    lo = mid
+                else:
+                    hi = mid
+            if hi < first:
+                first = hi
+                fe = e
+                fk = k
+    return first, fe, fk
+
+
 @njit(**HOT)
 def event_step(t, h, y, s, ch, wk, rec):
     """One event-aware RK4 step of size h from (t, y), in place; updates ``wk.modes``.
@@ -221,42 +262,12 @@ def event_step(t, h, y, s, ch, wk, rec):
     (:func:`rec_add`) at its located crossing.
     """
     m = y.shape[0]
-    n = m // 2
     modes = wk.modes
     tc = t
     rem = h
     for _ in range(MAX_EVENTS):
         rk4_step(tc, rem, y, s, ch, wk, True, wk.y1)
-        first = 2.0
-        fe = -1
-        fk = 0
-        have_f1 = False
-        for e in range(ch.kind.shape[0]):
-            ke = ch.kind[e]
-            ai = ch.a[e]
-            bi = ch.b[e]
-            u1, w1 = _uw(wk.y1, n, ai, bi)
-            for k in range(MAX_SWITCHES):
-                s_in = _inside(ke, modes[e], k)
-                g1 = switching(ke, ch.p, ch.off[e], u1, w1, modes[e], k)
-                if not (g1 * s_in < 0.0):  # still inside (or no such surface)
-                    continue
-                if not have_f1:
-                    rhs(tc + rem, wk.y1, s, ch, wk, True, wk.f1)
-                    have_f1 = True
-                lo = 0.0
-                hi = 1.0
-                for _it in range(52):  # bisection: lo inside, hi outside
-                    mid = 0.5 * (lo + hi)
-                    um, wm = _uw_hermite(mid, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi)
-                    if switching(ke, ch.p, ch.off[e], um, wm, modes[e], k) * s_in >= 0.0:
-                        lo = mid
-                    else:
-                        hi = mid
-                if hi < first:
-                    first = hi
-                    fe = e
-                    fk = k
+        first, fe, fk = first_crossing(tc, rem, y, s, ch, wk)
         if fe < 0:
             for i in range(m):
                 y[i] = wk.y1[i]

@@ -1,0 +1,300 @@
+"""The chain's flow and its derivative across events: variational equations with saltation.
+
+The state of the map is ``z = [y, s]``: the mechanical state ``y = [x, v]`` and the
+element states ``s`` (the envelope gear's force and elongation after the last step),
+which the numerical map carries from step to step. :func:`flow` takes the same
+event-aware RK4 steps as :func:`heavyhaul.integrate.kernels.event_step` (the same
+branch freezing, the same crossings located on the same Hermite interpolants: the
+trajectory is bit for bit the one the sections integrate) and carries a tangent matrix
+``V = dz/dz0`` along:
+
+* **between events**, the variational equations ``V' = J(t, y) V`` taken with the
+  same RK4 stages as the trajectory (the stage states rebuilt from the step's slopes),
+  with ``J`` from the elements' partial derivatives (``elements.partials``) on the
+  frozen branches; this is the derivative of the RK4 map itself;
+* **at an event** (an element's switching function ``g`` crossing zero at the located
+  time), the saltation matrix ``S = I + (f+ - f-) grad(g)^T / (grad(g) . f-)``, with
+  ``f-`` and ``f+`` the right-hand side on the old and the new branch at the crossing:
+  the jump of the flow's derivative where the vector field is discontinuous (Aizerman
+  & Gantmakher 1958; di Bernardo et al., *Piecewise-smooth Dynamical Systems*, 2008,
+  ch. 2). ``grad(g) . f-`` is the rate at which the trajectory crosses the surface; it
+  goes to zero at a grazing, where the derivative does not exist, so its smallest
+  value over the run is returned (``info``);
+* **after a step**, a stateful element's state update (the envelope gear: its force at
+  the step's end and that elongation) differentiated, with its ``partials`` in the state.
+
+A step that chatters (``MAX_EVENTS`` crossings: the sharp switch sticking, a Filippov
+sliding motion the event step does not resolve) is finished by plain RK4 and its
+tangent by the plain Jacobian; such steps are counted, and the matrix of a run with
+them is not the derivative of a sliding flow.
+
+Switching functions are linear in ``(u, w)`` (the element protocol says so), so their
+gradient is taken as a difference of unit steps, exact to rounding.
+"""
+
+import math
+from collections import namedtuple
+
+import numpy as np
+from numba import njit
+
+from ..models.elements import ENVELOPE, ES_F, ES_U, MAX_STATE, partials, switching, transition
+from ._cache import guard
+from .kernels import (FLAGS, HOT, MAX_EVENTS, NONFINITE, OK, S_CHATTER, S_EVENTS, S_STATUS,
+                      S_STEP, STATE_SIZE, _uw, check, commit_states, first_crossing, init_states,
+                      new_work, rhs, rk4_step, set_modes)
+
+guard(__file__)
+
+# info layout: the slowest crossing of a switching surface (|dg/dt|, in the units of g
+# per second: m/s for a contact edge), its time, element and surface
+I_RATE, I_TIME, I_ELEMENT, I_SURFACE = range(4)
+INFO_SIZE = 4
+
+# Tangent work: the four stage products J V, a stage tangent, a stage state, the partials,
+# f- and f+ at an event.
+TWork = namedtuple("TWork", "K1 K2 K3 K4 W tmp d fm fp")
+
+
+@njit(**FLAGS)
+def new_twork(m, q, nc):
+    return TWork(np.empty((m, nc)), np.empty((m, nc)), np.empty((m, nc)), np.empty((m, nc)),
+                 np.empty((q, nc)), np.empty(m), np.empty(2 + MAX_STATE), np.empty(m),
+                 np.empty(m))
+
+
+@njit(**HOT)
+def jv(t, y, s, ch, modes, V, K, d):
+    """``K = J V``: the right-hand side's derivative in ``z = [y, s]`` on the branches
+    ``modes``, applied to the tangent columns ``V`` (rows ``[y, s]``; ``K`` rows ``y``:
+    the element states do not move within a step)."""
+    n = ch.minv.shape[0]
+    m = 2 * n
+    nc = V.shape[1]
+    for c in range(nc):
+        for i in range(n):
+            K[i, c] = V[n + i, c]
+            K[n + i, c] = 0.0
+    for e in range(ch.kind.shape[0]):
+        ke = ch.kind[e]
+        a = ch.a[e]
+        b = ch.b[e]
+        so = ch.soff[e]
+        u, w = _uw(y, n, a, b)
+        partials(ke, ch.p, ch.off[e], s, so, u, w, t, modes[e], d)
+        for c in range(nc):
+            du = 0.0
+            dw = 0.0
+            if a >= 0:
+                du += V[a, c]
+                dw += V[n + a, c]
+            if b >= 0:
+                du -= V[b, c]
+                dw -= V[n + b, c]
+            df = d[0] * du + d[1] * dw
+            if so >= 0:
+                for i in range(STATE_SIZE[ke]):
+                    df += d[2 + i] * V[m + so + i, c]
+            if a >= 0:
+                K[n + a, c] -= df
+            if b >= 0:
+                K[n + b, c] += df
+    for c in range(nc):
+        for i in range(n):
+            K[n + i, c] *= ch.minv[i]
+
+
+@njit(**HOT)
+def tangent_rk4(t, h, y, s, ch, wk, tw, V, natural):
+    """Advance ``V`` by the derivative of the RK4 step ``rk4_step(t, h, y, ...)`` just
+    taken (its slopes in ``wk.k1..k4``); branches frozen (``wk.modes``) or, with
+    ``natural``, read from each stage's state, as the plain step reads them."""
+    m = y.shape[0]
+    q = V.shape[0]
+    nc = V.shape[1]
+    hh = 0.5 * h
+    for stage in range(4):
+        if stage == 0:
+            for i in range(m):
+                tw.tmp[i] = y[i]
+            for c in range(nc):
+                for i in range(q):
+                    tw.W[i, c] = V[i, c]
+            ts, K = t, tw.K1
+        else:
+            c_h = hh if stage < 3 else h
+            kp = wk.k1 if stage == 1 else (wk.k2 if stage == 2 else wk.k3)
+            Kp = tw.K1 if stage == 1 else (tw.K2 if stage == 2 else tw.K3)
+            for i in range(m):
+                tw.tmp[i] = y[i] + c_h * kp[i]
+            for c in range(nc):
+                for i in range(m):
+                    tw.W[i, c] = V[i, c] + c_h * Kp[i, c]
+            ts = t + c_h
+            K = tw.K2 if stage == 1 else (tw.K3 if stage == 2 else tw.K4)
+        if natural:
+            set_modes(tw.tmp, s, ch, wk.modes)
+        jv(ts, tw.tmp, s, ch, wk.modes, tw.W, K, tw.d)
+    h6 = h / 6.0
+    for c in range(nc):
+        for i in range(m):
+            V[i, c] += h6 * (tw.K1[i, c] + 2.0 * (tw.K2[i, c] + tw.K3[i, c]) + tw.K4[i, c])
+
+
+@njit(**HOT)
+def saltation(t, y, s, ch, wk, tw, V, e, k, info):
+    """Switch element ``e`` across its surface ``k`` at the crossing ``(t, y)`` and apply
+    the saltation matrix to ``V``; note the crossing's rate if it is the slowest yet."""
+    n = ch.minv.shape[0]
+    m = 2 * n
+    a = ch.a[e]
+    b = ch.b[e]
+    ke = ch.kind[e]
+    o = ch.off[e]
+    mode = wk.modes[e]
+    rhs(t, y, s, ch, wk, True, tw.fm)
+    wk.modes[e] = transition(ke, mode, k)
+    rhs(t, y, s, ch, wk, True, tw.fp)
+    u, w = _uw(y, n, a, b)
+    g0 = switching(ke, ch.p, o, u, w, mode, k)
+    gu = 0.5 * (switching(ke, ch.p, o, u + 1.0, w, mode, k)
+                - switching(ke, ch.p, o, u - 1.0, w, mode, k))
+    gw = 0.5 * (switching(ke, ch.p, o, u, w + 1.0, mode, k)
+                - switching(ke, ch.p, o, u, w - 1.0, mode, k))
+    rate = 0.0
+    if a >= 0:
+        rate += gu * tw.fm[a] + gw * tw.fm[n + a]
+    if b >= 0:
+        rate -= gu * tw.fm[b] + gw * tw.fm[n + b]
+    if abs(rate) < info[I_RATE]:
+        info[I_RATE] = abs(rate)
+        info[I_TIME] = t
+        info[I_ELEMENT] = e
+        info[I_SURFACE] = k
+    if rate == 0.0 or g0 != g0:  # tangential (a grazing): no derivative; V left as is
+        return
+    for c in range(V.shape[1]):
+        gv = 0.0
+        if a >= 0:
+            gv += gu * V[a, c] + gw * V[n + a, c]
+        if b >= 0:
+            gv -= gu * V[b, c] + gw * V[n + b, c]
+        fac = gv / rate
+        for i in range(m):
+            V[i, c] += (tw.fp[i] - tw.fm[i]) * fac
+
+
+@njit(**HOT)
+def tangent_event_step(t, h, y, s, ch, wk, tw, V, info):
+    """``kernels.event_step`` (no recorder) with the tangent ``V`` carried along."""
+    m = y.shape[0]
+    modes = wk.modes
+    tc = t
+    rem = h
+    for _ in range(MAX_EVENTS):
+        rk4_step(tc, rem, y, s, ch, wk, True, wk.y1)
+        first, fe, fk = first_crossing(tc, rem, y, s, ch, wk)
+        if fe < 0:
+            tangent_rk4(tc, rem, y, s, ch, wk, tw, V, False)
+            for i in range(m):
+                y[i] = wk.y1[i]
+            return
+        hc = first * rem
+        if first < 1.0:
+            rk4_step(tc, hc, y, s, ch, wk, True, wk.y1)
+        tangent_rk4(tc, hc, y, s, ch, wk, tw, V, False)
+        for i in range(m):
+            y[i] = wk.y1[i]
+        saltation(tc + hc, y, s, ch, wk, tw, V, fe, fk, info)
+        wk.stat[S_EVENTS] += 1
+        tc += hc
+        rem -= hc
+        if rem <= 1e-12 * h:
+            return
+    wk.stat[S_CHATTER] += 1
+    rk4_step(tc, rem, y, s, ch, wk, False, wk.y1)
+    tangent_rk4(tc, rem, y, s, ch, wk, tw, V, True)
+    for i in range(m):
+        y[i] = wk.y1[i]
+    set_modes(y, s, ch, modes)
+
+
+@njit(**HOT)
+def tangent_commit(y, s, ch, tw, V):
+    """The derivative of the element states' update after a step (before ``s`` is
+    committed): the envelope gear's new force is its force at the step's end (partials in
+    u, w and its old state), its new elongation the step's end's."""
+    n = ch.minv.shape[0]
+    m = 2 * n
+    d = tw.d
+    for e in range(ch.kind.shape[0]):
+        so = ch.soff[e]
+        if so < 0 or ch.kind[e] != ENVELOPE:
+            continue
+        a = ch.a[e]
+        b = ch.b[e]
+        u, w = _uw(y, n, a, b)
+        partials(ENVELOPE, ch.p, ch.off[e], s, so, u, w, 0.0, 0, d)
+        for c in range(V.shape[1]):
+            du = 0.0
+            dw = 0.0
+            if a >= 0:
+                du += V[a, c]
+                dw += V[n + a, c]
+            if b >= 0:
+                du -= V[b, c]
+                dw -= V[n + b, c]
+            df = (d[0] * du + d[1] * dw + d[2 + ES_F] * V[m + so + ES_F, c]
+                  + d[2 + ES_U] * V[m + so + ES_U, c])
+            V[m + so + ES_F, c] = df
+            V[m + so + ES_U, c] = du
+
+
+@njit(**FLAGS)
+def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat):
+    """Integrate ``n_steps`` event RK4 steps of size ``h`` from ``z = [y, s]`` at step
+    ``step0`` (time ``step0 h``), in place, with the tangent ``V`` (rows ``[y, s]``, any
+    number of columns; none: the trajectory only). Every ``every`` steps (0: never) the
+    state is saved into the next row of ``rows``. ``stat``: status, steps, events,
+    chattering steps; ``info``: the slowest crossing (see ``I_*``)."""
+    n = ch.minv.shape[0]
+    m = 2 * n
+    y = z[:m].copy()
+    s = z[m:].copy()
+    stat[:] = 0
+    info[I_RATE] = math.inf
+    info[I_TIME] = math.nan
+    info[I_ELEMENT] = -1.0
+    info[I_SURFACE] = -1.0
+    wk = new_work(m, ch.kind.shape[0], stat)
+    tw = new_twork(m, z.shape[0], V.shape[1])
+    set_modes(y, s, ch, wk.modes)
+    init_states(y, s, ch)
+    tangent = V.shape[1] > 0
+    r = 0
+    stat[S_STEP] = n_steps
+    for k in range(n_steps):
+        t = (step0 + k) * h
+        tangent_event_step(t, h, y, s, ch, wk, tw, V, info)
+        st = check(y, ch, u_bound)
+        if st != OK:
+            stat[S_STATUS] = st
+            stat[S_STEP] = k + 1
+            break
+        if tangent:
+            tangent_commit(y, s, ch, tw, V)
+        commit_states(y, s, ch)
+        if every > 0 and (k + 1) % every == 0 and r < rows.shape[0]:
+            for i in range(m):
+                rows[r, i] = y[i]
+            for i in range(s.shape[0]):
+                rows[r, m + i] = s[i]
+            r += 1
+    for i in range(m):
+        z[i] = y[i]
+    for i in range(s.shape[0]):
+        z[m + i] = s[i]
+    for c in range(V.shape[1]):
+        for i in range(V.shape[0]):
+            if not (V[i, c] - V[i, c] == 0.0):
+                stat[S_STATUS] = NONFINITE

@@ -1,0 +1,177 @@
+"""Monodromy across events, shooting and Floquet multipliers against known answers.
+
+* A forced linear oscillator: the monodromy matrix is ``expm(A T)`` in closed form.
+* Every preset and gear model: the variational equations with saltation against
+  central finite differences of the flow (2 q + 1 runs), across the period's impacts
+  and branch switches.
+* A stable orbit: ``ln|mu_max| / T`` equals the orbit diagram's twin exponent.
+* The envelope gear's Cc cascade at omega = 4.1 (docs/phenomena.md): the 1P orbit is
+  stable at Cc = 3810 and unstable past the first doubling (a multiplier beyond -1 at
+  3790), where shooting finds it although no simulation shows it.
+"""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.linalg as sl
+
+import heavyhaul as hh
+from heavyhaul.analysis import periodic as po
+
+OMEGA = 1.5
+
+
+def linear(c=0.4):
+    """m x'' + c x' + k x = Ft sin(omega t): m = 2 kg, k = 8 N/m."""
+    return hh.Model.build({"m": 2.0}, [
+        ("s", "spring", "m", None, dict(k=8.0, c=c, k3=0.0)),
+        ("f", "harmonic", None, "m", dict(Ft=1.0, omega=OMEGA, phi=0.0))], x0=[0.1, 0.0])
+
+
+def test_linear_oscillator_monodromy_is_the_matrix_exponential():
+    fl = po.flow_map(linear(), periods=1, steps_per_period=2000)
+    A = np.array([[0.0, 1.0], [-4.0, -0.2]])
+    exact = sl.expm(A * 2 * math.pi / OMEGA)
+    assert np.abs(fl.matrix - exact).max() < 1e-9
+    assert fl.events == 0
+
+
+def test_linear_oscillator_orbit_and_multipliers_in_closed_form():
+    ds = po.periodic_orbit(linear(), guess=[0.3, -0.1], steps_per_period=2000)
+    # the steady state x = X sin(omega t + theta): X e^(i theta) = Ft / (k - m w^2 + i c w)
+    X = 1.0 / complex(8.0 - 2.0 * OMEGA ** 2, 0.4 * OMEGA)
+    assert ds["strobe"].values[0, 0] == pytest.approx(X.imag, abs=1e-9)
+    assert ds["strobe"].values[0, 1] == pytest.approx(OMEGA * X.real, abs=1e-9)
+    lam = complex(-0.1, math.sqrt(4.0 - 0.01))  # eigenvalues of A
+    mu = np.exp(lam * 2 * math.pi / OMEGA)
+    assert ds["multiplier_abs"].values == pytest.approx([abs(mu)] * 2, rel=1e-8)
+    assert abs(ds["multiplier_im"].values[0]) == pytest.approx(abs(mu.imag), rel=1e-6)
+    assert ds.attrs["floquet_exponent"] == pytest.approx(-0.1, rel=1e-8)
+    assert ds.attrs["stability"] == "stable" and ds.attrs["iterations"] == 1
+
+
+CASES = {  # id: (preset keywords, strobe phase, relative finite-difference step)
+    # the step balances truncation (impacts make the map's curvature large) against
+    # rounding (the mt2 gear contracts by 1e-5 a period)
+    "paper-sharp": (dict(), 0.0, 1e-5),
+    "smooth": (dict(branch_switch="smooth", v_eps=0.05), 0.0, 1e-5),
+    "no-adhesion": (dict(no_adhesion=True), 0.0, 1e-5),
+    "coulomb": (dict(friction="coulomb", friction_eps=0.05), 0.0, 1e-6),
+    "mt2-solid": (dict(gear="mt2", gear_model="eq8_solid", branch_switch="smooth"), 0.0, 1e-4),
+    # the envelope gear at a phase where both gears are locked: where one slides, its
+    # committed force lies on the clip, a kink of the numerical map at z itself
+    # (docs/analysis.md); small steps, as its clip transitions are kinks along the way
+    "envelope": (dict(gear="mt2", gear_model="envelope"), 0.262, 1e-7),
+}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_monodromy_equals_finite_differences_across_impacts(case):
+    kw, phi0, rel = CASES[case]
+    model = hh.Model.from_params(hh.preset("paper", **kw))
+    S = po.Setup(model, phi0=phi0)
+    S = po.Setup(model, steps_per_period=4 * S.nper, phi0=phi0)  # both near the flow's own
+    z = S.settle(S.start(), 20)
+    fl = S.checked(S.run(z, 1)[0], "tangent")
+    fd = po.finite_difference_matrix(model, z, periods=1, steps_per_period=S.nper, phi0=phi0,
+                                     rel=rel)
+    assert fl.events >= 4  # impacts and switches inside the period
+    assert fl.chatter == 0
+    scale = np.abs(fd).max()
+    assert np.abs(fl.matrix - fd).max() < 3e-3 * scale
+
+
+def test_envelope_sliding_at_the_strobe_is_a_kink_the_tangent_takes_one_side_of():
+    """At phase 0 the gears slide: central differences average two one-sided derivatives;
+    the tangent is the one for perturbations into the locked band (x1 up)."""
+    model = hh.Model.from_params(hh.preset("paper", gear="mt2", gear_model="envelope"))
+    S = po.Setup(model, phi0=3.0)
+    z = S.settle(S.start(), 20)
+    fl = S.run(z, 1)[0]
+    dz = np.zeros(S.q)
+    dz[0] = 1e-6 * abs(z[:2]).max()
+    up = (S.run(z + dz, 1, tangent=False)[0].z - fl.z) / dz[0]
+    down = (fl.z - S.run(z - dz, 1, tangent=False)[0].z) / dz[0]
+    assert np.abs(fl.matrix[:, 0] - up).max() < 2e-3 * np.abs(up).max()
+    assert np.abs(up - down).max() > 0.03 * np.abs(up).max()
+
+
+def test_the_slowest_crossing_is_reported():
+    """How far the period's events are from a grazing: the contact's rate at impact."""
+    model = hh.Model.from_params(hh.preset("paper"))
+    fl = po.flow_map(model, periods=1)
+    rate, t, e, k = fl.slowest_crossing
+    assert 1e-3 < rate < 10.0 and 0.0 < t < 2 * math.pi / model.omega
+    assert e in range(len(model.chain.elements)) and k in (0, 1)
+
+
+@pytest.mark.parametrize("kw", [dict(), dict(gear="mt2", gear_model="envelope")],
+                         ids=["paper", "envelope"])
+def test_floquet_exponent_of_a_stable_orbit_equals_the_twin_exponent(kw):
+    P = hh.preset("paper", **kw)
+    ds = po.periodic_orbit(P, transient=100)
+    od = hh.orbit_diagram(P, "omega", [P["omega"]], transient=100, record=100, kernel="scalar")
+    assert od["label"].values[0] == "1P" and ds.attrs["stability"] == "stable"
+    assert ds.attrs["floquet_exponent"] == pytest.approx(float(od["lyapunov"][0]), rel=5e-3)
+    assert np.abs(ds["strobe"].values[0, :4] - od["strobe"].values[0, -1]).max() < 1e-9
+
+
+def cascade(Cc):
+    return hh.preset("paper", gear_model="envelope", omega=4.1, Cc=Cc, **{"buffer.travel": 1.0})
+
+
+def test_shooting_finds_the_unstable_1p_orbit_past_the_first_doubling():
+    stable = po.periodic_orbit(cascade(3810.0), transient=150)
+    assert stable.attrs["stability"] == "stable"
+    assert -1.0 < stable["multiplier_re"].values[0] < -0.8  # nearing the doubling
+    past = po.periodic_orbit(cascade(3790.0), transient=150)  # starts on the 2P attractor
+    assert past.attrs["stability"] == "unstable" and past.attrs["iterations"] >= 2
+    assert past["multiplier_re"].values[0] < -1.2 and past["multiplier_im"].values[0] == 0
+    assert past.attrs["residual"] < 1e-10
+    two = po.periodic_orbit(cascade(3790.0), period=2, transient=150)
+    assert two.attrs["minimal_period"] == 2 and two.attrs["stability"] == "stable"
+    assert past.attrs["minimal_period"] == 1
+
+
+def test_a_2p_search_on_a_1p_orbit_says_so():
+    ds = po.periodic_orbit(linear(), period=2, guess=[0.3, -0.1], steps_per_period=400)
+    assert ds.attrs["minimal_period"] == 1 and ds.sizes["k"] == 2
+
+
+@pytest.mark.parametrize("kw, name", [(dict(period=0), "period"), (dict(guess=[1.0]), "guess"),
+                                      (dict(tol=0.5), "tol"), (dict(steps_per_period=2), "steps_per_period")])
+def test_bad_input_names_the_parameter(kw, name):
+    with pytest.raises(hh.ParameterError) as e:
+        po.periodic_orbit(linear(), **kw)
+    assert e.value.name == name
+
+
+def test_no_convergence_is_reported_with_what_to_try():
+    # a Duffing oscillator with a guess far from any orbit, one iteration allowed
+    duff = hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=0.5, omega=1.2, phi=0.0))], x0=[1.0, 0.0])
+    with pytest.raises(hh.HeavyhaulError, match="did not converge.*better guess"):
+        po.periodic_orbit(duff, guess=[3.0, 0.0], max_iter=1, steps_per_period=400, u_bound=10.0)
+
+
+def test_periodic_orbit_cli_writes_the_orbit_and_its_figure(tmp_path):
+    import subprocess
+    import sys
+
+    cfg = tmp_path / "run.toml"
+    cfg.write_text('preset = "paper"\n[params]\nbranch_switch = "smooth"\nv_eps = 0.05\n'
+                   '[run]\ntransient = 40\n')
+    r = subprocess.run([sys.executable, "-m", "heavyhaul", "periodic-orbit", "--config", str(cfg),
+                        "--set", "omega=5.0", "--out", "po.nc", "--plot"], cwd=tmp_path,
+                       capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    ds = hh.load(tmp_path / "po.nc")
+    assert ds.attrs["stability"] == "stable" and ds.attrs["omega"] == 5.0
+    assert ds.attrs["param_branch_switch"] == "smooth"
+    assert "Floquet multipliers" in r.stdout and "|mu| =" in r.stdout
+    assert (tmp_path / "po.png").stat().st_size > 10_000
+    bad = subprocess.run([sys.executable, "-m", "heavyhaul", "periodic-orbit", "--period", "0"],
+                         cwd=tmp_path, capture_output=True, text=True)
+    assert bad.returncode == 2 and "--period must be an integer >= 1" in bad.stderr
