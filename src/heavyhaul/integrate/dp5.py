@@ -63,17 +63,7 @@ from .sections import P_MERGED, RES_SIZE, twin_period
 
 guard(__file__)
 
-# Dormand-Prince 5(4), as scipy's RK45.
-_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
-_A = np.array([
-    [0.0, 0.0, 0.0, 0.0, 0.0],
-    [1 / 5, 0.0, 0.0, 0.0, 0.0],
-    [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
-    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
-    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
-    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
-_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
-_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+# Dormand-Prince 5(4), as scipy's RK45 (the tableau is written out in ``stages``).
 # Shampine's quartic continuous extension: y(th) = y0 + h sum_l K_l sum_c P[l, c] th^(c+1)
 _P = np.array([
     [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
@@ -90,6 +80,7 @@ EXPO1, BETA = 0.2 - 0.04 * 0.75, 0.04  # Hairer's DOPRI5 PI control
 MAX_STALL = 16  # crossings in a row, each within STALL_DT of the last: chattering
 STALL_DT = 1e-13  # (relative to the period)
 BISECT = 52
+REFINE_ITERS, REFINE_TOL = 3, 1e-14  # Newton on the crossing of the step's own solution
 
 OK, NONFINITE, BOUND, CHATTER, TOO_SMALL = 0, 1, 2, 3, 4
 # counters: accepted steps, rejected steps, events, rhs evaluations
@@ -100,8 +91,9 @@ N_COUNT = 4
 # stages K (7, m), the step's end y1, a stage argument tmp, the dense coefficients Q (m, 4).
 Copy = namedtuple("Copy", "y s wk K y1 tmp Q")
 # Control: ctl = [h proposal, previous error norm, 1 if the last try was rejected];
-# the settings in Tol (u_bound: the elongation bound checked after every step).
-Tol = namedtuple("Tol", "rtol atol hmax nsample u_bound")
+# the settings in Tol (u_bound: the elongation bound checked after every step;
+# stiff_cap: the largest h * rho, rho the stiffness estimate of ``stiffness``).
+Tol = namedtuple("Tol", "rtol atol hmax nsample u_bound stiff_cap")
 
 
 @njit(**FLAGS)
@@ -118,6 +110,19 @@ def first_stage(t, c, ch, cnt):
     cnt[C_RHS] += 1
 
 
+# the tableau's entries as literals, so that the stage sums compile to constants
+A21 = 1 / 5
+A31, A32 = 3 / 40, 9 / 40
+A41, A42, A43 = 44 / 45, -56 / 15, 32 / 9
+A51, A52, A53, A54 = 19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729
+A61, A62, A63, A64, A65 = 9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656
+B1, B3, B4, B5, B6 = 35 / 384, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84
+E1, E3, E4, E5, E6, E7 = (-71 / 57600, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525,
+                          1 / 40)
+assert abs(B1 + B3 + B4 + B5 + B6 - 1) < 1e-15 and abs(E1 + E3 + E4 + E5 + E6 + E7) < 1e-15
+assert np.allclose(_P.sum(axis=1), [B1, 0, B3, B4, B5, B6, 0])  # the extension ends at y1
+
+
 @njit(**HOT)
 def stages(t, h, c, ch, cnt):
     """Stages 2..7 of a step h from (t, c.y) (K[0] given); the 5th-order end in c.y1 and
@@ -126,19 +131,28 @@ def stages(t, h, c, ch, cnt):
     K = c.K
     y = c.y
     tmp = c.tmp
-    for j in range(1, 6):
-        for i in range(m):
-            acc = 0.0
-            for l in range(j):
-                acc += _A[j, l] * K[l, i]
-            tmp[i] = y[i] + h * acc
-        rhs(t + _C[j] * h, tmp, c.s, ch, c.wk, True, K[j])
+    s = c.s
+    wk = c.wk
     for i in range(m):
-        acc = 0.0
-        for l in range(6):
-            acc += _B[l] * K[l, i]
-        c.y1[i] = y[i] + h * acc
-    rhs(t + h, c.y1, c.s, ch, c.wk, True, K[6])
+        tmp[i] = y[i] + h * (A21 * K[0, i])
+    rhs(t + h / 5, tmp, s, ch, wk, True, K[1])
+    for i in range(m):
+        tmp[i] = y[i] + h * (A31 * K[0, i] + A32 * K[1, i])
+    rhs(t + 0.3 * h, tmp, s, ch, wk, True, K[2])
+    for i in range(m):
+        tmp[i] = y[i] + h * (A41 * K[0, i] + A42 * K[1, i] + A43 * K[2, i])
+    rhs(t + 0.8 * h, tmp, s, ch, wk, True, K[3])
+    for i in range(m):
+        tmp[i] = y[i] + h * (A51 * K[0, i] + A52 * K[1, i] + A53 * K[2, i] + A54 * K[3, i])
+    rhs(t + h * (8 / 9), tmp, s, ch, wk, True, K[4])
+    for i in range(m):
+        tmp[i] = y[i] + h * (A61 * K[0, i] + A62 * K[1, i] + A63 * K[2, i] + A64 * K[3, i]
+                             + A65 * K[4, i])
+    rhs(t + h, tmp, s, ch, wk, True, K[5])
+    for i in range(m):
+        c.y1[i] = y[i] + h * (B1 * K[0, i] + B3 * K[2, i] + B4 * K[3, i] + B5 * K[4, i]
+                              + B6 * K[5, i])
+    rhs(t + h, c.y1, s, ch, wk, True, K[6])
     cnt[C_RHS] += 6
 
 
@@ -146,15 +160,34 @@ def stages(t, h, c, ch, cnt):
 def error_norm(h, c, rtol, atol):
     """RMS of the embedded error estimate over atol + rtol max(|y0|, |y1|)."""
     m = c.y.shape[0]
+    K = c.K
     acc = 0.0
     for i in range(m):
-        e = 0.0
-        for l in range(7):
-            e += _E[l] * c.K[l, i]
+        e = (E1 * K[0, i] + E3 * K[2, i] + E4 * K[3, i] + E5 * K[4, i] + E6 * K[5, i]
+             + E7 * K[6, i])
         sc = atol + rtol * max(abs(c.y[i]), abs(c.y1[i]))
         r = h * e / sc
         acc += r * r
     return math.sqrt(acc / m)
+
+
+@njit(**HOT)
+def stiffness(c):
+    """Hairer's estimate of the local stiffness rho (1/s): stages 6 and 7 are both taken
+    at t + h, from tmp (stage 6's argument) and y1, so ``|K7 - K6| / |y1 - tmp|`` is a
+    difference quotient of f along the direction where the error lives: the dominant
+    eigenvalue's size when the step is stability-limited (DOPRI5's stiffness test)."""
+    m = c.y.shape[0]
+    num = 0.0
+    den = 0.0
+    for i in range(m):
+        a = c.K[6, i] - c.K[5, i]
+        b = c.y1[i] - c.tmp[i]
+        num += a * a
+        den += b * b
+    if den > 0.0:
+        return math.sqrt(num / den)
+    return 0.0
 
 
 @njit(**HOT)
@@ -241,6 +274,51 @@ def first_crossing(h, c, ch, nsample):
     return first, fe, fk
 
 
+@njit(inline="always")
+def _g_dense(c, ch, e, k, th, h):
+    """Switching function k of element e of copy c, signed positive inside, on the
+    step's dense output."""
+    u, w = _uw_dense(c, ch.minv.shape[0], ch.a[e], ch.b[e], th, h)
+    mode = c.wk.modes[e]
+    return switching(ch.kind[e], ch.p, ch.off[e], u, w, mode, k) * _inside(ch.kind[e], mode, k)
+
+
+@njit(**HOT)
+def refine_crossing(t, h, th, A, B, twin, C, e, k, ch, cnt):
+    """Newton on the redone step's end: the crossing located on the dense output (of
+    quartic accuracy) misses the surface of the step's own fifth-order solution by the
+    dense output's error; at the contact edge, where the damping force ``Cc Ydot``
+    switches on, that error in the switching time moves the state by ``Cc dg / m``, and
+    differently for the Lyapunov twin, whose crossing may be located on another step's
+    dense output: a kick in the twin's separation that is not O(d0). Iterating on
+    ``g(y(t + th h)) = 0`` with the redone steps puts every switch on the surface of the
+    solution itself (to ``REFINE_TOL`` in th), a smooth function of the state. The
+    slope is the dense output's. The steps of A (and B) end at th h; returns th."""
+    n = ch.minv.shape[0]
+    for _ in range(REFINE_ITERS):
+        u1, w1 = _uw(C.y1, n, ch.a[e], ch.b[e])
+        mode = C.wk.modes[e]
+        g = switching(ch.kind[e], ch.p, ch.off[e], u1, w1, mode, k) * _inside(ch.kind[e],
+                                                                               mode, k)
+        dt = 1e-6
+        dg = (_g_dense(C, ch, e, k, min(th + dt, 1.0), h)
+              - _g_dense(C, ch, e, k, max(th - dt, 0.0), h)) / (min(th + dt, 1.0)
+                                                                 - max(th - dt, 0.0))
+        if not (dg < 0.0):  # leaving the inside: g falls; else give up refining
+            return th
+        step = -g / dg
+        if abs(step) <= REFINE_TOL:
+            return th
+        thn = min(max(th + step, 0.5 * th), 1.0)
+        if thn == th:
+            return th
+        th = thn
+        stages(t, th * h, A, ch, cnt)
+        if twin:
+            stages(t, th * h, B, ch, cnt)
+    return th
+
+
 @njit(**HOT)
 def _accept(c):
     """The copy moves to the step's end; its last slope becomes the next first stage."""
@@ -290,6 +368,15 @@ def advance(t, t_end, A, B, twin, ch, tol, ctl, cnt, rec, cfirst):
         if ctl[2] != 0.0:
             fac = min(fac, 1.0)
         hn = h * fac
+        # Optional: keep h rho below stiff_cap (DP5 is stable to h rho of about 3.3,
+        # |R(-2.5)| = 0.24), instead of letting the controller ride the stability bound
+        # in the stiff stretches. Off by default: measured, it cost 18 % more
+        # evaluations and did not change the labels or the exponents.
+        rho = stiffness(A)
+        if twin:
+            rho = max(rho, stiffness(B))
+        if rho * hn > tol.stiff_cap:
+            hn = max(tol.stiff_cap / rho, FAC_MIN * h)
         # events: the earliest over both copies
         th, fe, fk = first_crossing(h, A, ch, tol.nsample)
         on_b = False
@@ -308,15 +395,16 @@ def advance(t, t_end, A, B, twin, ch, tol, ctl, cnt, rec, cfirst):
             if not last or hn < ctl[0]:
                 ctl[0] = hn
         else:
-            hc = th * h
+            C = B if on_b else A
             if th < 1.0:  # redo the step to the crossing (shorter: its error is smaller)
-                stages(t, hc, A, ch, cnt)
+                stages(t, th * h, A, ch, cnt)
                 if twin:
-                    stages(t, hc, B, ch, cnt)
+                    stages(t, th * h, B, ch, cnt)
+                th = refine_crossing(t, h, th, A, B, twin, C, fe, fk, ch, cnt)
+            hc = th * h
             _accept(A)
             if twin:
                 _accept(B)
-            C = B if on_b else A
             if not on_b and fe == rec.ri[R_E] and C.wk.modes[fe] == FREE:
                 rec_add(rec, t + hc, A.y, 1.0 if fk == 0 else -1.0)
             C.wk.modes[fe] = transition(ch.kind[fe], C.wk.modes[fe], fk)
@@ -475,10 +563,11 @@ def dp5_integrate(y0, t_out, tol, ch, out, cnt):
 
 
 def tolerances(rtol: float, atol: float | None = None, hmax: float = math.inf,
-               nsample: int = 4, u_bound: float = 1.0) -> Tol:
-    """The settings bundle; ``atol`` defaults to ``rtol * 1e-3`` (m, m/s)."""
+               nsample: int = 4, u_bound: float = 1.0, stiff_cap: float = math.inf) -> Tol:
+    """The settings bundle; ``atol`` defaults to ``rtol * 1e-3`` (m, m/s);
+    ``stiff_cap = inf`` leaves the step to the error control alone."""
     return Tol(float(rtol), float(rtol * 1e-3 if atol is None else atol), float(hmax),
-               int(nsample), float(u_bound))
+               int(nsample), float(u_bound), float(stiff_cap))
 
 
 def integrate_model(model, t_out, tol: Tol, x0=None):
@@ -497,7 +586,8 @@ def integrate_model(model, t_out, tol: Tol, x0=None):
 
 def orbit_sweep(params, param: str, values, *, transient: int = 300, record: int = 100,
                 rtol: float = 1e-8, atol: float | None = None, hmax: float = math.inf,
-                nsample: int = 4, phi0: float = 0.0, x0=None, lyapunov: bool = True,
+                nsample: int = 4, stiff_cap: float = math.inf, phi0: float = 0.0, x0=None,
+                lyapunov: bool = True,
                 d0: float = 1e-8, tol: float = 1e-6, max_period: int = 32,
                 lyap_tol: float = 0.02, max_impacts_per_period: int = 16,
                 u_bound: float = 1.0) -> dict:
@@ -527,7 +617,8 @@ def orbit_sweep(params, param: str, values, *, transient: int = 300, record: int
                     np.stack([pk.minv for pk in packs]), np.stack([pk.p for pk in packs]))
     op = DPOrbit(0.0, 0.0, int(transient), int(record), float(u_bound),
                  float(d0 if lyapunov else 0.0), int(model.contact_element))
-    dp5_sweep(dpts, op, tolerances(rtol, atol, hmax, nsample, u_bound), ref.kernel(), out)
+    dp5_sweep(dpts, op, tolerances(rtol, atol, hmax, nsample, u_bound, stiff_cap), ref.kernel(),
+              out)
     period = np.zeros(nv, dtype=np.int64)
     status = []
     for j in range(nv):
