@@ -40,9 +40,12 @@ it is renormalised at every period end by ``sections.twin_period``, as the fixed
 step sweep does.
 
 Not handled (the prototype's limits): sliding on the sharp switch (a run of
-``MAX_STALL`` crossings without progress stops with status ``CHATTER``); the
-envelope gear's clip kink is not an event (as in ``rk4_event``), the error control
-sees it.
+``MAX_STALL`` crossings without progress stops with status ``CHATTER``, the point
+labelled diverged); the envelope gear, refused: its force state is committed after
+every accepted step, so with adaptive steps the hysteresis law itself depends on the
+step (measured: strobe points that do not converge in rtol, aperiodic where
+rk4_event finds 1P). A contact that opens and closes within ``h / nsample`` is
+missed. No SIMD lanes.
 """
 
 from __future__ import annotations
@@ -332,9 +335,8 @@ def _accept(c):
 def advance(t, t_end, A, B, twin, ch, tol, ctl, cnt, rec, cfirst):
     """Integrate the copy A (and the twin B if ``twin``) from t to t_end exactly.
 
-    ``ctl = [h proposal, previous error norm, last try rejected]``; ``cnt`` the counters; ``rec`` records
-    A's contact entries. Returns (status, time reached)."""
-    m = A.y.shape[0]
+    ``ctl = [h proposal, previous error norm, last try rejected]``; ``cnt`` the
+    counters; ``rec`` records A's contact entries. Returns (status, time reached)."""
     stall = 0
     t_last_event = -1e300
     tiny = 1e-15 * max(abs(t_end), 1.0)
@@ -562,6 +564,16 @@ def dp5_integrate(y0, t_out, tol, ch, out, cnt):
     return OK
 
 
+def _refuse_state(pk):
+    if pk.has_state:
+        from ..errors import ParameterError
+        raise ParameterError(
+            "gear_model", "'envelope' keeps a force state that is committed after every step; "
+            "with adaptive steps the hysteresis itself changes with the step (measured: no "
+            "convergence in rtol, aperiodic where rk4_event finds 1P)", "envelope",
+            "use integrator rk4_event for the envelope gear")
+
+
 def tolerances(rtol: float, atol: float | None = None, hmax: float = math.inf,
                nsample: int = 4, u_bound: float = 1.0, stiff_cap: float = math.inf) -> Tol:
     """The settings bundle; ``atol`` defaults to ``rtol * 1e-3`` (m, m/s);
@@ -575,7 +587,9 @@ def integrate_model(model, t_out, tol: Tol, x0=None):
     (rows, counters, status)."""
     from ..model import as_model
     model = as_model(model)
-    ch = model.chain.pack().kernel()
+    pk = model.chain.pack()
+    _refuse_state(pk)
+    ch = pk.kernel()
     y0 = np.asarray(model.initial(x0), dtype=np.float64)
     t_out = np.asarray(t_out, dtype=np.float64)
     out = np.full((len(t_out), y0.size), np.nan)
@@ -603,6 +617,7 @@ def orbit_sweep(params, param: str, values, *, transient: int = 300, record: int
     pts = [model.at(param, float(v)) for v in values]
     packs = [P.chain.pack() for P in pts]
     ref = packs[0]
+    _refuse_state(ref)
     y0 = np.concatenate([model.initial(x0), ref.state0()])
     m = 2 * model.chain.n
     T = np.array([2 * math.pi / P.omega for P in pts])
