@@ -14,6 +14,9 @@ Issue 13, goal 5. ``PYTHONPATH=src python benchmarks/dp5.py MODE``:
     Every 4th of the sweep's 64 points (100 + 50 periods, no exponent): the last strobe
     point of rk4_event at its default step h and at h/2, and of dp5 at ``--rtol``,
     relative to the state's size; contact entries per period.
+``tolerance``
+    Every 8th of the sweep's points (100 + 50 periods, no exponent) at rtol = 1e-5 ...
+    1e-9: labels, evaluations, rejections, the strobe against rtol = 1e-10, CPU time.
 ``profile``
     Where dp5's steps go over one settled period (omega = 5): steps in each 1/400
     of the period, with the state.
@@ -112,6 +115,23 @@ def accuracy(args):
               f"{np.abs(sd[j] - sb[j]).max() / size[j]:.1e} | "
               f"{a['impacts_per_period'].values[j]:g} / {d['impacts_per_period'][j]:g} | "
               f"{a['label'].values[j]} {b['label'].values[j]} {d['label'][j]} |")
+
+
+def tolerance(args):
+    warnings.simplefilter("ignore")
+    om = np.linspace(4, 6, 64)[::8]
+    kw = dict(transient=args.transient, record=args.record, lyapunov=False)
+    ref = dp5.orbit_sweep("paper", "omega", om, rtol=1e-10, **kw)["strobe"][:, -1]
+    print("| rtol | labels | evaluations | rejected | strobe vs dp5 at 1e-10 (relative) | CPU s |")
+    print("|---|---|---|---|---|---|")
+    for rtol in (1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
+        c = time.process_time()
+        d = dp5.orbit_sweep("paper", "omega", om, rtol=rtol, **kw)
+        c = time.process_time() - c
+        dev = (np.abs(d["strobe"][:, -1] - ref).max(axis=1) / np.abs(ref).max(axis=1)).max()
+        print(f"| {rtol:.0e} | {', '.join(sorted(set(d['label'])))} | "
+              f"{d['counts'][:, 3].sum() / 1e6:.0f}e6 | {d['counts'][:, 1].sum()} | {dev:.1e} | "
+              f"{c:.0f} |")
 
 
 def profile(args):
@@ -307,7 +327,8 @@ def table(res):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("mode", choices=("verify", "strobe", "accuracy", "profile", "sweep", "table"))
+    ap.add_argument("mode", choices=("verify", "strobe", "accuracy", "tolerance", "profile",
+                                     "sweep", "table"))
     ap.add_argument("--n", type=int, default=64)
     ap.add_argument("--transient", type=int, default=100)
     ap.add_argument("--record", type=int, default=50)
@@ -320,8 +341,8 @@ def main():
         with open(args.json) as f:
             table(json.load(f))
         return
-    {"verify": verify, "strobe": strobe, "accuracy": accuracy, "profile": profile,
-     "sweep": sweep}[args.mode](args)
+    {"verify": verify, "strobe": strobe, "accuracy": accuracy, "tolerance": tolerance,
+     "profile": profile, "sweep": sweep}[args.mode](args)
 
 
 if __name__ == "__main__":
