@@ -33,6 +33,7 @@ SECTIONS = ("strobe", "impact")
 # lane blocks where the points allow (heavyhaul.integrate.lanes), else one point at a
 # time: "scalar" the plain-RK4 accelerator where it applies, "core" the generic kernel
 KERNELS = ("lanes", "scalar", "core")
+DEVICES = ("auto", "cpu", "cuda")
 SEEDS = ("fixed", "continue")
 LABEL_DIVERGED, LABEL_QP, LABEL_CHAOS, LABEL_UNRESOLVED, LABEL_APERIODIC, LABEL_NONE = (
     -1, -2, -3, -4, -5, 0)
@@ -99,7 +100,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   progress: Callable[[int, int], None] | None = None,
                   checkpoint: Callable[[xr.Dataset], None] | None = None,
                   resume: xr.Dataset | None = None, client=None,
-                  kernel: str = "lanes") -> xr.Dataset:
+                  kernel: str = "lanes", device: str = "auto") -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
     Parameters
@@ -123,8 +124,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     integrator
         ``rk4_event`` or ``rk4``.
     steps_per_period
-        RK4 steps per forcing period; default from
-        :func:`heavyhaul.integrate.step.default_step` at each point.
+        RK4 steps per forcing period, one for every point or one per point; default
+        from :func:`heavyhaul.integrate.step.default_step` at each point.
     phi0
         forcing phase of the stroboscopic section (rad), rounded to the step grid.
     lyapunov, d0
@@ -147,11 +148,18 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         on its workers (a few per task, one Numba thread per worker) instead of
         Numba threads here; results identical. Default: local, no server.
     kernel
-        ``"lanes"`` (default): groups of at least 16 points that share their steps
-        per period run in SIMD lane blocks (:mod:`heavyhaul.integrate.lanes`, 2.8-2.9x
-        the scalar sweep on the paper preset; a new chain structure compiles for 1-2
-        minutes once); the rest one point at a time. ``"scalar"``: one point at a
-        time always; ``"core"``: the generic kernel only.
+        ``"lanes"`` (default): sweeps of at least 16 points run in SIMD lane blocks
+        (:mod:`heavyhaul.integrate.lanes`, each lane with its own step; 2.8-2.9x the
+        scalar sweep on the paper preset; a new chain structure compiles for 1-2
+        minutes once). Points run one at a time where fewer than 16 share the
+        parameters that choose a law's form (a gear's branch switch, the friction
+        law). ``"scalar"``: one point at a time always; ``"core"``: the generic
+        kernel only.
+    device
+        ``"auto"`` (default): the CUDA path (:mod:`heavyhaul.integrate.gpu`, one GPU
+        thread per point, float64) where numba-cuda finds a GPU and the points run
+        from ``x0`` here (``seed = "fixed"``, no ``client``), else the CPU;
+        ``"cuda"``: the GPU or an error; ``"cpu"``: never the GPU.
     check_step
         rerun every point at half the step and add ``label_half_step``
         and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
@@ -184,7 +192,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
-              max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel)
+              max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel,
+              device=device)
     ds = _orbit(model, param, values, steps_per_period, progress, checkpoint=checkpoint,
                 resume=resume, client=client, **kw)
     if check_step and ds.attrs["complete"]:
@@ -225,14 +234,16 @@ def poincare(params="paper", *, transient: int = 300, record: int = 100,
 def estimate_time(params, param: str, values: Sequence[float], *, transient: int = 300,
                   record: int = 100, integrator: str = "rk4_event",
                   steps_per_period=None, lyapunov: bool = True, check_step: bool = False,
-                  seed: str = "fixed", calibration: int = 3) -> dict:
-    """How long :func:`orbit_diagram` with these arguments will take here, in s: one
-    point (the middle value) is run for ``calibration`` forcing periods (after a
-    first call that compiles, which the sweep would do anyway), and its time per RK4
-    step is scaled by every point's steps, the periods, the Numba threads the points
-    share (``seed = "fixed"``; one after another with ``"continue"``) and the half-step
-    rerun of ``check_step`` (twice the steps). Returns ``seconds``, ``per_step`` (s),
-    ``threads``, ``calibrated_at`` (the value) and ``calibration_s``.
+                  seed: str = "fixed", calibration: int = 2, kernel: str = "lanes") -> dict:
+    """How long :func:`orbit_diagram` with these arguments will take here, in s: the
+    middle value is run for ``calibration`` forcing periods, as one point or, where the
+    sweep will run on the SIMD lanes, as a lane group of 16 (after a first call at 64
+    steps per period that loads the compiled kernels, which the sweep would do anyway),
+    and its time per point and RK4 step is scaled by every point's steps, the periods,
+    the Numba threads the points share (``seed = "fixed"``; one after another with
+    ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps). Returns
+    ``seconds``, ``per_step`` (s per point and step), ``threads``, ``calibrated_at``
+    (the value), ``calibration_s`` and ``lanes`` (whether the lanes were calibrated).
 
     >>> estimate_time("paper", "omega", np.linspace(4, 6, 100))["seconds"]  # doctest: +SKIP
     """
@@ -240,37 +251,44 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
 
     import numba
 
+    from ..integrate import lanes as LN
+
     model = as_model(params)
     values = model.sweep_values(param, values, "values", "e.g. values=[4.0, 5.0]")
     mid = int(np.argsort(values, kind="stable")[len(values) // 2])
     v = float(values[mid])
-    kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov)
+    on_lanes = seed == "fixed" and LN.takes(kernel, model.chain.pack(),
+                                             K.METHODS.get(integrator, -1), len(values))
+    width = LN.MIN_POINTS if on_lanes else 1
+    kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov, kernel=kernel)
     steps = None if steps_per_period is None else np.broadcast_to(
         np.asarray(steps_per_period, dtype=np.int64), values.shape)
     cal_steps = None if steps is None else int(steps[mid])
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        orbit_diagram(model, param, [v], record=2, steps_per_period=cal_steps, **kw)  # compiles
+        orbit_diagram(model, param, [v] * width, record=2, steps_per_period=64, **kw)  # loads
         t0 = time.perf_counter()
-        cal = orbit_diagram(model, param, [v], record=calibration, steps_per_period=cal_steps,
-                            **kw)
+        cal = orbit_diagram(model, param, [v] * width, record=calibration,
+                            steps_per_period=cal_steps, **kw)
         elapsed = time.perf_counter() - t0
     n_cal = int(cal["steps_per_period"].values[0])
-    per_step = elapsed / (calibration * n_cal)
+    threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
+    # the lane group ran on the threads its blocks could fill; a single point on one
+    share = min(threads, -(-width // (LN.NL // 2 if lyapunov else LN.NL))) if on_lanes else 1
+    per_step = elapsed * share / (calibration * n_cal * width)
     if steps is None:  # the rule's steps of every point, relative to the calibrated one
         T = np.array([2 * math.pi / model.at(param, float(x)).omega for x in values])
         steps = n_cal * T / T[mid]
-    threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
     work = float(np.sum(steps)) * (transient + record) * (3 if check_step else 1)
-    lanes = min(threads, len(values))
-    return dict(seconds=per_step * work / lanes, per_step=per_step, threads=lanes,
-                calibrated_at=v, calibration_s=elapsed)
+    used = min(threads, len(values))
+    return dict(seconds=per_step * work / used, per_step=per_step, threads=used,
+                calibrated_at=v, calibration_s=elapsed, lanes=on_lanes)
 
 
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
-           max_impacts_per_period, u_bound, kernel="lanes", checkpoint=None, resume=None,
-           client=None):
+           max_impacts_per_period, u_bound, kernel="lanes", device="cpu", checkpoint=None,
+           resume=None, client=None):
     model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("transient", transient, 0, "e.g. transient=300")
@@ -342,6 +360,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     if kernel not in KERNELS:
         raise ParameterError("kernel", f"must be one of {', '.join(KERNELS)}", kernel,
                              "e.g. kernel='lanes'")
+    kernel = _device_kernel(device, kernel, seed, client)
     job = dict(ref=ref, method=method, kernel=kernel, transient=transient, record=record,
                u_bound=u_bound, contact_e=contact_e, d0=dd)
 
@@ -383,6 +402,27 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
 
 
 REFINE = 0.9  # a refined default step puts h*lambda at this fraction of RK4's bound
+
+
+def _device_kernel(device, kernel, seed, client):
+    """The kernel the points run on: ``"gpu"`` for ``device = "cuda"``, or ``"auto"`` with
+    a GPU present and the points from x0 here; else ``kernel``."""
+    from ..integrate import gpu
+
+    if device not in DEVICES:
+        raise ParameterError("device", f"must be one of {', '.join(DEVICES)}", device,
+                             "use device='auto'")
+    here = seed == "fixed" and client is None
+    if device == "cuda":
+        if not here:
+            raise ParameterError("device", "cuda runs the points from x0 on this machine's GPU "
+                                 "(seed='fixed', no client)", device,
+                                 "use device='cpu' with seed='continue' or a Dask client")
+        if not gpu.available(simulator=True):
+            raise ParameterError("device", "cuda needs numba-cuda, an NVIDIA driver and a GPU",
+                                 device, "use device='cpu', or pip install 'heavyhaul[cuda]'")
+        return "gpu"
+    return "gpu" if device == "auto" and here and gpu.available() else kernel
 
 
 def _pre_steps(phi0, nper):

@@ -26,6 +26,11 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
                  job["d0"], job["contact_e"])
     kernel = job["kernel"]
+    if kernel == "gpu":
+        from ..integrate import gpu
+
+        gpu.sweep(ref, pts, op, ref.kernel(), outs)
+        return b
     if kernel == "lanes" and lanes.usable(ref, job["method"]):
         rest = np.flatnonzero(~lanes.sweep(ref, pts, op, ref.kernel(), outs))
         if len(rest) == 0:
@@ -88,8 +93,8 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
             dask_sweep(client, job, take, store, order[~done[order]], y0, checkpoint, partial,
                        progress, done)
         elif seed == "fixed":
-            kernel = "lanes" if (job["kernel"] == "lanes" and nv >= lanes.MIN_POINTS
-                                 and lanes.usable(job["ref"], job["method"])) else "scalar"
+            kernel = ("lanes" if lanes.takes(job["kernel"], job["ref"], job["method"], nv)
+                      else "scalar")
             batch = batch_size(kernel, max(1, numba.get_num_threads()), nv)
             todo = order[~done[order]]
             for i in range(0, len(todo), batch):
