@@ -112,8 +112,10 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     >>> float(run["Y"].max()), run.attrs["dt"]                         # doctest: +SKIP
     """
     model = as_model(params)
-    if integrator not in K.METHODS:
-        raise ParameterError("integrator", f"must be one of {', '.join(K.METHODS)}", integrator,
+    if integrator not in K.FIXED_STEP:  # dp5 runs orbit sweeps only
+        raise ParameterError("integrator", f"must be one of {', '.join(K.FIXED_STEP)} for a "
+                             "simulation (dp5 runs orbit diagrams and Poincare sections only)",
+                             integrator,
                              "use integrator='rk4_event' (or 'rk4' for the paper's plain RK4)")
     chain = model.chain
     y0 = model.initial(x0)
@@ -314,6 +316,9 @@ def trajectory(model, dt: float, y0=None, *, integrator: str = "rk4_event",
     ch, s = pk.kernel(), pk.state0()
     ylast = np.empty(m)
     stat = np.zeros(K.STAT_SIZE, dtype=np.int64)
+    if integrator not in K.FIXED_STEP:
+        raise ParameterError("integrator", f"must be one of {', '.join(K.FIXED_STEP)} for a "
+                             "trajectory", integrator, "use integrator='rk4_event'")
     method = K.METHODS[integrator]
     steps = 0
     note_compiling(K.__file__)

@@ -57,8 +57,11 @@ from ..models.elements import inside as _inside
 
 guard(__file__)
 
-RK4, RK4_EVENT = 0, 1
-METHODS = {"rk4": RK4, "rk4_event": RK4_EVENT}
+RK4, RK4_EVENT, DP5 = 0, 1, 2
+# every integrator a sweep takes (the one list: validation and the stored attribute);
+# dp5 (heavyhaul.integrate.dp5, adaptive) runs orbit sweeps only, never these kernels
+METHODS = {"rk4": RK4, "rk4_event": RK4_EVENT, "dp5": DP5}
+FIXED_STEP = ("rk4", "rk4_event")
 OK, NONFINITE, BOUND = 0, 1, 2
 MAX_EVENTS = 8
 # stat layout
