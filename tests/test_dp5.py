@@ -49,3 +49,85 @@ def test_dp5_stops_on_sharp_switch_sliding_and_refuses_the_envelope_gear():
     with pytest.raises(hh.ParameterError, match="envelope"):
         dp5.orbit_sweep(hh.preset("paper", gear_model="envelope"), "omega", [5.0], transient=2,
                         record=3)
+
+
+# orbit_diagram(integrator="dp5"): the wiring (tiny sweeps: a few periods, two points)
+KW = dict(transient=3, record=3)
+V = [4.8, 5.2]
+
+
+def test_orbit_diagram_dp5_is_orbit_sweep():
+    ds = hh.orbit_diagram("paper", "omega", V, integrator="dp5", rtol=1e-6, **KW)
+    d = dp5.orbit_sweep("paper", "omega", V, rtol=1e-6, **KW)
+    assert list(ds["label"].values) == d["label"]
+    assert np.array_equal(ds["strobe"].values, d["strobe"])
+    assert np.array_equal(ds["lyapunov"].values, d["lyapunov"])
+    counts = np.stack([ds[k].values for k in ("steps_accepted", "steps_rejected", "events",
+                                              "rhs_evaluations")], axis=1)
+    assert np.array_equal(counts, d["counts"])
+    assert ds.attrs["integrator"] == "dp5" and ds.attrs["rtol"] == 1e-6
+    assert list(ds["status"].values) == ["ok", "ok"]
+    # the mean accepted step times the accepted steps per period is the period
+    T = 2 * np.pi / np.asarray(V)
+    assert np.allclose(ds["dt"].values * ds["steps_per_period"].values, T, rtol=1e-12)
+    assert np.allclose(ds["steps_per_period"].values * (KW["transient"] + KW["record"]),
+                       d["counts"][:, dp5.C_STEPS], rtol=1e-12)
+
+
+def test_dp5_check_step_reruns_at_half_the_tolerance(monkeypatch):
+    seen = []
+    sweep = dp5.dp5_sweep
+
+    def spy(pts, op, tol, ch, out):
+        seen.append(tol.rtol)
+        return sweep(pts, op, tol, ch, out)
+
+    monkeypatch.setattr(dp5, "dp5_sweep", spy)
+    ds = hh.orbit_diagram("paper", "omega", V, integrator="dp5", rtol=1e-6, check_step=True,
+                          **KW)
+    assert sorted(set(seen)) == [5e-7, 1e-6]
+    assert ds.attrs["check"] == "half tolerance" and ds.attrs["check_step"] == 1
+    fine = dp5.orbit_sweep("paper", "omega", V, rtol=5e-7, **KW)
+    assert list(ds["label_half_step"].values) == fine["label"]
+    assert list(ds["period_half_step"].values) == list(fine["period"])
+    assert not ds["label_changed"].values.any()
+
+
+@pytest.mark.parametrize("P,kw,needle", [
+    (hh.preset("paper", gear_model="envelope"), {}, "gear_model 'envelope'"),
+    (hh.preset("paper", branch_switch="sharp"), {}, "branch_switch 'sharp'"),
+    ("paper", dict(steps_per_period=4000), "steps_per_period"),
+    ("paper", dict(device="cuda"), "device 'cuda'"),
+    ("paper", dict(client=object()), "client"),
+])
+def test_dp5_refuses_up_front_what_it_does_not_integrate(P, kw, needle):
+    with pytest.raises(hh.ParameterError, match=needle) as e:
+        hh.orbit_diagram(P, "omega", V, integrator="dp5", **KW, **kw)
+    assert "rk4_event" in e.value.fix
+
+
+def test_dp5_continue_seed_resume_and_status():
+    ds = hh.orbit_diagram("paper", "omega", V, integrator="dp5", rtol=1e-6, seed="continue",
+                          **KW)
+    # the second point starts from the first one's final state
+    d = dp5.orbit_sweep("paper", "omega", V[1:], rtol=1e-6, x0=ds["state_end"].values[0], **KW)
+    assert np.array_equal(ds["strobe"].values[1], d["strobe"][0])
+    # resume compares rtol as it compares the integrator
+    with pytest.raises(hh.ParameterError, match="rtol=1e-06"):
+        hh.orbit_diagram("paper", "omega", V, integrator="dp5", rtol=2e-6, seed="continue",
+                         resume=ds, **KW)
+    with pytest.raises(hh.ParameterError, match="integrator='dp5'"):
+        hh.orbit_diagram("paper", "omega", V, seed="continue", resume=ds, **KW)
+    again = hh.orbit_diagram("paper", "omega", V, integrator="dp5", rtol=1e-6, seed="continue",
+                             resume=ds, **KW)
+    assert np.array_equal(again["strobe"].values, ds["strobe"].values)
+    assert np.array_equal(again["rhs_evaluations"].values, ds["rhs_evaluations"].values)
+    # a stopped point says why and what to do
+    from heavyhaul.analysis.orbit import _dp5_status
+    res = np.zeros(6, dtype=np.int64)
+    res[0], res[1] = dp5.CHATTER, 123
+    msg = _dp5_status(res)
+    assert "chatter" in msg and "123 accepted steps" in msg and "rk4_event" in msg
+    with pytest.raises(hh.ParameterError, match="for a simulation"):
+        hh.simulate("paper", t_end=0.1, integrator="dp5")
+

@@ -100,7 +100,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   progress: Callable[[int, int], None] | None = None,
                   checkpoint: Callable[[xr.Dataset], None] | None = None,
                   resume: xr.Dataset | None = None, client=None,
-                  kernel: str = "lanes", device: str = "auto") -> xr.Dataset:
+                  kernel: str = "lanes", device: str = "auto",
+                  rtol: float = 1e-7) -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
     Parameters
@@ -122,12 +123,19 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     direction
         ``up`` or ``down``: the order the values are visited in.
     integrator
-        ``rk4_event`` or ``rk4``.
+        ``rk4_event``, ``rk4`` or ``dp5`` (adaptive Dormand-Prince 5(4) with event
+        location, :mod:`heavyhaul.integrate.dp5`: its error control at ``rtol`` chooses
+        every step; no ``steps_per_period``, no envelope gear, no sharp switch, no GPU,
+        lanes or Dask: the points run on this machine's Numba threads; docs/integration.md).
     steps_per_period
         RK4 steps per forcing period, one for every point or one per point; default
-        from :func:`heavyhaul.integrate.step.default_step` at each point.
+        from :func:`heavyhaul.integrate.step.default_step` at each point. Not with dp5.
+    rtol
+        dp5's relative tolerance (``atol = 1e-3 rtol`` in m, m/s); ignored by rk4 and
+        rk4_event.
     phi0
-        forcing phase of the stroboscopic section (rad), rounded to the step grid.
+        forcing phase of the stroboscopic section (rad), rounded to the step grid (with
+        dp5 exact: there is no grid).
     lyapunov, d0
         compute the largest Lyapunov exponent with a twin trajectory
         ``d0`` away (state units), renormalised every period.
@@ -161,9 +169,10 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         from ``x0`` here (``seed = "fixed"``, no ``client``), else the CPU;
         ``"cuda"``: the GPU or an error; ``"cpu"``: never the GPU.
     check_step
-        rerun every point at half the step and add ``label_half_step``
-        and ``label_changed``: fixed-step RK4 on the stiff contact can manufacture
-        periodicity at a coarse step; this says where.
+        rerun every point at half the step and add ``label_half_step``,
+        ``period_half_step`` and ``label_changed``: fixed-step RK4 on the stiff contact
+        can manufacture periodicity at a coarse step; this says where. With dp5 the
+        rerun is at half the tolerance (``rtol / 2``; ``attrs["check"]`` says which).
 
     Returns
     -------
@@ -171,7 +180,9 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     ``impact_t``, ``impact_phase``, ``impact_state``, ``impact_side``,
     ``lyapunov`` (1/s), ``period`` (n of nP; -1 diverged, -2 quasi-periodic,
     -3 chaotic, -4 unresolved), ``label`` (:func:`label_text`), ``impacts_per_period``,
-    ``dt`` and ``status``.
+    ``dt`` and ``status``. With dp5 ``dt`` is the mean accepted step,
+    ``steps_per_period`` the accepted steps per period, and ``steps_accepted``,
+    ``steps_rejected``, ``events`` and ``rhs_evaluations`` count each point's work.
 
     Examples
     --------
@@ -189,28 +200,65 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     if integrator not in K.METHODS:
         raise ParameterError("integrator", f"must be one of {', '.join(K.METHODS)}",
                              integrator, "use integrator='rk4_event'")
+    dp = integrator == "dp5"
+    if dp:
+        _dp5_allowed(model, steps_per_period, rtol, client, device)
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
               max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel,
-              device=device)
+              device=device, rtol=float(rtol) if dp else None)
     ds = _orbit(model, param, values, steps_per_period, progress, checkpoint=checkpoint,
                 resume=resume, client=client, **kw)
     if check_step and ds.attrs["complete"]:
-        fine = _orbit(model, param, values, 2 * ds["steps_per_period"].values, progress,
-                      client=client, **kw)
+        if dp:  # the error control's own check: half the tolerance
+            fine = _orbit(model, param, values, None, progress, client=client,
+                          **{**kw, "rtol": kw["rtol"] / 2})
+        else:
+            fine = _orbit(model, param, values, 2 * ds["steps_per_period"].values, progress,
+                          client=client, **kw)
+        what = "half the tolerance" if dp else "half the step"
         ds["label_half_step"] = fine["label"]
         ds["period_half_step"] = fine["period"]
         ds["label_changed"] = (param, (fine["period"].values != ds["period"].values),
-                               {"long_name": "label differs at half the step"})
+                               {"long_name": f"label differs at {what}"})
         ds.attrs["check_step"] = 1
+        ds.attrs["check"] = "half tolerance" if dp else "half step"
     return ds
+
+
+def _dp5_allowed(model, steps_per_period, rtol, client, device):
+    """Refuse, before anything runs, what integrator='dp5' does not take."""
+    from ..integrate import dp5
+
+    if steps_per_period is not None:
+        raise ParameterError("steps_per_period", "is not taken by integrator='dp5' (its error "
+                             "control chooses every step)", steps_per_period,
+                             "leave steps_per_period out and set rtol (e.g. rtol=1e-7), or use "
+                             "integrator='rk4_event'")
+    if not (isinstance(rtol, (int, float)) and math.isfinite(rtol) and 0 < rtol < 1):
+        raise ParameterError("rtol", "must be a finite number in (0, 1)", rtol, "e.g. rtol=1e-7")
+    if model.sharp_switch:
+        raise ParameterError("branch_switch", "'sharp' is not taken by integrator='dp5': where "
+                             "the gear sticks the state slides along V = 0 (a Filippov system), "
+                             "which dp5 does not integrate (its switches chatter)", "sharp",
+                             "use integrator='rk4_event' for the sharp switch, or "
+                             "branch_switch='smooth'")
+    dp5.refuse_state(model.chain.pack())
+    if client is not None:
+        raise ParameterError("client", "is not taken by integrator='dp5': its points run on "
+                             "this machine's Numba threads", "a Dask client",
+                             "run without client, or use integrator='rk4_event'")
+    if device == "cuda":
+        raise ParameterError("device", "'cuda' runs rk4 and rk4_event only; integrator='dp5' "
+                             "runs on the CPU", device,
+                             "use device='cpu' (or 'auto') with dp5, or integrator='rk4_event'")
 
 
 def poincare(params="paper", *, transient: int = 300, record: int = 100,
              integrator: str = "rk4_event", steps_per_period: int | None = None,
              phi0: float = 0.0, x0=None, lyapunov: bool = True, tol: float = 1e-6,
-             max_period: int = 32) -> xr.Dataset:
+             max_period: int = 32, rtol: float = 1e-7) -> xr.Dataset:
     """Poincare sections of one parameter set: the stroboscopic section (one point a
     forcing period, at phase ``phi0``) and the impact section (each crossing of the
     coupler's contact surface ``|Y| = d``), with the motion's label and its largest
@@ -228,13 +276,14 @@ def poincare(params="paper", *, transient: int = 300, record: int = 100,
     model = as_model(params)
     return orbit_diagram(model, "omega", [model.omega], transient=transient, record=record,
                          integrator=integrator, steps_per_period=steps_per_period, phi0=phi0,
-                         x0=x0, lyapunov=lyapunov, tol=tol, max_period=max_period)
+                         x0=x0, lyapunov=lyapunov, tol=tol, max_period=max_period, rtol=rtol)
 
 
 def estimate_time(params, param: str, values: Sequence[float], *, transient: int = 300,
                   record: int = 100, integrator: str = "rk4_event",
                   steps_per_period=None, lyapunov: bool = True, check_step: bool = False,
-                  seed: str = "fixed", calibration: int = 2, kernel: str = "lanes") -> dict:
+                  seed: str = "fixed", calibration: int = 2, kernel: str = "lanes",
+                  rtol: float = 1e-7) -> dict:
     """How long :func:`orbit_diagram` with these arguments will take here, in s: the
     middle value is run for ``calibration`` forcing periods, as one point or, where the
     sweep will run on the SIMD lanes, as a lane group of 16 (after a first call at 64
@@ -244,6 +293,13 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps). Returns
     ``seconds``, ``per_step`` (s per point and step), ``threads``, ``calibrated_at``
     (the value), ``calibration_s`` and ``lanes`` (whether the lanes were calibrated).
+
+    With ``integrator = "dp5"`` the middle value runs ``calibration`` periods at ``rtol``
+    (after a 2-period run that loads the kernels) and its time per period is scaled by
+    the points and periods: dp5's steps do not follow a rule, so every point is taken to
+    cost what the middle one did; ``check_step`` multiplies by 2.05 (half the tolerance
+    costs about 5 % more evaluations, benchmarks/results/dp5.md); ``per_step`` is per
+    accepted dp5 step.
 
     >>> estimate_time("paper", "omega", np.linspace(4, 6, 100))["seconds"]  # doctest: +SKIP
     """
@@ -257,6 +313,21 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     values = model.sweep_values(param, values, "values", "e.g. values=[4.0, 5.0]")
     mid = int(np.argsort(values, kind="stable")[len(values) // 2])
     v = float(values[mid])
+    if integrator == "dp5":
+        kw = dict(transient=0, integrator="dp5", lyapunov=lyapunov, rtol=rtol,
+                  steps_per_period=steps_per_period, device="cpu")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            orbit_diagram(model, param, [v], record=2, **kw)  # loads
+            t0 = time.perf_counter()
+            cal = orbit_diagram(model, param, [v], record=calibration, **kw)
+            elapsed = time.perf_counter() - t0
+        threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
+        used = min(threads, len(values))
+        work = len(values) * (transient + record) * (DP5_CHECK if check_step else 1)
+        steps = float(cal["steps_accepted"].values[0]) or math.nan
+        return dict(seconds=elapsed / calibration * work / used, per_step=elapsed / steps,
+                    threads=used, calibrated_at=v, calibration_s=elapsed, lanes=False)
     on_lanes = seed == "fixed" and LN.takes(kernel, model.chain.pack(),
                                              K.METHODS.get(integrator, -1), len(values))
     width = LN.MIN_POINTS if on_lanes else 1
@@ -288,7 +359,7 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
            max_impacts_per_period, u_bound, kernel="lanes", device="cpu", checkpoint=None,
-           resume=None, client=None):
+           resume=None, client=None, rtol=None):
     model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("transient", transient, 0, "e.g. transient=300")
@@ -303,6 +374,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
             raise ParameterError(name, "must be a finite number > 0", v, fix)
     if not (isinstance(phi0, (int, float)) and math.isfinite(phi0)):
         raise ParameterError("phi0", "must be a finite phase in rad", phi0, "e.g. phi0=0")
+    dp = integrator == "dp5"
     if steps_per_period is not None:
         for v in np.atleast_1d(steps_per_period):
             _check_int("steps_per_period", v, 4, "e.g. steps_per_period=20000")
@@ -326,6 +398,13 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     # mechanical state: nan at the first point (set from it), then carried on
     y0 = np.concatenate([y0, ref.state0()])
     T = np.array([2 * math.pi / P.omega for P in pts])
+    if dp:
+        return _orbit_dp5(model, param, values, progress, pts, packs, ref, y0, T, order,
+                          transient=transient, record=record, seed=seed, direction=direction,
+                          phi0=phi0, lyapunov=lyapunov, d0=d0, tol=tol, max_period=max_period,
+                          lyap_tol=lyap_tol, max_impacts_per_period=max_impacts_per_period,
+                          u_bound=u_bound, kernel=kernel, device=device,
+                          checkpoint=checkpoint, resume=resume, client=client, rtol=rtol)
     if steps_per_period is None:
         nper = np.array([round(t / default_step(P.chain, P.drive)) for t, P in zip(T, pts)])
         if resume is not None and "steps_per_period" in resume \
@@ -401,7 +480,56 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
                     hl, refined)
 
 
+DP5_CHECK = 2.05  # dp5's pass at rtol and at rtol / 2, in passes at rtol (measured)
 REFINE = 0.9  # a refined default step puts h*lambda at this fraction of RK4's bound
+
+
+def _orbit_dp5(model, param, values, progress, pts, packs, ref, y0, T, order, *, transient,
+               record, seed, direction, phi0, lyapunov, d0, tol, max_period, lyap_tol,
+               max_impacts_per_period, u_bound, kernel, device, checkpoint, resume, client,
+               rtol):
+    """The points by dp5 (``heavyhaul.integrate.dp5``) in ``run_points``' batches on the
+    Numba threads: no step grid (the strobe at the exact phase ``phi0``), no step
+    refinement (the error control meets the stiffness itself)."""
+    from ..integrate import dp5
+
+    if kernel not in KERNELS:
+        raise ParameterError("kernel", f"must be one of {', '.join(KERNELS)}", kernel,
+                             "e.g. kernel='lanes'")
+    if device not in DEVICES:
+        raise ParameterError("device", f"must be one of {', '.join(DEVICES)}", device,
+                             "use device='auto'")
+    if client is not None or device == "cuda":  # orbit_diagram refuses these first
+        raise ParameterError("integrator", "'dp5' runs on this machine's CPU only (no Dask "
+                             "client, no cuda)", "dp5", "use integrator='rk4_event'")
+    nv = len(values)
+    m = 2 * len(ref.minv)
+    cap = max_impacts_per_period * record
+    out = dict(
+        strobe=np.full((nv, record, m), np.nan), rt=np.full((nv, cap), np.nan),
+        ry=np.full((nv, cap, m), np.nan), rs=np.zeros((nv, cap)),
+        res=np.zeros((nv, S.RES_SIZE), dtype=np.int64), lam=np.full((nv, 1), np.nan),
+        yend=np.full((nv, y0.size), np.nan), cnt=np.zeros((nv, dp5.N_COUNT), dtype=np.int64))
+    done = np.zeros(nv, dtype=bool)
+    tpre = (phi0 % (2 * math.pi)) / (2 * math.pi) * T
+    job = dict(ref=ref, method=K.DP5, kernel="dp5", transient=transient, record=record,
+               u_bound=u_bound, contact_e=model.contact_element,
+               d0=d0 if lyapunov else 0.0, tol=dp5.tolerances(rtol, u_bound=u_bound))
+    args = (model, param, values, out, done, None, None, T, "dp5", transient, record, seed,
+            direction, phi0, tol, max_period, lyap_tol, lyapunov, d0)
+
+    def partial():
+        return _dataset(*args, True, rtol=rtol)
+
+    if resume is not None:
+        resume_into(resume, out, done, param, values, None, transient, record, "dp5", seed,
+                    direction, lyapunov, rtol=rtol)
+    note_compiling(dp5.__file__)
+    pts = dict(T=T, tpre=tpre, minv=np.stack([pk.minv for pk in packs]),
+               PS=np.stack([pk.p for pk in packs]))
+    interrupted = run_points(job, pts, out, done, order, y0, seed=seed, checkpoint=checkpoint,
+                             partial=partial, progress=progress)
+    return _dataset(*args, interrupted, rtol=rtol)
 
 
 def _device_kernel(device, kernel, seed, client):
@@ -454,10 +582,40 @@ def _warn_stiff(hl):
                       CoarseStepWarning, stacklevel=4)
 
 
+DP5_COUNTERS = (("steps_accepted", "accepted dp5 steps"), ("steps_rejected",
+                "rejected dp5 steps (error above the tolerance)"),
+                ("events", "located switches (branch changes of any element, either copy)"),
+                ("rhs_evaluations", "evaluations of the right-hand side, the twin's included"))
+
+
+def _dp5_status(res) -> str:
+    """What a dp5 point that stopped says (``res``: its kernel result)."""
+    from ..integrate import dp5
+
+    st, steps = int(res[S.P_STATUS]), int(res[S.P_STEP])
+    if st == dp5.CHATTER:
+        return (f"stopped after {steps} accepted steps: chatter, {dp5.MAX_STALL} switches in a "
+                "row without progress in time (sliding on a switching surface, which dp5 does "
+                "not integrate); rerun this point with integrator='rk4_event'")
+    if st == dp5.TOO_SMALL:
+        return (f"stopped after {steps} accepted steps: dp5's step fell below rounding; "
+                "rerun this point with integrator='rk4_event' or a larger rtol")
+    return (f"diverged after {steps} accepted steps: "
+            f"{'non-finite state' if st == 1 else 'elongation beyond u_bound'}")
+
+
 def _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record, seed,
              direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted, hl=None,
-             refined=None):
+             refined=None, rtol=None):
     nv = len(values)
+    dp = integrator == "dp5"
+    if dp:  # the mean accepted step and the accepted steps per period of each point
+        phase = (phi0 % (2 * math.pi)) / (2 * math.pi)
+        span = (phase + transient + record) * T
+        acc = out["cnt"][:, 0].astype(np.float64)
+        ran = done & (out["res"][:, S.P_STATUS] == 0) & (acc > 0)
+        H = np.where(ran, span / np.where(ran, acc, 1.0), np.nan)
+        nper = np.where(ran, acc * T / span, np.nan)
     period = np.zeros(nv, dtype=np.int64)
     per_period = np.full(nv, np.nan)
     status = np.array(["not computed"] * nv, dtype=object)
@@ -466,6 +624,10 @@ def _dataset(model, param, values, out, done, H, nper, T, integrator, transient,
         if not done[j]:
             continue
         st = out["res"][j, S.P_STATUS]
+        if st != 0 and dp:
+            period[j] = LABEL_DIVERGED
+            status[j] = _dp5_status(out["res"][j])
+            continue
         if st != 0:
             period[j] = LABEL_DIVERGED
             status[j] = (f"diverged at t = {out['res'][j, S.P_STEP] * H[j]:.6g} s: "
@@ -506,7 +668,8 @@ def _dataset(model, param, values, out, done, H, nper, T, integrator, transient,
                                                     "0 not computed"}),
             "label": (param, np.array([label_text(p) for p in period], dtype=object)),
             "impacts_per_period": (param, per_period, {"long_name": "contact entries per period"}),
-            "dt": (param, H, {"units": "s", "long_name": "RK4 step"}),
+            "dt": (param, H, {"units": "s", "long_name": "mean accepted dp5 step" if dp
+                              else "RK4 step"}),
             "kernel_result": ((param, "field"), out["res"],
                               {"long_name": "status, step, impacts, lost, chatter, merged"}),
             "state_end": ((param, "state"), out["yend"][:, :n * 2], {"long_name": "final state"}),
@@ -517,7 +680,12 @@ def _dataset(model, param, values, out, done, H, nper, T, integrator, transient,
             "chatter_steps": (param, out["res"][:, S.P_CHATTER],
                               {"long_name": "steps where the event method chattered "
                                             "(sharp switch sticking)"}),
-            "steps_per_period": (param, nper.astype(np.int64)),
+            "steps_per_period": (param, nper if dp else nper.astype(np.int64),
+                                 {"long_name": "accepted dp5 steps per period" if dp
+                                  else "RK4 steps per period"}),
+            **({} if not dp else {
+                name: (param, out["cnt"][:, i], {"long_name": doc})
+                for i, (name, doc) in enumerate(DP5_COUNTERS)}),
             "status": (param, status),
             **({} if hl is None else {"step_stiffness": (param, hl[:, 0], {
                 "long_name": "h * the smooth blend's rate at the deepest recorded gear stroke; "
@@ -536,7 +704,7 @@ def _dataset(model, param, values, out, done, H, nper, T, integrator, transient,
         record_periods=record, seed=seed, direction=direction, phi0=phi0, period_tol=tol,
         max_period=max_period, lyap_tol=lyap_tol, lyapunov=int(lyapunov), d0=d0,
         complete=int(not interrupted and bool(done.all())), heavyhaul_version=__version__,
-        **model.attrs())
+        **({"rtol": float(rtol), "atol": float(rtol) * 1e-3} if dp else {}), **model.attrs())
     return ds
 
 

@@ -1,10 +1,11 @@
-"""Prototype: adaptive Dormand-Prince 5(4) with event location, for orbit sweeps.
+"""Adaptive Dormand-Prince 5(4) with event location, for orbit sweeps.
 
-Issue 13, goal 5 ("time to a trustworthy answer"): does an embedded adaptive
-pair reach step-converged labels in less time than fixed-step ``rk4_event``
-checked at half its step? This module is the measurement's integrator; it is not
-wired into ``orbit_diagram`` or the command line (benchmarks/dp5.py,
-benchmarks/results/dp5.md).
+``orbit_diagram(..., integrator="dp5", rtol=...)`` and ``--integrator dp5`` run it
+(``sweep.local`` calls :func:`dp5_sweep` per batch). It came from issue 13, goal 5
+("time to a trustworthy answer"): an embedded adaptive pair reaches step-converged
+labels in about 1.9x less CPU time than fixed-step ``rk4_event`` checked at half its
+step, the gain being the check (half the tolerance costs about 5 % more evaluations,
+half the step 100 %) (benchmarks/dp5.py, benchmarks/results/dp5.md).
 
 The method
     Dormand-Prince 5(4) (the tableau of scipy's ``RK45``), first same as last,
@@ -39,7 +40,7 @@ splits the step of both. So the twin's separation holds no step-selection noise;
 it is renormalised at every period end by ``sections.twin_period``, as the fixed-
 step sweep does.
 
-Not handled (the prototype's limits): sliding on the sharp switch (a run of
+Not handled (the limits): sliding on the sharp switch (a run of
 ``MAX_STALL`` crossings without progress stops with status ``CHATTER``, the point
 labelled diverged); the envelope gear, refused: its force state is committed after
 every accepted step, so with adaptive steps the hysteresis law itself depends on the
@@ -564,14 +565,16 @@ def dp5_integrate(y0, t_out, tol, ch, out, cnt):
     return OK
 
 
-def _refuse_state(pk):
+def refuse_state(pk):
+    """Refuse a chain with element states (the envelope gear): see the module's limits."""
     if pk.has_state:
         from ..errors import ParameterError
         raise ParameterError(
-            "gear_model", "'envelope' keeps a force state that is committed after every step; "
+            "gear_model", "'envelope' is not taken by integrator='dp5': it keeps a force state "
+            "that is committed after every step; "
             "with adaptive steps the hysteresis itself changes with the step (measured: no "
             "convergence in rtol, aperiodic where rk4_event finds 1P)", "envelope",
-            "use integrator rk4_event for the envelope gear")
+            "use integrator='rk4_event' for the envelope gear")
 
 
 def tolerances(rtol: float, atol: float | None = None, hmax: float = math.inf,
@@ -588,7 +591,7 @@ def integrate_model(model, t_out, tol: Tol, x0=None):
     from ..model import as_model
     model = as_model(model)
     pk = model.chain.pack()
-    _refuse_state(pk)
+    refuse_state(pk)
     ch = pk.kernel()
     y0 = np.asarray(model.initial(x0), dtype=np.float64)
     t_out = np.asarray(t_out, dtype=np.float64)
@@ -617,7 +620,7 @@ def orbit_sweep(params, param: str, values, *, transient: int = 300, record: int
     pts = [model.at(param, float(v)) for v in values]
     packs = [P.chain.pack() for P in pts]
     ref = packs[0]
-    _refuse_state(ref)
+    refuse_state(ref)
     y0 = np.concatenate([model.initial(x0), ref.state0()])
     m = 2 * model.chain.n
     T = np.array([2 * math.pi / P.omega for P in pts])

@@ -8,6 +8,7 @@ import numba
 import numpy as np
 
 from ..integrate import codegen, lanes
+from ..integrate import kernels as K
 from ..integrate import sections as S
 
 
@@ -21,6 +22,9 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     if threads is not None:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
     ref, b = job["ref"], part["bufs"]
+    if job["method"] == K.DP5:
+        _dp5(job, part, starts)
+        return b
     outs = S.Sections(b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"], b["yend"])
     pts = S.Points(starts, part["H"], part["nper"], part["npre"], part["minv"], part["PS"])
     op = S.orbit(0.0, 0, 0, job["transient"], job["record"], job["method"], job["u_bound"],
@@ -44,6 +48,21 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     return b
 
 
+def _dp5(job, part, starts):
+    """The batch by the adaptive Dormand-Prince 5(4) (``heavyhaul.integrate.dp5``), its
+    points in parallel on the Numba threads: ``part`` holds each point's forcing period
+    ``T`` and strobe time ``tpre`` (no step grid), the buffers a ``cnt`` of counters."""
+    from ..integrate import dp5
+
+    ref, b = job["ref"], part["bufs"]
+    outs = dp5.DPSections(b["strobe"], b["rt"], b["ry"], b["rs"], b["res"], b["lam"],
+                          b["yend"], b["cnt"])
+    pts = dp5.DPPoints(starts, part["T"], part["tpre"], part["minv"], part["PS"])
+    op = dp5.DPOrbit(0.0, 0.0, job["transient"], job["record"], job["u_bound"], job["d0"],
+                     job["contact_e"])
+    dp5.dp5_sweep(pts, op, job["tol"], ref.kernel(), outs)
+
+
 def _scalar(job, pts, op, outs):
     """One point at a time: the plain-RK4 accelerator where it applies, else the core."""
     ref = job["ref"]
@@ -64,7 +83,8 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
                partial=None, progress=None) -> bool:
     """Run every point of ``order`` not yet ``done`` into the buffers ``out``.
 
-    ``pts``: per-point arrays (``H``, ``nper``, ``npre``, ``minv``, ``PS``). ``seed``
+    ``pts``: per-point arrays (``H``, ``nper``, ``npre``, ``minv``, ``PS``; with dp5
+    ``T``, ``tpre``, ``minv``, ``PS``). ``seed``
     ``fixed``: every point from ``y0``, in batches on Numba threads, or as tasks on
     ``client`` (a ``distributed.Client``); ``continue``: in order, each from the last
     good point's final state. After every batch ``checkpoint(partial())`` and
@@ -74,9 +94,11 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
     nv = len(done)
 
     def take(idx):
-        return dict(H=pts["H"][idx], nper=pts["nper"][idx].astype(np.int64),
-                    npre=pts["npre"][idx], minv=pts["minv"][idx], PS=pts["PS"][idx],
-                    bufs={k: v[idx].copy() for k, v in out.items()})
+        part = {k: v[idx] for k, v in pts.items()}
+        if "nper" in part:
+            part["nper"] = part["nper"].astype(np.int64)
+        part["bufs"] = {k: v[idx].copy() for k, v in out.items()}
+        return part
 
     def store(idx, bufs):
         for k, v in bufs.items():

@@ -10,8 +10,12 @@ from ..errors import ModelWarning, ParameterError
 
 
 def resume_into(old, out, done, param, values, nper, transient, record, integrator, seed,
-            direction, lyapunov):
-    """Take the finished points of a partial result ``old`` of the same sweep."""
+                direction, lyapunov, rtol=None):
+    """Take the finished points of a partial result ``old`` of the same sweep.
+
+    ``nper``: the steps per period of a fixed-step sweep, None with dp5 (whose
+    ``steps_per_period`` is a result); ``rtol``: dp5's tolerance, None for rk4 and
+    rk4_event (whose results have no ``rtol``), compared as the integrator is."""
     a = old.attrs
     same_values = (param in old.dims and old.sizes[param] == len(values)
                    and np.allclose(old[param].values, values, rtol=1e-12, atol=0))
@@ -19,14 +23,17 @@ def resume_into(old, out, done, param, values, nper, transient, record, integrat
         ("param", a.get("swept"), param, param in old.dims),
         ("values", _span(old[param].values) if param in old.dims else None,
          _span(values), same_values),
-        ("steps_per_period", _span(old["steps_per_period"].values)
-         if "steps_per_period" in old else None, _span(nper),
-         "steps_per_period" in old and same_values
-         and np.array_equal(old["steps_per_period"].values, nper)),
+        # the integrator before its steps: a dp5 file's steps_per_period are a result
+        ("integrator", a.get("integrator"), integrator, a.get("integrator") == integrator),
+        ("rtol", a.get("rtol"), rtol, _same_float(a.get("rtol"), rtol)),
+        *([] if nper is None else [
+            ("steps_per_period", _span(old["steps_per_period"].values)
+             if "steps_per_period" in old else None, _span(nper),
+             "steps_per_period" in old and same_values
+             and np.array_equal(old["steps_per_period"].values, nper))]),
         ("transient", a.get("transient_periods"), transient,
          a.get("transient_periods") == transient),
         ("record", a.get("record_periods"), record, a.get("record_periods") == record),
-        ("integrator", a.get("integrator"), integrator, a.get("integrator") == integrator),
         ("seed", a.get("seed"), seed, a.get("seed") == seed),
         ("direction", a.get("direction"), direction, a.get("direction") == direction),
         ("lyapunov", bool(a.get("lyapunov")), bool(lyapunov),
@@ -58,7 +65,18 @@ def resume_into(old, out, done, param, values, nper, transient, record, integrat
         out["yend"][j, :m] = old["state_end"].values[j]
         if "element_state_end" in old:
             out["yend"][j, m:] = old["element_state_end"].values[j]
+        if "cnt" in out:  # dp5's counters
+            from ..analysis.orbit import DP5_COUNTERS
+
+            out["cnt"][j] = [old[name].values[j] for name, _ in DP5_COUNTERS]
         done[j] = True
+
+
+def _same_float(a, b) -> bool:
+    """Both absent, or the same number (to rounding of a file's attribute)."""
+    if a is None or b is None:
+        return a is None and b is None
+    return bool(np.isclose(float(a), float(b), rtol=1e-12, atol=0))
 
 
 def _span(v) -> str:
