@@ -131,3 +131,21 @@ def test_dp5_continue_seed_resume_and_status():
     with pytest.raises(hh.ParameterError, match="for a simulation"):
         hh.simulate("paper", t_end=0.1, integrator="dp5")
 
+
+def test_cli_orbit_diagram_with_dp5(tmp_path):
+    from typer.testing import CliRunner
+
+    from heavyhaul.cli import app
+    from heavyhaul.results import load
+    out = tmp_path / "od.nc"
+    r = CliRunner().invoke(app, ["orbit-diagram", "--values", "4.8,5.2", "--transient", "3",
+                                 "--record", "3", "--integrator", "dp5", "--rtol", "1e-6",
+                                 "--check-step", "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    ds = load(out)
+    assert ds.attrs["integrator"] == "dp5" and ds.attrs["rtol"] == 1e-6
+    assert ds.attrs["check"] == "half tolerance"
+    assert "label changed at half the tolerance at omega = none" in r.output
+    ref = dp5.orbit_sweep("paper", "omega", V, rtol=1e-6, **KW)
+    assert list(ds["label"].values) == ref["label"]
+    assert np.array_equal(ds["strobe"].values, ref["strobe"])

@@ -60,7 +60,8 @@ def _estimate(P, param, vals, n_diagrams, resume_file, **kw) -> float:
     points = round(len(vals) * n_diagrams * share)
     typer.echo(f"estimate: about {duration(seconds)} for {points} point(s) x "
                f"{kw['transient'] + kw['record']} forcing periods on {e['threads']} thread(s) "
-               f"(calibrated: {e['per_step'] * 1e6:.3g} us per point and RK4 step at {param} = "
+               f"(calibrated: {e['per_step'] * 1e6:.3g} us per point and "
+               f"{'accepted dp5' if kw.get('integrator') == 'dp5' else 'RK4'} step at {param} = "
                f"{e['calibrated_at']:.6g}{', on the SIMD lanes' if e['lanes'] else ''})",
                err=True)
     return seconds
@@ -69,7 +70,11 @@ def _estimate(P, param, vals, n_diagrams, resume_file, **kw) -> float:
 Common = dict(
     transient=typer.Option(300, "--transient", help="forcing periods discarded"),
     record=typer.Option(100, "--record", help="forcing periods recorded"),
-    integrator=typer.Option("rk4_event", "--integrator", help="rk4_event or rk4"),
+    integrator=typer.Option("rk4_event", "--integrator", help="rk4_event, rk4 or dp5 (adaptive "
+                            "Dormand-Prince 5(4) at --rtol; CPU only, no envelope gear or "
+                            "sharp switch)"),
+    rtol=typer.Option(1e-7, "--rtol", help="dp5's relative tolerance (atol = 1e-3 rtol); "
+                      "ignored by rk4 and rk4_event"),
     steps=typer.Option(None, "--steps-per-period", help="RK4 steps per forcing period "
                        "[default: from the stiffest scale]"),
     phi0=typer.Option(0.0, "--phi0", help="forcing phase of the stroboscopic section, rad"),
@@ -90,15 +95,16 @@ def orbit_cmd(
     coord: str = typer.Option("X1", "--coord", help="plotted coordinate: X1 X2 V1 V2 Y Ydot"),
     seed: str = typer.Option("fixed", "--seed", help="fixed (x0 at every point) or continue"),
     direction: str = typer.Option("up", "--direction", help="up or down"),
-    check_step: bool = typer.Option(False, "--check-step", help="rerun at half the step and "
-                                    "report the points whose label changed"),
+    check_step: bool = typer.Option(False, "--check-step", help="rerun at half the step (rk4, "
+                                    "rk4_event) or half the tolerance (dp5) and report the "
+                                    "points whose label changed"),
     param2: str = typer.Option(None, "--param2", help="second parameter: one diagram per value "
                                "(3-D diagram as the paper's Figs. 15 and 19)"),
     values2: str = typer.Option(None, "--values2", help="comma-separated values of --param2"),
     transient: int = Common["transient"], record: int = Common["record"],
     integrator: str = Common["integrator"], steps: int = Common["steps"],
     phi0: float = Common["phi0"], no_lyap: bool = Common["no_lyap"], tol: float = Common["tol"],
-    max_period: int = Common["max_period"],
+    max_period: int = Common["max_period"], rtol: float = Common["rtol"],
     out: Path = typer.Option(Path("orbit.nc"), "--out", help="result, NetCDF; rewritten after "
                              "every batch, so a killed sweep keeps its finished points"),
     plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
@@ -135,12 +141,17 @@ def orbit_cmd(
                              "e.g. --values2 1e5,2e5,3e5")
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap,
-              tol=tol, max_period=max_period, check_step=check_step, kernel=kernel, device=device)
+              tol=tol, max_period=max_period, check_step=check_step, kernel=kernel, device=device,
+              rtol=rtol)
+    if dask and integrator == "dp5":
+        raise ParameterError("--dask", "is not taken by --integrator dp5: its points run on "
+                             "this machine's Numba threads", dask,
+                             "leave --dask out, or use --integrator rk4_event")
     n2 = len(parse_values(None, None, values2)) if param2 else 1
     seconds = None if dask else _estimate(
         P, param, vals, n2, out if resume else None, transient=transient, record=record,
         integrator=integrator, steps_per_period=steps, lyapunov=not no_lyap,
-        check_step=check_step, seed=seed, kernel=kernel)
+        check_step=check_step, seed=seed, kernel=kernel, rtol=rtol)
     total = len(vals) * n2 * (2 if check_step else 1)
     label = f"{param} sweep" + (f" x {param2}" if param2 else "")
     with dask_client(dask, seed) as client, Reporter(label, total, "points", seconds) as rep:
@@ -174,7 +185,8 @@ def orbit_cmd(
         typer.echo(head + ", ".join(f"{k}: {v}" for k, v in counts.items()))
         if check_step and "label_changed" in r:
             changed = r[param].values[r["label_changed"].values]
-            typer.echo(f"  label changed at half the step at {param} = "
+            what = "tolerance" if integrator == "dp5" else "step"
+            typer.echo(f"  label changed at half the {what} at {param} = "
                        f"{', '.join(f'{c:.6g}' for c in changed) or 'none'}")
     typer.echo(f"wrote {out}")
     if plot:
@@ -197,7 +209,7 @@ def poincare_cmd(
     transient: int = Common["transient"], record: int = Common["record"],
     integrator: str = Common["integrator"], steps: int = Common["steps"],
     phi0: float = Common["phi0"], no_lyap: bool = Common["no_lyap"], tol: float = Common["tol"],
-    max_period: int = Common["max_period"],
+    max_period: int = Common["max_period"], rtol: float = Common["rtol"],
     out: Path = typer.Option(Path("poincare.nc"), "--out", help="result, NetCDF"),
     plot: Path = typer.Option(None, "--plot", help="figure, PNG"),
     section: str = typer.Option("both", "--section", help="strobe, impact or both (the figure)"),
@@ -214,10 +226,10 @@ def poincare_cmd(
         check_output(plot, "--plot", (".png",))
     P, _ = resolve(preset, config, set_)
     _estimate(P, "omega", [P["omega"]], 1, None, transient=transient, record=record,
-              integrator=integrator, steps_per_period=steps, lyapunov=not no_lyap)
+              integrator=integrator, steps_per_period=steps, lyapunov=not no_lyap, rtol=rtol)
     ds = poincare(P, transient=transient, record=record, integrator=integrator,
                   steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap, tol=tol,
-                  max_period=max_period)
+                  max_period=max_period, rtol=rtol)
     save(ds, out)
     typer.echo(f"omega = {P['omega']:g}: {ds['label'].values[0]}, lambda = "
                f"{ds['lyapunov'].values[0]:.4g} 1/s, {ds['impacts_per_period'].values[0]:.3g} "
