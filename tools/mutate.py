@@ -453,6 +453,26 @@ MUTATIONS = [
       ("test_cache.py::test_a_first_run_says_that_it_compiles",),
       "the first run after installing sits silent while Numba compiles"),
 
+    # --- dp5 in orbit_diagram -----------------------------------------------------------
+    M("dp5-check-same-rtol", "analysis/orbit.py",
+      '                          **{**kw, "rtol": kw["rtol"] / 2})', "                          **kw)",
+      ("test_dp5.py::test_dp5_check_step_reruns_at_half_the_tolerance",),
+      "dp5's check_step reruns at the same tolerance: no label can ever change"),
+    M("dp5-rtol-dropped", "analysis/orbit.py",
+      "              device=device, rtol=float(rtol) if dp else None)",
+      "              device=device, rtol=1e-7 if dp else None)",
+      ("test_dp5.py::test_orbit_diagram_dp5_is_orbit_sweep",),
+      "orbit_diagram's rtol never reaches dp5: every sweep runs at the default"),
+    M("dp5-envelope-taken", "analysis/orbit.py",
+      "    dp5.refuse_state(model.chain.pack())", "    pass",
+      ("test_dp5.py::test_dp5_refuses_up_front_what_it_does_not_integrate",),
+      "dp5 runs the envelope gear, whose hysteresis then depends on the adaptive step"),
+    M("dp5-resume-any-rtol", "sweep/resume.py",
+      '        ("rtol", a.get("rtol"), rtol, _same_float(a.get("rtol"), rtol)),',
+      '        ("rtol", a.get("rtol"), rtol, True),',
+      ("test_dp5.py::test_dp5_continue_seed_resume_and_status",),
+      "resume mixes points computed at another dp5 tolerance into the sweep"),
+
 ]
 
 
