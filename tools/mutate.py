@@ -505,6 +505,24 @@ MUTATIONS = [
       ("test_dp5.py::test_dp5_continue_seed_resume_and_status",),
       "resume mixes points computed at another dp5 tolerance into the sweep"),
 
+    # continuation (tests/test_continuation.py)
+    M("pd-test-at-plus-one", "analysis/continuation.py",
+      "        pd = float(np.prod(mu + 1.0).real)", "        pd = float(np.prod(mu - 1.0).real)",
+      ("test_continuation.py::test_duffing_cascade_ratios_approach_feigenbaum",),
+      "the period-doubling test function watches +1: doublings are missed"),
+    M("grazing-unseen", "analysis/continuation.py",
+      "        if a.events != b.events:", "        if False:",
+      ("test_continuation.py::test_grazing_where_the_amplitude_reaches_the_gap",),
+      "a change of the events per orbit is not located as a grazing"),
+    M("branch-heads-backwards", "analysis/continuation.py",
+      "        guess[q] = self.direction", "        guess[q] = -self.direction",
+      ("test_continuation.py::test_a_linear_branch_has_no_bifurcation_and_its_multipliers_in_closed_form",),
+      "the branch sets off away from stop"),
+    M("switch-without-kick", "analysis/continuation.py",
+      "            for amp in (1e-3, 1e-2, 3e-2):", "            for amp in (0.0,):",
+      ("test_continuation.py::test_duffing_cascade_ratios_approach_feigenbaum",),
+      "the doubled orbit is sought from the critical point itself: Newton returns the 1P"),
+
 ]
 
 

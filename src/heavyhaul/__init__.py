@@ -37,6 +37,7 @@ _API = {
     "lyapunov_spectrum": ("analysis.lyapunov", "lyapunov_spectrum"),
     "periodic_orbit": ("analysis.periodic", "periodic_orbit"),
     "flow_map": ("analysis.periodic", "flow_map"),
+    "continue_orbit": ("analysis.continuation", "continue_orbit"),
     "save": ("results", "save"), "load": ("results", "load"),
     "plot": ("plot", None),
     "simulate_model": ("model", "simulate_model"), "model_orbit": ("model", "model_orbit"),

@@ -483,3 +483,72 @@ def periodic_orbit(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
                  f"exponent {a['floquet_exponent']:.4g} 1/s", fontsize=9)
     fig.tight_layout()
     return _finish(fig, path)
+
+
+SPECIAL_MARKERS = {"period-doubling": ("v", "C3"), "fold": ("s", "C2"), "branch-point": ("D", "C2"),
+                   "neimark-sacker": ("*", "C4"), "grazing": ("x", "C1")}
+
+
+def branch(br: xr.Dataset, path: str | Path | None = None, coord: str | None = None,
+           diagram: xr.Dataset | None = None) -> Figure:
+    """A continued branch of periodic orbits: the strobe points of ``coord`` against the
+    parameter, solid where stable and dashed where unstable, its bifurcations marked,
+    over the brute-force orbit diagram of the same settings (grey dots) if given; the
+    largest |multiplier| beneath.
+
+    >>> fig = branch(hh.continue_orbit("paper", "omega", 5.6, 5.0))   # doctest: +SKIP
+    """
+    param = br.attrs["param"]
+    if coord is None:
+        coord = "Y" if "strobe_Y" in br else next(v[7:] for v in br.data_vars
+                                                  if v.startswith("strobe_x_"))
+    var = br[f"strobe_{coord}"]
+    vals, unit = _shown(var)
+    fig, (ax, am) = plt.subplots(2, 1, figsize=(10, 7), sharex=True, constrained_layout=True,
+                                 gridspec_kw=dict(height_ratios=[3, 1.3]))
+    if diagram is not None:
+        dv, _ = _shown(diagram[f"strobe_{coord}"])
+        x = diagram[diagram.attrs["swept"]].values
+        pts = dv.reshape(len(x), -1)
+        ax.plot(np.repeat(x, pts.shape[1]), pts.ravel(), ".", color="0.6", ms=2.5,
+                label="orbit diagram (simulation)", zorder=1)
+    p = br["param"].values
+    stable = br["stable"].values.astype(bool)
+    bid = br["branch"].values
+    mu = br["multiplier_abs"].values[:, 0]
+    cut = np.flatnonzero((np.diff(bid) != 0) | (np.diff(stable.astype(int)) != 0)) + 1
+    drawn = set()
+    for seg in np.split(np.arange(len(p)), cut):
+        if seg.size == 0:
+            continue
+        # join a segment to the next point of its own branch, so no gap shows at a change
+        if seg[-1] + 1 < len(p) and bid[seg[-1] + 1] == bid[seg[0]]:
+            seg = np.r_[seg, seg[-1] + 1]
+        st = bool(stable[seg[0]])
+        n = int(br["period"].values[seg[0]])
+        style = "-" if st else "--"
+        lab = f"{n}P {'stable' if st else 'unstable'}"
+        for k in range(n):
+            ax.plot(p[seg], vals[seg, k], style, color=f"C{(n.bit_length() - 1) % 10}", lw=1.4,
+                    label=lab if (lab not in drawn and k == 0) else None, zorder=3)
+        drawn.add(lab)
+        am.plot(p[seg], mu[seg], style, color=f"C{(n.bit_length() - 1) % 10}", lw=1.2)
+    for kind, ps in zip(br["special_kind"].values, br["special_param"].values):
+        m, c = SPECIAL_MARKERS.get(str(kind), ("o", "k"))
+        j = int(np.argmin(np.abs(p - ps)))
+        ax.plot([ps] * int(np.isfinite(vals[j]).sum()), vals[j][np.isfinite(vals[j])], m,
+                color=c, ms=8, mfc="none", mew=1.5,
+                label=str(kind) if str(kind) not in drawn else None, zorder=4)
+        am.axvline(ps, color=c, lw=0.7, ls=":")
+        drawn.add(str(kind))
+    ax.set_ylabel(f"{coord} at the strobe phase ({unit})")
+    ax.legend(fontsize=8, loc="best")
+    am.axhline(1.0, color="0.5", lw=0.7)
+    am.set_yscale("log")
+    am.set_ylabel("largest |multiplier|")
+    u = br["param"].attrs.get("units", "")
+    am.set_xlabel(f"{param} ({u})" if u else param)
+    fig.suptitle(f"periodic orbits continued in {param}: {describe(br.attrs, (param,))}\n"
+                 f"{br.attrs['steps_per_period']} RK4 steps per period; "
+                 f"{br.attrs['stopped']}", fontsize=9)
+    return _finish(fig, path, 130)

@@ -50,6 +50,7 @@ class Flow:
     status: int
     steps: int
     t: float  # time at the end (or where the status was set), s
+    surfaces: np.ndarray | None = None  # per (element, branch, surface): crossings, margin, rate
 
 
 class Setup:
@@ -110,11 +111,12 @@ class Setup:
         rows = np.full((n_steps // every if every else 0, self.q), np.nan)
         info = np.zeros(V.INFO_SIZE)
         stat = np.zeros(5, dtype=np.int64)
+        surf = np.zeros((3, len(self.pk.kind), V.MAX_MODES, V.MAX_SWITCHES))
         V.flow(z, step0, self.h, n_steps, every, self.ch, Vm,
-               self.u_bound, rows, info, stat)
+               self.u_bound, rows, info, stat, surf)
         fl = Flow(z, Vm if tangent else None, int(stat[3]), int(stat[4]),
                   (float(info[0]), float(info[1]), int(info[2]), int(info[3])), int(stat[0]),
-                  int(stat[2]), (step0 + int(stat[2])) * self.h)
+                  int(stat[2]), (step0 + int(stat[2])) * self.h, surf)
         return fl, rows
 
     def checked(self, fl: Flow, what: str) -> Flow:
@@ -170,13 +172,23 @@ def finite_difference_matrix(model, z, *, periods: int = 1, steps_per_period=Non
 
 
 def _scales(S: Setup, z) -> np.ndarray:
-    """A typical size per coordinate: displacements, velocities, element states apart."""
+    """A typical size per coordinate: the largest displacement for every displacement,
+    the largest velocity for every velocity; an element state as the length it stands
+    for (the envelope gear's force over its locked stiffness, its elongation as one)."""
+    from ..models import elements as el
+
     n = S.m // 2
     z = np.nan_to_num(np.asarray(z, dtype=np.float64))
     out = np.empty(S.q)
-    out[:n] = max(np.abs(z[:n]).max(), 1e-6)
+    out[:n] = xs = max(np.abs(z[:n]).max(), 1e-6)
     out[n:S.m] = max(np.abs(z[n:S.m]).max(), 1e-6)
-    out[S.m:] = np.maximum(np.abs(z[S.m:]), 1e-6)
+    for e, (kind, so) in enumerate(zip(S.pk.kind, S.pk.soff)):
+        if so < 0:
+            continue
+        fields = el.KINDS[kind].fields
+        for i, name in enumerate(el.KINDS[kind].state):
+            k = S.pk.p[S.pk.off[e] + fields.index("K_lock")] if name == "F" else 1.0
+            out[S.m + so + i] = xs * k
     return out
 
 

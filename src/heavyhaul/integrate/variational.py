@@ -38,7 +38,9 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from ..models.elements import ENVELOPE, ES_F, ES_U, MAX_STATE, partials, switching, transition
+from ..models.elements import (ENVELOPE, ES_F, ES_U, MAX_STATE, MAX_SWITCHES, partials,
+                               switching, transition)
+from ..models.elements import inside as _inside
 from ._cache import guard
 from .kernels import (FLAGS, HOT, MAX_EVENTS, NONFINITE, OK, S_CHATTER, S_EVENTS, S_STATUS,
                       S_STEP, STATE_SIZE, _uw, check, commit_states, first_crossing, init_states,
@@ -50,6 +52,10 @@ guard(__file__)
 # per second: m/s for a contact edge), its time, element and surface
 I_RATE, I_TIME, I_ELEMENT, I_SURFACE = range(4)
 INFO_SIZE = 4
+# per surface (element, branch, k): crossings, the smallest inside margin g at a step's
+# end while on that branch (in g's units), the slowest crossing rate |dg/dt|
+SF_COUNT, SF_MARGIN, SF_RATE = range(3)
+MAX_MODES = 8
 
 # Tangent work: the four stage products J V, a stage tangent, a stage state, the partials,
 # f- and f+ at an event.
@@ -142,7 +148,7 @@ def tangent_rk4(t, h, y, s, ch, wk, tw, V, natural):
 
 
 @njit(**HOT)
-def saltation(t, y, s, ch, wk, tw, V, e, k, info):
+def saltation(t, y, s, ch, wk, tw, V, e, k, info, surf):
     """Switch element ``e`` across its surface ``k`` at the crossing ``(t, y)`` and apply
     the saltation matrix to ``V``; note the crossing's rate if it is the slowest yet."""
     n = ch.minv.shape[0]
@@ -166,6 +172,8 @@ def saltation(t, y, s, ch, wk, tw, V, e, k, info):
         rate += gu * tw.fm[a] + gw * tw.fm[n + a]
     if b >= 0:
         rate -= gu * tw.fm[b] + gw * tw.fm[n + b]
+    surf[SF_COUNT, e, mode, k] += 1.0
+    surf[SF_RATE, e, mode, k] = min(surf[SF_RATE, e, mode, k], abs(rate))
     if abs(rate) < info[I_RATE]:
         info[I_RATE] = abs(rate)
         info[I_TIME] = t
@@ -185,7 +193,7 @@ def saltation(t, y, s, ch, wk, tw, V, e, k, info):
 
 
 @njit(**HOT)
-def tangent_event_step(t, h, y, s, ch, wk, tw, V, info):
+def tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf):
     """``kernels.event_step`` (no recorder) with the tangent ``V`` carried along."""
     m = y.shape[0]
     modes = wk.modes
@@ -205,7 +213,7 @@ def tangent_event_step(t, h, y, s, ch, wk, tw, V, info):
         tangent_rk4(tc, hc, y, s, ch, wk, tw, V, False)
         for i in range(m):
             y[i] = wk.y1[i]
-        saltation(tc + hc, y, s, ch, wk, tw, V, fe, fk, info)
+        saltation(tc + hc, y, s, ch, wk, tw, V, fe, fk, info, surf)
         wk.stat[S_EVENTS] += 1
         tc += hc
         rem -= hc
@@ -217,6 +225,20 @@ def tangent_event_step(t, h, y, s, ch, wk, tw, V, info):
     for i in range(m):
         y[i] = wk.y1[i]
     set_modes(y, s, ch, modes)
+
+
+@njit(**HOT)
+def margins(y, ch, modes, surf):
+    """Note every surface's inside margin at the state y (on the current branches)."""
+    n = ch.minv.shape[0]
+    for e in range(ch.kind.shape[0]):
+        ke = ch.kind[e]
+        mode = modes[e]
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        for k in range(MAX_SWITCHES):
+            g = switching(ke, ch.p, ch.off[e], u, w, mode, k) * _inside(ke, mode, k)
+            if g == g and g < surf[SF_MARGIN, e, mode, k]:
+                surf[SF_MARGIN, e, mode, k] = g
 
 
 @njit(**HOT)
@@ -251,12 +273,13 @@ def tangent_commit(y, s, ch, tw, V):
 
 
 @njit(**FLAGS)
-def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat):
+def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat, surf):
     """Integrate ``n_steps`` event RK4 steps of size ``h`` from ``z = [y, s]`` at step
     ``step0`` (time ``step0 h``), in place, with the tangent ``V`` (rows ``[y, s]``, any
     number of columns; none: the trajectory only). Every ``every`` steps (0: never) the
     state is saved into the next row of ``rows``. ``stat``: status, steps, events,
-    chattering steps; ``info``: the slowest crossing (see ``I_*``)."""
+    chattering steps; ``info``: the slowest crossing (see ``I_*``); ``surf``: per surface
+    (see ``SF_*``), for locating a grazing from either side."""
     n = ch.minv.shape[0]
     m = 2 * n
     y = z[:m].copy()
@@ -266,6 +289,9 @@ def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat):
     info[I_TIME] = math.nan
     info[I_ELEMENT] = -1.0
     info[I_SURFACE] = -1.0
+    surf[SF_COUNT] = 0.0
+    surf[SF_MARGIN] = math.inf
+    surf[SF_RATE] = math.inf
     wk = new_work(m, ch.kind.shape[0], stat)
     tw = new_twork(m, z.shape[0], V.shape[1])
     set_modes(y, s, ch, wk.modes)
@@ -275,7 +301,8 @@ def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat):
     stat[S_STEP] = n_steps
     for k in range(n_steps):
         t = (step0 + k) * h
-        tangent_event_step(t, h, y, s, ch, wk, tw, V, info)
+        tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf)
+        margins(y, ch, wk.modes, surf)
         st = check(y, ch, u_bound)
         if st != OK:
             stat[S_STATUS] = st

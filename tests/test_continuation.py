@@ -1,0 +1,173 @@
+"""Continuation of periodic orbits against known answers.
+
+* Duffing's cascade (the suite's chain, x'' + 0.3 x' - x + x^3 = gamma cos 1.2 t): the
+  first doubling lies between the brute-force 1P and 2P values and inside a fine
+  brute-force bracket; switching at each doubling, the interval ratios approach
+  Feigenbaum's 4.669.
+* A hardening Duffing oscillator: the two folds of its resonance curve against the
+  harmonic-balance curve, with the branch between them unstable.
+* A linear oscillator between two stops: the grazing where its amplitude reaches the
+  gap, in closed form.
+"""
+
+import math
+import re
+
+import numpy as np
+import pytest
+
+import heavyhaul as hh
+from heavyhaul.analysis.continuation import continue_orbit
+
+
+def duffing(gamma=0.2):
+    return hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=gamma, omega=1.2, phi=math.pi / 2))],
+        x0=[1.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def cascade():
+    return continue_orbit(duffing(), "f.Ft", 0.20, 0.30, steps_per_period=400, transient=200,
+                          u_bound=10.0, switch=True)
+
+
+def test_duffing_first_doubling_inside_a_fine_brute_force_bracket(cascade):
+    pd = cascade["special_param"].values[cascade["special_kind"].values == "period-doubling"]
+    first = pd[0]
+    assert 0.20 < first < 0.28  # the suite's 1P and 2P values
+    grid = np.round(np.arange(first - 0.004, first + 0.0045, 0.001), 6)
+    od = hh.orbit_diagram(duffing(), "f.Ft", grid, transient=1500, record=64,
+                          steps_per_period=400, u_bound=10.0, seed="continue", kernel="scalar")
+    period = od["period"].values
+    below, above = grid < first, grid > first
+    assert (period[below] == 1).all() and (period[above] == 2).all()
+
+
+def test_duffing_cascade_ratios_approach_feigenbaum(cascade):
+    kinds = cascade["special_kind"].values
+    pd = cascade["special_param"].values[kinds == "period-doubling"]
+    n = cascade["special_period"].values[kinds == "period-doubling"]
+    assert list(n[:4]) == [1, 2, 4, 8]  # each doubling found on the doubled branch
+    d = np.diff(pd[:4])
+    ratios = d[:-1] / d[1:]
+    assert ratios == pytest.approx([4.67, 4.67], rel=0.06)
+    assert cascade.attrs["stopped"].startswith("a period doubling to 32P")
+
+
+def test_multipliers_at_a_doubling_and_stability_along_the_branch(cascade):
+    one = cascade["period"].values == 1
+    pd = cascade["special_param"].values[0]
+    p = cascade["param"].values
+    assert cascade["stable"].values[one & (p < pd)].all()
+    detail = cascade["special_detail"].values[0]
+    assert "(through -1)" in detail and "switched onto the 2P branch" in detail
+    a, b = (float(v) for v in re.findall(r"([-+]\d\.\d+)", detail)[:2])
+    assert a == pytest.approx(-1.0, abs=1e-3) and b == pytest.approx(-1.0, abs=1e-3)
+
+
+def hardening():
+    return hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=1.0, c=0.1, k3=0.2)),
+        ("f", "harmonic", None, "m", dict(Ft=0.3, omega=0.8, phi=0.0))], x0=[0.0, 0.0])
+
+
+def harmonic_balance_folds(c=0.1, F=0.3, k3=0.2):
+    """omega at the turning points of the first-harmonic resonance curve
+    ``[(1 + 3/4 k3 A^2 - w^2)^2 + (c w)^2] A^2 = F^2``."""
+    A = np.linspace(0.05, 8, 400001)
+    B = 1 + 0.75 * k3 * A * A
+    disc = (2 * B - c * c) ** 2 - 4 * (B * B - F * F / A / A)
+    w = np.sqrt(((2 * B - c * c) + np.sqrt(np.where(disc >= 0, disc, np.nan))) / 2)
+    d = np.diff(w)
+    idx = np.flatnonzero(np.sign(d[1:]) * np.sign(d[:-1]) < 0) + 1
+    return sorted(w[idx])
+
+
+def test_hardening_resonance_folds_against_harmonic_balance():
+    br = continue_orbit(hardening(), "omega", 0.8, 2.0, steps_per_period=400, transient=300,
+                        u_bound=100.0)
+    kinds = br["special_kind"].values
+    folds = sorted(br["special_param"].values[kinds == "fold"])
+    assert len(folds) == 2 and br.attrs["stopped"] == "reached omega = 2"
+    hb = harmonic_balance_folds()
+    assert folds == pytest.approx(hb, rel=5e-3)  # the first harmonic's curve: close, not equal
+    # between the folds (in arclength order) the orbit is unstable: a multiplier beyond +1
+    p = br["param"].values
+    i1, i2 = (int(np.argmin(np.abs(p - f))) for f in (max(folds), min(folds)))
+    mid = slice(min(i1, i2) + 2, max(i1, i2) - 1)
+    assert not br["stable"].values[mid].any()
+    assert (br["multiplier_re"].values[mid, 0] > 1.0).all()
+
+
+def stops(Ft=0.1, gap=0.5):
+    """m x'' + c x' + k x = Ft sin(omega t), stops at |x| = gap (contact to the ground)."""
+    return hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=1.0, c=0.1, k3=0.0)),
+        ("stop", "contact", "m", None, dict(Kn=100.0, Cc=0.5, d=gap, cospsi=1.0, musin=0.0,
+                                            no_adhesion=0.0, friction_mode=0.0,
+                                            friction_eps=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=Ft, omega=0.8, phi=0.0))], x0=[0.0, 0.0])
+
+
+def test_grazing_where_the_amplitude_reaches_the_gap():
+    br = continue_orbit(stops(), "f.Ft", 0.1, 0.3, steps_per_period=1000, transient=300)
+    kinds = br["special_kind"].values
+    assert "grazing" in kinds
+    at = br["special_param"].values[list(kinds).index("grazing")]
+    # below it the free linear response, amplitude Ft / |k - m w^2 + i c w|
+    exact = 0.5 * abs(complex(1.0 - 0.64, 0.1 * 0.8))
+    assert at == pytest.approx(exact, rel=3e-5)
+    ev = br["events"].values
+    p = br["param"].values
+    assert (ev[p < exact - 1e-3] == 0).all() and (ev[p > exact + 1e-3] > 0).all()
+    detail = br["special_detail"].values[list(kinds).index("grazing")]
+    rate = float(re.search(r"slowest crossing ([-+.\de]+)", detail).group(1))
+    assert rate < 0.01  # beside the grazing the stop is touched at nearly zero speed (m/s)
+
+
+def test_a_linear_branch_has_no_bifurcation_and_its_multipliers_in_closed_form():
+    lin = hh.Model.build({"m": 2.0}, [
+        ("s", "spring", "m", None, dict(k=8.0, c=0.4, k3=0.0)),
+        ("f", "harmonic", None, "m", dict(Ft=1.0, omega=1.0, phi=0.0))], x0=[0.0, 0.0])
+    br = continue_orbit(lin, "omega", 1.0, 3.0, steps_per_period=1000, transient=10, u_bound=10.0,
+                        max_points=1000)
+    assert br.sizes["special"] == 0 and br.attrs["stopped"] == "reached omega = 3"
+    T = 2 * math.pi / br["param"].values
+    assert br["multiplier_abs"].values[:, 0] == pytest.approx(np.exp(-0.1 * T), rel=1e-7)
+
+
+@pytest.mark.parametrize("kw, name", [(dict(stop=0.2), "stop"), (dict(step=2.0), "step"),
+                                      (dict(period=0), "period")])
+def test_bad_input_names_the_parameter(kw, name):
+    args = dict(model=duffing(), param="f.Ft", start=0.2, stop=0.3)
+    args.update(kw)
+    with pytest.raises(hh.ParameterError) as e:
+        continue_orbit(args.pop("model"), args.pop("param"), args.pop("start"), args.pop("stop"),
+                       **args)
+    assert e.value.name == name
+
+
+def test_continue_cli_writes_and_draws_the_branch_over_the_orbit_diagram(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "heavyhaul", "continue", "--set",
+                        "branch_switch=smooth", "--set", "v_eps=0.05", "--from", "omega=5.6",
+                        "--param", "omega", "--to", "5.4", "--transient", "40",
+                        "--diagram-points", "3", "--diagram-periods", "20,5", "--plot"],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    br = hh.load(tmp_path / "branch.nc")
+    assert br.attrs["param"] == "omega" and br["param"].values[0] == 5.6
+    assert br["param"].values[-1] <= 5.4 and br["stable"].values.all()
+    assert "points from omega = 5.6 (reached omega = 5.4)" in r.stdout
+    od = hh.load(tmp_path / "branch_diagram.nc")
+    assert od.sizes["omega"] == 3
+    assert (od["steps_per_period"].values == br.attrs["steps_per_period"]).all()
+    assert (tmp_path / "branch.png").stat().st_size > 10_000
+    bad = subprocess.run([sys.executable, "-m", "heavyhaul", "continue", "--from", "omega=5",
+                          "--param", "Ft", "--to", "4"], cwd=tmp_path, capture_output=True,
+                         text=True)
+    assert bad.returncode == 2 and "--param must be the parameter --from names" in bad.stderr
