@@ -175,3 +175,49 @@ def test_periodic_orbit_cli_writes_the_orbit_and_its_figure(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "heavyhaul", "periodic-orbit", "--period", "0"],
                          cwd=tmp_path, capture_output=True, text=True)
     assert bad.returncode == 2 and "--period must be an integer >= 1" in bad.stderr
+
+
+# -- the Lyapunov spectrum of a chain (variational equations with saltation, QR) ------------
+
+def test_spectrum_of_a_linear_oscillator_and_liouville():
+    r = hh.lyapunov_exponents(linear(), transient=5, record=300, steps_per_period=1000)
+    assert r["sum"] == pytest.approx(-0.2, rel=1e-8)  # -c/m
+    assert r["contraction"] == pytest.approx(-0.2, rel=1e-8)
+    assert r["exponents"] == pytest.approx([-0.1, -0.1], abs=5e-3)  # -c/2m, a complex pair
+
+
+def test_spectrum_across_impacts_obeys_liouville_with_the_saltation_determinants():
+    from test_continuation import stops
+
+    r = hh.lyapunov_exponents(stops(0.25), transient=100, record=100, steps_per_period=1000)
+    assert r["sum"] == pytest.approx(r["contraction"], rel=1e-6)
+
+
+def test_largest_exponent_equals_the_twin_and_chaotic_duffing_the_general_estimator():
+    from test_continuation import duffing
+    from test_known_systems import duffing_rhs
+
+    P = hh.preset("paper")
+    r = hh.lyapunov_exponents(P, transient=100, record=100)
+    od = hh.orbit_diagram(P, "omega", [P["omega"]], transient=100, record=100, kernel="scalar")
+    assert r["exponents"][0] == pytest.approx(float(od["lyapunov"][0]), rel=2e-3)
+    chaos = hh.lyapunov_exponents(duffing(0.5), transient=50, record=1500, steps_per_period=400,
+                                  u_bound=10.0)
+    general = hh.lyapunov_spectrum(duffing_rhs, [1.0, 0.0], args=(0.5,), h=2 * math.pi / 1.2 / 400,
+                                   transient=50 * 2 * math.pi / 1.2,
+                                   record=1500 * 2 * math.pi / 1.2, renorm=2 * math.pi / 1.2)
+    assert chaos["sum"] == pytest.approx(-0.3, rel=1e-6)
+    assert chaos["exponents"][0] == pytest.approx(general[0], rel=0.15)  # two finite-time estimates
+    assert chaos["exponents"][0] > 0.05
+
+
+def test_lyapunov_cli_prints_the_spectrum_and_says_when_the_step_does_not_resolve_it(tmp_path):
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "heavyhaul", "lyapunov", "--transient", "20",
+                        "--record", "10"], cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "Lyapunov exponents over 10 periods" in r.stdout
+    assert len(r.stdout.splitlines()[1].split()) == 4
+    assert "does not resolve the fastest modes" in r.stderr

@@ -511,7 +511,7 @@ MUTATIONS = [
       ("test_continuation.py::test_duffing_cascade_ratios_approach_feigenbaum",),
       "the period-doubling test function watches +1: doublings are missed"),
     M("grazing-unseen", "analysis/continuation.py",
-      "        if a.events != b.events:", "        if False:",
+      "        if self._grazed(a, b):", "        if False:",
       ("test_continuation.py::test_grazing_where_the_amplitude_reaches_the_gap",),
       "a change of the events per orbit is not located as a grazing"),
     M("branch-heads-backwards", "analysis/continuation.py",

@@ -38,6 +38,7 @@ _API = {
     "periodic_orbit": ("analysis.periodic", "periodic_orbit"),
     "flow_map": ("analysis.periodic", "flow_map"),
     "continue_orbit": ("analysis.continuation", "continue_orbit"),
+    "lyapunov_exponents": ("analysis.lyapunov", "lyapunov_exponents"),
     "save": ("results", "save"), "load": ("results", "load"),
     "plot": ("plot", None),
     "simulate_model": ("model", "simulate_model"), "model_orbit": ("model", "model_orbit"),

@@ -39,6 +39,7 @@ import numpy as np
 
 from ..errors import HeavyhaulError, ModelWarning, ParameterError
 from ..model import as_model
+from ..integrate.variational import CLIP_SLOT
 from .periodic import Setup, _least_period, _scales
 
 MAX_DP = 0.02  # the largest step in the parameter, as a fraction of |stop - start|
@@ -361,10 +362,11 @@ class _Run:
         """Locate what changed between consecutive points a and b; True if the run
         switched onto another branch (and followed it) or must stop.
 
-        Where the events per orbit differ, the orbit grazed a surface in between: the
+        Where the crossings of some surface per orbit differ (an event surface, or the
+        edge of an envelope gear's lock and clip episodes), the orbit grazed it: the
         map is not smooth there and its multipliers jump, so the smooth test functions
         are not read across it (the jump is reported with the grazing)."""
-        if a.events != b.events:
+        if self._grazed(a, b):
             self._locate_grazing(prob, a, b, x, ps, t, ds)
             return False
         ta, tb = self.tests(a), self.tests(b)
@@ -382,6 +384,15 @@ class _Run:
                     return True
                 return self._switch(prob, sp, b)
         return False
+
+    @staticmethod
+    def _grazed(a: Point, b: Point) -> bool:
+        """Whether the orbit grazed an event surface between a and b: its crossings per
+        orbit changed. (The envelope gear's lock and clip edges are counted too, but not
+        read here: one-step clip episodes come and go from one parameter value to the
+        next without a jump in the map's derivative. Where a multiplier does jump, the
+        located bifurcation says so.)"""
+        return not np.array_equal(a.surfaces[0][:, :CLIP_SLOT], b.surfaces[0][:, :CLIP_SLOT])
 
     @staticmethod
     def _ns_value(pt):
@@ -453,7 +464,8 @@ class _Run:
         """The surface whose crossings differ between a and b: where it is not crossed
         its smallest inside margin along the orbit, where it is its slowest crossing
         rate (negated), both going to zero at the grazing; located by regula falsi."""
-        ca, cb = a.surfaces[0], b.surfaces[0]
+        ca, cb = a.surfaces[0].copy(), b.surfaces[0].copy()
+        ca[:, CLIP_SLOT] = cb[:, CLIP_SLOT] = 0.0  # event surfaces only
         key = np.unravel_index(int(np.argmax(np.abs(cb - ca))), ca.shape)
         names = prob.model.chain.elements
 
@@ -466,7 +478,9 @@ class _Run:
                 return ", ".join(f"{abs(m):.3g}" for m in pt.mu[:2])
             n_lo, n_hi = (int(pt.surfaces[(0,) + key]) for pt in (lo, hi))
             crossed = hi if n_hi > n_lo else lo
-            return (f"element {names[key[0]].name}, surface {key[2]} of branch {key[1]}: "
+            where = (f"the {'lock-to-clip' if key[2] == 0 else 'clip-to-lock'} edge"
+                     if key[1] == CLIP_SLOT else f"surface {key[2]} of branch {key[1]}")
+            return (f"element {names[key[0]].name}, {where}: "
                     f"its crossings per orbit {n_lo} -> {n_hi}, slowest crossing "
                     f"{float(crossed.surfaces[(2,) + key]):.3g} (units of g per s); "
                     f"|multipliers| {mus(lo)} -> {mus(hi)}")

@@ -121,3 +121,64 @@ def lyapunov_spectrum(f, y0, *, args=(), h: float, transient: float, record: flo
     lam, _ = spectrum(f, np.asarray(args, dtype=np.float64), y0, h, round(transient / (every * h)),
                       max(1, round(record / (every * h))), every, k, d0)
     return lam
+
+
+def lyapunov_exponents(model, *, transient: int = 300, record: int = 300,
+                       steps_per_period=None, phi0: float = 0.0, x0=None,
+                       u_bound: float = 1.0, progress=None) -> dict:
+    """All Lyapunov exponents (1/s, largest first) of a chain model's forced motion.
+
+    The variational equations of the chain with the saltation matrix at every event
+    (:mod:`heavyhaul.integrate.variational`) carry an orthonormal frame along the
+    trajectory; it is re-orthonormalised by QR once per forcing period and the mean log
+    stretch of each direction over ``record`` periods is its exponent. There is one
+    exponent per coordinate of the map's state ``[y, s]`` (positions, velocities, and
+    the element states the numerical map carries: the envelope gear's force and
+    elongation). The forcing's time direction, whose exponent is 0 in the extended phase
+    space, is not a coordinate here and is not counted.
+
+    Returns a dict: ``exponents``; ``sum`` (of the exponents) and ``contraction`` (the
+    time average of the right-hand side's divergence plus the logs of the saltation
+    determinants, ``saltation`` their share: the mean log growth of the flow's
+    mechanical phase volume); ``chatter_steps``; ``periods``; ``steps_per_period``.
+
+    The exponents are those of the RK4 map. A mode the step does not resolve (``h
+    lambda`` of order 1: the contact's stiffness, the smooth blend, the gear's rate
+    term at small velocities) contracts in the map at RK4's rate ``|R(h lambda)|``, not
+    at ``e^(h lambda)``; then the lowest exponents are the step's, not the flow's, and
+    ``sum`` differs from ``contraction``. Where the step resolves every mode the two
+    agree (Liouville's formula with the saltation determinants), and that is the check
+    that the lower spectrum means something. The largest exponents are unaffected.
+
+    >>> import heavyhaul as hh
+    >>> hh.lyapunov_exponents("paper", transient=100, record=100)["exponents"]  # doctest: +SKIP
+    array([ -2.889..., -4.8..., ...])
+    """
+    from .periodic import Setup
+
+    for name, v, lo in (("transient", transient, 0), ("record", record, 1)):
+        if not (isinstance(v, (int, np.integer)) and v >= lo):
+            raise ParameterError(name, f"must be an integer >= {lo}", v, f"e.g. {name}=300")
+    S = Setup(model, steps_per_period, phi0, u_bound)
+    z = S.settle(S.start(x0), transient)
+    Q = np.eye(S.q)
+    sums = np.zeros(S.q)
+    vol = salt = 0.0
+    chatter = 0
+    for k in range(record):
+        fl = S.checked(S.run(z, 1, V0=Q, step0=S.npre + k * S.nper)[0], "the exponents")
+        Q, R = np.linalg.qr(fl.matrix)
+        d = np.diag(R)
+        sums += np.log(np.abs(d))
+        Q = Q * np.sign(d)[None, :]
+        vol += fl.log_volume
+        salt += fl.log_saltation
+        chatter += fl.chatter
+        z = fl.z
+        if progress is not None:
+            progress(k + 1, record)
+    span = record * S.T
+    lam = np.sort(sums / span)[::-1]
+    return dict(exponents=lam, sum=float(lam.sum()), contraction=vol / span,
+                saltation=salt / span, chatter_steps=chatter, periods=record,
+                steps_per_period=S.nper)

@@ -51,6 +51,8 @@ class Flow:
     steps: int
     t: float  # time at the end (or where the status was set), s
     surfaces: np.ndarray | None = None  # per (element, branch, surface): crossings, margin, rate
+    log_volume: float = 0.0  # log of the mechanical phase volume's growth over the run
+    log_saltation: float = 0.0  # the events' share of it
 
 
 class Setup:
@@ -96,7 +98,7 @@ class Setup:
         return self.checked(fl, "the transient").z
 
     def run(self, z, periods: float, *, tangent: bool = True, every: int = 0,
-            step0: int | None = None) -> tuple[Flow, np.ndarray]:
+            step0: int | None = None, V0=None) -> tuple[Flow, np.ndarray]:
         """The flow over ``periods`` forcing periods from ``z`` at the strobe phase (step
         ``step0``, default the phase's); rows saved every ``every`` steps."""
         from ..integrate import variational as V
@@ -107,7 +109,8 @@ class Setup:
                                  list(np.atleast_1d(z)), "pass a state of the model's size")
         n_steps = int(round(periods * self.nper))
         step0 = self.npre if step0 is None else int(step0)
-        Vm = np.eye(self.q) if tangent else np.empty((self.q, 0))
+        Vm = (np.eye(self.q) if V0 is None else np.array(V0, dtype=np.float64, order="C")) \
+            if tangent else np.empty((self.q, 0))
         rows = np.full((n_steps // every if every else 0, self.q), np.nan)
         info = np.zeros(V.INFO_SIZE)
         stat = np.zeros(5, dtype=np.int64)
@@ -116,7 +119,9 @@ class Setup:
                self.u_bound, rows, info, stat, surf)
         fl = Flow(z, Vm if tangent else None, int(stat[3]), int(stat[4]),
                   (float(info[0]), float(info[1]), int(info[2]), int(info[3])), int(stat[0]),
-                  int(stat[2]), (step0 + int(stat[2])) * self.h, surf)
+                  int(stat[2]), (step0 + int(stat[2])) * self.h, surf,
+                  float(info[V.I_DIVERGENCE] + info[V.I_LOG_SALTATION]),
+                  float(info[V.I_LOG_SALTATION]))
         return fl, rows
 
     def checked(self, fl: Flow, what: str) -> Flow:
@@ -322,9 +327,10 @@ def _guess(S: Setup, guess, x0, transient) -> np.ndarray:
             raise ParameterError("guess", f"must be {S.m} (or {S.q}) finite numbers "
                                  f"({', '.join(S.names)})", list(g), "e.g. a strobe point of "
                                  "an orbit diagram, orbit_diagram(...)['strobe'][j, -1]")
-        if np.isnan(g[S.m:]).any():  # element states set from y on a short run-in
+        if np.isnan(g[S.m:]).any():  # element states as a run from rest would set them
             fl, _ = S.run(g, 0, tangent=False)
             g = fl.z
+            S.guessed_state = True
         return g
     return S.settle(S.start(x0), transient)
 
@@ -365,7 +371,10 @@ def _newton(S: Setup, z, period, tol, max_iter):
         z, fl, r, norm = z + lam * dz, fl2, r2, n2
         if norm <= tol:
             return z, fl.matrix, fl, it, norm
+    hint = ("; the guess gave no element states, so the envelope gear's force was set as "
+            "from rest: give [y, s] (an orbit diagram's state_end with its "
+            "element_state_end)") if getattr(S, "guessed_state", False) else ""
     raise HeavyhaulError(f"shooting for a {period}P orbit did not converge: residual {norm:.3g} "
                          f"(of the state's size) after {it} iterations, target {tol:g}; give a "
                          "better guess (a strobe point of the orbit diagram at this value, or "
-                         "more transient periods), or another period")
+                         f"more transient periods), or another period{hint}")

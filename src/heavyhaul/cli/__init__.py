@@ -31,6 +31,7 @@ def _root(version: bool = typer.Option(False, "--version", is_eager=True, callba
 from . import analyse as _analyse  # noqa: E402,F401
 from . import continuation as _continuation  # noqa: E402,F401
 from . import gears as _gears  # noqa: E402,F401
+from . import lyapunov as _lyapunov  # noqa: E402,F401
 from . import orbit as _orbit  # noqa: E402,F401
 from . import params as _params  # noqa: E402,F401
 from . import periodic as _periodic  # noqa: E402,F401

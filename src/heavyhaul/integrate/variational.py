@@ -38,8 +38,8 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from ..models.elements import (ENVELOPE, ES_F, ES_U, MAX_STATE, MAX_SWITCHES, partials,
-                               switching, transition)
+from ..models.elements import (E_KLOCK, ENVELOPE, ES_F, ES_U, MAX_STATE, MAX_SWITCHES,
+                               envelope_bounds, partials, switching, transition)
 from ..models.elements import inside as _inside
 from ._cache import guard
 from .kernels import (FLAGS, HOT, MAX_EVENTS, NONFINITE, OK, S_CHATTER, S_EVENTS, S_STATUS,
@@ -51,29 +51,39 @@ guard(__file__)
 # info layout: the slowest crossing of a switching surface (|dg/dt|, in the units of g
 # per second: m/s for a contact edge), its time, element and surface
 I_RATE, I_TIME, I_ELEMENT, I_SURFACE = range(4)
-INFO_SIZE = 4
+# and the log of the mechanical phase volume's growth: the integral of the divergence of
+# the right-hand side (RK4's quadrature over the stages) and the logs of the saltation
+# determinants (grad(g) . f+) / (grad(g) . f-)
+I_DIVERGENCE, I_LOG_SALTATION = 4, 5
+INFO_SIZE = 6
 # per surface (element, branch, k): crossings, the smallest inside margin g at a step's
 # end while on that branch (in g's units), the slowest crossing rate |dg/dt|
 SF_COUNT, SF_MARGIN, SF_RATE = range(3)
 MAX_MODES = 8
+# The envelope gear declares no switching function, but its lock and clip episodes have
+# edges all the same: counted in the last branch slot of its element, surface 0 from
+# locked to clipped and 1 back (margin and rate of the locked prediction against the
+# envelope, in N and N/s), so that a change of the pattern reads as a grazing.
+CLIP_SLOT = MAX_MODES - 1
 
 # Tangent work: the four stage products J V, a stage tangent, a stage state, the partials,
 # f- and f+ at an event.
-TWork = namedtuple("TWork", "K1 K2 K3 K4 W tmp d fm fp")
+TWork = namedtuple("TWork", "K1 K2 K3 K4 W tmp d fm fp tr")
 
 
 @njit(**FLAGS)
 def new_twork(m, q, nc):
     return TWork(np.empty((m, nc)), np.empty((m, nc)), np.empty((m, nc)), np.empty((m, nc)),
                  np.empty((q, nc)), np.empty(m), np.empty(2 + MAX_STATE), np.empty(m),
-                 np.empty(m))
+                 np.empty(m), np.zeros(1))
 
 
 @njit(**HOT)
-def jv(t, y, s, ch, modes, V, K, d):
+def jv(t, y, s, ch, modes, V, K, d, tr):
     """``K = J V``: the right-hand side's derivative in ``z = [y, s]`` on the branches
     ``modes``, applied to the tangent columns ``V`` (rows ``[y, s]``; ``K`` rows ``y``:
-    the element states do not move within a step)."""
+    the element states do not move within a step); ``tr[0]``: the trace of its
+    mechanical part (the divergence of the right-hand side)."""
     n = ch.minv.shape[0]
     m = 2 * n
     nc = V.shape[1]
@@ -81,6 +91,7 @@ def jv(t, y, s, ch, modes, V, K, d):
         for i in range(n):
             K[i, c] = V[n + i, c]
             K[n + i, c] = 0.0
+    tr[0] = 0.0
     for e in range(ch.kind.shape[0]):
         ke = ch.kind[e]
         a = ch.a[e]
@@ -88,6 +99,11 @@ def jv(t, y, s, ch, modes, V, K, d):
         so = ch.soff[e]
         u, w = _uw(y, n, a, b)
         partials(ke, ch.p, ch.off[e], s, so, u, w, t, modes[e], d)
+        # the divergence: d(accel_a)/d(v_a) = -dF/dw / m_a, likewise for b
+        if a >= 0:
+            tr[0] -= d[1] * ch.minv[a]
+        if b >= 0:
+            tr[0] -= d[1] * ch.minv[b]
         for c in range(nc):
             du = 0.0
             dw = 0.0
@@ -111,7 +127,7 @@ def jv(t, y, s, ch, modes, V, K, d):
 
 
 @njit(**HOT)
-def tangent_rk4(t, h, y, s, ch, wk, tw, V, natural):
+def tangent_rk4(t, h, y, s, ch, wk, tw, V, natural, info):
     """Advance ``V`` by the derivative of the RK4 step ``rk4_step(t, h, y, ...)`` just
     taken (its slopes in ``wk.k1..k4``); branches frozen (``wk.modes``) or, with
     ``natural``, read from each stage's state, as the plain step reads them."""
@@ -119,6 +135,7 @@ def tangent_rk4(t, h, y, s, ch, wk, tw, V, natural):
     q = V.shape[0]
     nc = V.shape[1]
     hh = 0.5 * h
+    div = 0.0
     for stage in range(4):
         if stage == 0:
             for i in range(m):
@@ -140,8 +157,10 @@ def tangent_rk4(t, h, y, s, ch, wk, tw, V, natural):
             K = tw.K2 if stage == 1 else (tw.K3 if stage == 2 else tw.K4)
         if natural:
             set_modes(tw.tmp, s, ch, wk.modes)
-        jv(ts, tw.tmp, s, ch, wk.modes, tw.W, K, tw.d)
+        jv(ts, tw.tmp, s, ch, wk.modes, tw.W, K, tw.d, tw.tr)
+        div += tw.tr[0] * (2.0 if stage == 1 or stage == 2 else 1.0)
     h6 = h / 6.0
+    info[I_DIVERGENCE] += h6 * div
     for c in range(nc):
         for i in range(m):
             V[i, c] += h6 * (tw.K1[i, c] + 2.0 * (tw.K2[i, c] + tw.K3[i, c]) + tw.K4[i, c])
@@ -181,6 +200,12 @@ def saltation(t, y, s, ch, wk, tw, V, e, k, info, surf):
         info[I_SURFACE] = k
     if rate == 0.0 or g0 != g0:  # tangential (a grazing): no derivative; V left as is
         return
+    plus = 0.0
+    if a >= 0:
+        plus += gu * tw.fp[a] + gw * tw.fp[n + a]
+    if b >= 0:
+        plus -= gu * tw.fp[b] + gw * tw.fp[n + b]
+    info[I_LOG_SALTATION] += math.log(abs(plus / rate)) if plus != 0.0 else -math.inf
     for c in range(V.shape[1]):
         gv = 0.0
         if a >= 0:
@@ -203,14 +228,14 @@ def tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf):
         rk4_step(tc, rem, y, s, ch, wk, True, wk.y1)
         first, fe, fk = first_crossing(tc, rem, y, s, ch, wk)
         if fe < 0:
-            tangent_rk4(tc, rem, y, s, ch, wk, tw, V, False)
+            tangent_rk4(tc, rem, y, s, ch, wk, tw, V, False, info)
             for i in range(m):
                 y[i] = wk.y1[i]
             return
         hc = first * rem
         if first < 1.0:
             rk4_step(tc, hc, y, s, ch, wk, True, wk.y1)
-        tangent_rk4(tc, hc, y, s, ch, wk, tw, V, False)
+        tangent_rk4(tc, hc, y, s, ch, wk, tw, V, False, info)
         for i in range(m):
             y[i] = wk.y1[i]
         saltation(tc + hc, y, s, ch, wk, tw, V, fe, fk, info, surf)
@@ -221,7 +246,7 @@ def tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf):
             return
     wk.stat[S_CHATTER] += 1
     rk4_step(tc, rem, y, s, ch, wk, False, wk.y1)
-    tangent_rk4(tc, rem, y, s, ch, wk, tw, V, True)
+    tangent_rk4(tc, rem, y, s, ch, wk, tw, V, True, info)
     for i in range(m):
         y[i] = wk.y1[i]
     set_modes(y, s, ch, modes)
@@ -239,6 +264,35 @@ def margins(y, ch, modes, surf):
             g = switching(ke, ch.p, ch.off[e], u, w, mode, k) * _inside(ke, mode, k)
             if g == g and g < surf[SF_MARGIN, e, mode, k]:
                 surf[SF_MARGIN, e, mode, k] = g
+
+
+@njit(**HOT)
+def clip_watch(y, s, ch, h, cstate, surf, count):
+    """Before a step's commit: each envelope gear's locked prediction against its
+    envelopes (0 locked, 1 on the upper, -1 on the lower), with a change counted (when
+    ``count``) and the margins and rates noted (see ``CLIP_SLOT``)."""
+    n = ch.minv.shape[0]
+    for e in range(ch.kind.shape[0]):
+        if ch.kind[e] != ENVELOPE:
+            continue
+        o = ch.off[e]
+        so = ch.soff[e]
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        lo, hi = envelope_bounds(ch.p, o, u, w)
+        f = s[so + ES_F] + ch.p[o + E_KLOCK] * (u - s[so + ES_U])
+        new = 1 if f > hi else (-1 if f < lo else 0)
+        if new == 0:
+            surf[SF_MARGIN, e, CLIP_SLOT, 0] = min(surf[SF_MARGIN, e, CLIP_SLOT, 0],
+                                                   min(f - lo, hi - f))
+        else:
+            surf[SF_MARGIN, e, CLIP_SLOT, 1] = min(surf[SF_MARGIN, e, CLIP_SLOT, 1],
+                                                   f - hi if new > 0 else lo - f)
+        if count and new != cstate[e]:
+            k = 0 if new != 0 else 1
+            surf[SF_COUNT, e, CLIP_SLOT, k] += 1.0
+            over = (f - hi if new > 0 else lo - f) if new != 0 else min(f - lo, hi - f)
+            surf[SF_RATE, e, CLIP_SLOT, k] = min(surf[SF_RATE, e, CLIP_SLOT, k], abs(over) / h)
+        cstate[e] = new
 
 
 @njit(**HOT)
@@ -289,6 +343,8 @@ def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat, surf):
     info[I_TIME] = math.nan
     info[I_ELEMENT] = -1.0
     info[I_SURFACE] = -1.0
+    info[I_DIVERGENCE] = 0.0
+    info[I_LOG_SALTATION] = 0.0
     surf[SF_COUNT] = 0.0
     surf[SF_MARGIN] = math.inf
     surf[SF_RATE] = math.inf
@@ -296,6 +352,9 @@ def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat, surf):
     tw = new_twork(m, z.shape[0], V.shape[1])
     set_modes(y, s, ch, wk.modes)
     init_states(y, s, ch)
+    cstate = np.zeros(ch.kind.shape[0], dtype=np.int64)
+    clip_watch(y, s, ch, h, cstate, surf, False)  # where the run starts
+    surf[SF_MARGIN] = math.inf
     tangent = V.shape[1] > 0
     r = 0
     stat[S_STEP] = n_steps
@@ -308,6 +367,7 @@ def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat, surf):
             stat[S_STATUS] = st
             stat[S_STEP] = k + 1
             break
+        clip_watch(y, s, ch, h, cstate, surf, True)
         if tangent:
             tangent_commit(y, s, ch, tw, V)
         commit_states(y, s, ch)
