@@ -523,6 +523,25 @@ MUTATIONS = [
       ("test_continuation.py::test_duffing_cascade_ratios_approach_feigenbaum",),
       "the doubled orbit is sought from the critical point itself: Newton returns the 1P"),
 
+    # basins and the spectrum (tests/test_basins.py, tests/test_periodic.py)
+    M("basins-resume-recomputes", "analysis/basins.py",
+      "        if rows_done[j]:\n            continue", "        if False:\n            continue",
+      ("test_basins.py::test_an_interrupted_grid_resumes_to_the_same_basins",),
+      "a resumed grid recomputes the rows it already has"),
+    M("basins-cycles-never-match", "analysis/basins.py",
+      "                if per > 0 and _same_cycle(pts[-per:], f[\"points\"], match * size):",
+      "                if per > 0 and _same_cycle(pts[-per:], f[\"points\"], 0.0):",
+      ("test_basins.py::test_the_double_well_has_two_1p_attractors_one_in_each_well",),
+      "every start is an attractor of its own"),
+    M("spectrum-half-stretch", "analysis/lyapunov.py",
+      "        sums += np.log(np.abs(d))", "        sums += 0.5 * np.log(np.abs(d))",
+      ("test_periodic.py::test_spectrum_of_a_linear_oscillator_and_liouville",),
+      "the exponents count half of each period's stretch"),
+    M("divergence-misses-damping", "integrate/variational.py",
+      "            tr[0] -= d[1] * ch.minv[a]", "            tr[0] -= 0.0",
+      ("test_periodic.py::test_spectrum_across_impacts_obeys_liouville_with_the_saltation_determinants",),
+      "the phase-volume check leaves the damping of an element's first node out"),
+
 ]
 
 

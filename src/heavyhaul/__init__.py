@@ -39,6 +39,7 @@ _API = {
     "flow_map": ("analysis.periodic", "flow_map"),
     "continue_orbit": ("analysis.continuation", "continue_orbit"),
     "lyapunov_exponents": ("analysis.lyapunov", "lyapunov_exponents"),
+    "basins": ("analysis.basins", "basins"),
     "save": ("results", "save"), "load": ("results", "load"),
     "plot": ("plot", None),
     "simulate_model": ("model", "simulate_model"), "model_orbit": ("model", "model_orbit"),

@@ -552,3 +552,42 @@ def branch(br: xr.Dataset, path: str | Path | None = None, coord: str | None = N
                  f"{br.attrs['steps_per_period']} RK4 steps per period; "
                  f"{br.attrs['stopped']}", fontsize=9)
     return _finish(fig, path, 130)
+
+
+def basins(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
+    """Basins of attraction: the attractor each start reaches, coloured, with each
+    attractor's label, share and a strobe point of it marked.
+
+    >>> fig = basins(hh.basins("paper", x_range=(-0.05, 0.05), y_range=(-1, 1)))  # doctest: +SKIP
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    idx = ds["attractor"].values
+    na = ds.sizes["attractor_id"]
+    colours = [plt.get_cmap("tab10")(k % 10) for k in range(max(na, 1))]
+    cmap = ListedColormap(["white"] + colours)
+    fig, ax = plt.subplots(figsize=(7.5, 6), constrained_layout=True)
+    ax.pcolormesh(ds["x"].values, ds["y"].values, idx + 1, cmap=cmap,
+                  norm=BoundaryNorm(np.arange(-0.5, na + 1.5), na + 1), shading="nearest")
+    names = list(ds["state"].values)
+    ix, iy = names.index(ds.attrs["x_coordinate"]), names.index(ds.attrs["y_coordinate"])
+    handles = []
+    for k in range(na):
+        sp = ds["attractor_strobe"].values[k]
+        ax.plot(sp[ix], sp[iy], "*", color="k", ms=11, mfc=colours[k], mew=0.8)
+        handles.append(Patch(facecolor=colours[k], edgecolor="0.4",
+                             label=f"{ds['attractor_label'].values[k]} "
+                                   f"({100 * ds['attractor_fraction'].values[k]:.1f} %)"))
+    if (idx < 0).any():
+        handles.append(Patch(facecolor="white", edgecolor="0.4", label="not computed"))
+    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    ax.set_xlabel(ds.attrs["x_coordinate"] + (" (m)" if ds.attrs["x_coordinate"].startswith("q_")
+                                               else " (m/s)"))
+    ax.set_ylabel(ds.attrs["y_coordinate"] + (" (m)" if ds.attrs["y_coordinate"].startswith("q_")
+                                               else " (m/s)"))
+    a = ds.attrs
+    ax.set_title(f"basins of attraction: {describe(a)}\n{a['transient_periods']} + "
+                 f"{a['record_periods']} forcing periods per start; stars: a strobe point of "
+                 "each attractor", fontsize=9)
+    return _finish(fig, path, 130)

@@ -359,7 +359,7 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
            max_impacts_per_period, u_bound, kernel="lanes", device="cpu", checkpoint=None,
-           resume=None, client=None, rtol=None):
+           resume=None, client=None, rtol=None, starts=None):
     model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("transient", transient, 0, "e.g. transient=300")
@@ -397,6 +397,8 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     # element states (the envelope gear's force and elongation) ride after the
     # mechanical state: nan at the first point (set from it), then carried on
     y0 = np.concatenate([y0, ref.state0()])
+    if starts is not None:  # a start per point (a basin), element states set from each
+        y0 = np.hstack([starts, np.tile(ref.state0(), (len(starts), 1))])
     T = np.array([2 * math.pi / P.omega for P in pts])
     if dp:
         return _orbit_dp5(model, param, values, progress, pts, packs, ref, y0, T, order,
@@ -430,7 +432,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
         strobe=np.full((nv, record, m), np.nan), rt=np.full((nv, cap), np.nan),
         ry=np.full((nv, cap, m), np.nan), rs=np.zeros((nv, cap)),
         res=np.zeros((nv, S.RES_SIZE), dtype=np.int64), lam=np.full((nv, 1), np.nan),
-        yend=np.full((nv, y0.size), np.nan))
+        yend=np.full((nv, y0.shape[-1]), np.nan))
     done = np.zeros(nv, dtype=bool)
     minv = np.stack([pk.minv for pk in packs])
     PS = np.stack([pk.p for pk in packs])

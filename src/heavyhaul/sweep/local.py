@@ -85,7 +85,8 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
 
     ``pts``: per-point arrays (``H``, ``nper``, ``npre``, ``minv``, ``PS``; with dp5
     ``T``, ``tpre``, ``minv``, ``PS``). ``seed``
-    ``fixed``: every point from ``y0``, in batches on Numba threads, or as tasks on
+    ``fixed``: every point from ``y0`` (or from its own row of a 2-D ``y0``: a basin's
+    starts), in batches on Numba threads, or as tasks on
     ``client`` (a ``distributed.Client``); ``continue``: in order, each from the last
     good point's final state. After every batch ``checkpoint(partial())`` and
     ``progress(done, total)``. Returns True if interrupted (Ctrl-C); what was done is
@@ -121,7 +122,7 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
             todo = order[~done[order]]
             for i in range(0, len(todo), batch):
                 idx = todo[i:i + batch]
-                run(idx, np.repeat(y0[None], len(idx), axis=0))
+                run(idx, y0[idx] if y0.ndim == 2 else np.repeat(y0[None], len(idx), axis=0))
                 if checkpoint:
                     checkpoint(partial())
                 if progress:

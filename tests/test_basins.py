@@ -1,0 +1,90 @@
+"""Basins of attraction: the two wells of the double-well Duffing oscillator, resumable."""
+
+import math
+
+import numpy as np
+import pytest
+
+import heavyhaul as hh
+from heavyhaul.analysis.basins import basins
+
+
+def duffing(gamma=0.2):
+    return hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=gamma, omega=1.2, phi=math.pi / 2))],
+        x0=[1.0, 0.0])
+
+
+KW = dict(x_range=(-2.0, 2.0), y_range=(-2.0, 2.0), n=(15, 11), transient=100, record=32,
+          steps_per_period=200, u_bound=10.0)
+
+
+@pytest.fixture(scope="module")
+def wells():
+    return basins(duffing(), "q_0", "qdot_0", **KW)
+
+
+def test_the_double_well_has_two_1p_attractors_one_in_each_well(wells):
+    assert list(wells["attractor_label"].values) == ["1P", "1P"]
+    x = wells["attractor_strobe"].values[:, 0]
+    assert sorted(np.sign(x)) == [-1.0, 1.0]  # one orbit in each well
+    assert wells["attractor_fraction"].values.sum() == pytest.approx(1.0)
+    assert 0.3 < wells["attractor_fraction"].values.min()  # both basins large, intertwined
+    # a start deep in a well at rest stays in that well
+    j, i = np.argmin(np.abs(wells["y"].values)), np.argmin(np.abs(wells["x"].values - 1.0))
+    assert x[wells["attractor"].values[j, i]] > 0
+    # each attractor is the 1P orbit shooting finds from its strobe point
+    for k in range(2):
+        po = hh.periodic_orbit(duffing(), guess=wells["attractor_strobe"].values[k],
+                               steps_per_period=200, u_bound=10.0)
+        assert np.abs(po["strobe"].values[0] - wells["attractor_strobe"].values[k]).max() < 1e-5
+        assert po.attrs["stability"] == "stable"
+
+
+def test_an_interrupted_grid_resumes_to_the_same_basins(wells):
+    saved = []
+
+    def stop_after_four_rows(ds):
+        saved.append(ds)
+        if int(ds["row_done"].sum()) == 4:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        basins(duffing(), "q_0", "qdot_0", checkpoint=stop_after_four_rows, **KW)
+    partial = saved[-1]
+    assert partial.attrs["complete"] == 0 and (partial["attractor"].values[4:] == -1).all()
+    rows = []
+    full = basins(duffing(), "q_0", "qdot_0", resume=partial,
+                  progress=lambda done, total: rows.append(done), **KW)
+    assert len(rows) == 11 - 4  # only the rows not done
+    assert np.array_equal(full["attractor"].values, wells["attractor"].values)
+
+
+def test_bad_coordinates_are_named():
+    with pytest.raises(hh.ParameterError) as e:
+        basins(duffing(), "q_3", "qdot_0", **KW)
+    assert e.value.name == "x"
+
+
+def test_basins_cli_writes_the_grid_and_resumes_a_partial_file(tmp_path):
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-m", "heavyhaul", "basins", "--set", "branch_switch=smooth",
+            "--set", "v_eps=0.05", "--x-range=-0.02:0.02", "--y-range=-0.2:0.2", "--n", "2,3",
+            "--transient", "20", "--record", "8", "--plot"]
+    r = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    ds = hh.load(tmp_path / "basins.nc")
+    assert ds.sizes["x"] == 2 and ds.sizes["y"] == 3 and ds.attrs["complete"] == 1
+    assert "attractor 0: 1P, 100.0 % of the starts" in r.stdout
+    assert (tmp_path / "basins.png").stat().st_size > 10_000
+    # a partial file (its last row not done) is resumed, not recomputed from scratch
+    part = ds.copy(deep=True)
+    part["row_done"].values[-1] = False
+    part.attrs["complete"] = 0
+    (tmp_path / "basins.nc").unlink()
+    hh.save(part, tmp_path / "basins.nc")
+    r2 = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
+    assert r2.returncode == 0 and "resuming" in r2.stderr and "2 of 3 rows done" in r2.stderr
