@@ -171,3 +171,10 @@ def test_continue_cli_writes_and_draws_the_branch_over_the_orbit_diagram(tmp_pat
                           "--param", "Ft", "--to", "4"], cwd=tmp_path, capture_output=True,
                          text=True)
     assert bad.returncode == 2 and "--param must be the parameter --from names" in bad.stderr
+
+
+def test_a_stop_the_model_refuses_is_named_before_any_work():
+    P = hh.preset("paper", branch_switch="smooth", v_eps=0.05)
+    with pytest.raises(hh.ParameterError) as e:
+        continue_orbit(P, "mu", 0.05, -1.0, transient=20)
+    assert e.value.name == "mu" and e.value.value == -1.0

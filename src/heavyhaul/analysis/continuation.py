@@ -93,7 +93,10 @@ class _Problem:
         if S is None:
             if len(self.cache) > 64:
                 self.cache.clear()
-            S = Setup(self.model.at(self.param, key), self.nper, self.phi0, self.u_bound)
+            try:
+                S = Setup(self.model.at(self.param, key), self.nper, self.phi0, self.u_bound)
+            except ParameterError as e:  # the branch heads out of the parameter's range
+                raise _Diverged(p, f"the model refuses the value ({e})") from None
             self.cache[key] = S
         return S
 
@@ -103,9 +106,10 @@ class _Problem:
         S = self.setup(p)
         fl, r = S.run(z, self.period, tangent=tangent, every=self.nper if rows else 0)
         if fl.status != 0:
-            raise _Diverged(p, "a non-finite state" if fl.status == 1 else
-                            f"an elongation beyond u_bound = {self.u_bound} m (raise u_bound "
-                            "if the motion really is that large)")
+            raise _Diverged(p, "the integration reached " + (
+                "a non-finite state" if fl.status == 1 else
+                f"an elongation beyond u_bound = {self.u_bound} m (raise u_bound if the motion "
+                "really is that large)"))
         return (fl, r) if rows else fl
 
     def residual(self, z, p, tangent=True):
@@ -313,7 +317,7 @@ class _Run:
                     res = self.correct(prob, x_pred.copy(), ps_pred, t, x_pred, ps_pred)
                 except _Diverged as e:
                     res = None
-                    why = f"the integration reached {e.why} near {prob.param} = {e.p:.6g}"
+                    why = f"{e.why} near {prob.param} = {e.p:.6g}"
                 else:
                     why = "Newton did not converge"
                 if res is None:
