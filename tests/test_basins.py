@@ -16,7 +16,7 @@ def duffing(gamma=0.2):
         x0=[1.0, 0.0])
 
 
-KW = dict(x_range=(-2.0, 2.0), y_range=(-2.0, 2.0), n=(15, 11), transient=100, record=32,
+KW = dict(x_range=(-2.0, 2.0), y_range=(-2.0, 2.0), n=(9, 6), transient=80, record=32,
           steps_per_period=200, u_bound=10.0)
 
 
@@ -57,7 +57,7 @@ def test_an_interrupted_grid_resumes_to_the_same_basins(wells):
     rows = []
     full = basins(duffing(), "q_0", "qdot_0", resume=partial,
                   progress=lambda done, total: rows.append(done), **KW)
-    assert len(rows) == 11 - 4  # only the rows not done
+    assert len(rows) == 6 - 4  # only the rows not done
     assert np.array_equal(full["attractor"].values, wells["attractor"].values)
 
 

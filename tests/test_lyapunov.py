@@ -27,6 +27,23 @@ def test_lorenz_exponents():
 
 
 @njit(cache=True)
+def rossler(t, y, args, dy):
+    dy[0] = -y[1] - y[2]
+    dy[1] = y[0] + args[0] * y[1]
+    dy[2] = args[1] + y[2] * (y[0] - args[2])
+
+
+def test_rossler_exponents():
+    # a = b = 0.2, c = 5.7: lambda = 0.0714, 0, -5.3943 (Sprott, "Chaos and Time-Series
+    # Analysis", 2003, Table A.1); the sum is the mean divergence a + <x> - c.
+    lam = lyapunov_spectrum(rossler, [1.0, 1.0, 1.0], args=(0.2, 0.2, 5.7), h=0.01,
+                            transient=200.0, record=20000.0, renorm=1.0)
+    assert lam[0] == pytest.approx(0.0714, abs=0.01)
+    assert abs(lam[1]) < 0.01
+    assert lam[2] == pytest.approx(-5.3943, rel=0.01)
+
+
+@njit(cache=True)
 def diagonal(t, y, args, dy):
     for i in range(y.shape[0]):
         dy[i] = args[i] * y[i]

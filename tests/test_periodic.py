@@ -66,7 +66,12 @@ CASES = {  # id: (preset keywords, strobe phase, relative finite-difference step
 }
 
 
-@pytest.mark.parametrize("case", CASES)
+# three gears in make test, the other three in make test-slow (10 s each)
+SLOW_CASES = ("smooth", "coulomb", "mt2-solid")
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW_CASES
+                                  else c for c in CASES])
 def test_monodromy_equals_finite_differences_across_impacts(case):
     kw, phi0, rel = CASES[case]
     model = hh.Model.from_params(hh.preset("paper", **kw))
@@ -193,14 +198,18 @@ def test_spectrum_across_impacts_obeys_liouville_with_the_saltation_determinants
     assert r["sum"] == pytest.approx(r["contraction"], rel=1e-6)
 
 
-def test_largest_exponent_equals_the_twin_and_chaotic_duffing_the_general_estimator():
-    from test_continuation import duffing
-    from test_known_systems import duffing_rhs
-
+def test_largest_exponent_equals_the_twin():
     P = hh.preset("paper")
     r = hh.lyapunov_exponents(P, transient=100, record=100)
     od = hh.orbit_diagram(P, "omega", [P["omega"]], transient=100, record=100, kernel="scalar")
     assert r["exponents"][0] == pytest.approx(float(od["lyapunov"][0]), rel=2e-3)
+
+
+@pytest.mark.slow
+def test_chaotic_duffing_spectrum_against_the_general_estimator():
+    from test_continuation import duffing
+    from test_known_systems import duffing_rhs
+
     chaos = hh.lyapunov_exponents(duffing(0.5), transient=50, record=1500, steps_per_period=400,
                                   u_bound=10.0)
     general = hh.lyapunov_spectrum(duffing_rhs, [1.0, 0.0], args=(0.5,), h=2 * math.pi / 1.2 / 400,

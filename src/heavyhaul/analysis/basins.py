@@ -69,8 +69,6 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
     >>> b["attractor_label"].values, b["attractor_fraction"].values  # doctest: +SKIP
     (array(['1P'], dtype=object), array([1.]))
     """
-    import xarray as xr
-
     from .. import __version__
     from .orbit import _orbit
 

@@ -42,6 +42,16 @@ def resolve(preset: str | None, config: str | None, sets: list[str] | None
     return Params(preset or cfg["preset"] or "paper", values, origin), cfg["run"]
 
 
+def run_options(run: dict[str, Any], keys: set[str], given: dict[str, Any]) -> dict[str, Any]:
+    """A command's options: its run file's ``[run]`` table (only ``keys`` allowed), with
+    the flags given on the command line (not None) over it."""
+    unknown = set(run) - keys
+    if unknown:
+        raise ParameterError("[run]", f"takes only {', '.join(sorted(keys))}",
+                             ", ".join(sorted(unknown)), "remove or rename the key")
+    return {**run, **{k: v for k, v in given.items() if v is not None}}
+
+
 # -- errors in the command line's words -------------------------------------------------
 # The library's errors name Python arguments (``t_end``, ``e.g. t_end=20``); a command
 # shows them as its flags (``--t-end``, ``e.g. --t-end 20``), model parameters as --set.

@@ -9,7 +9,7 @@ import typer
 
 from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, parse_assignments, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, parse_assignments, resolve, run_options
 
 RUN_KEYS = {"period", "transient", "steps_per_period", "phi0", "step", "max_step",
             "max_points", "tol", "locate_tol", "switch", "max_period", "out"}
@@ -58,10 +58,6 @@ def continue_cmd(
     from .progress import Reporter
 
     P_, run = resolve(preset, config, set_)
-    unknown = set(run) - RUN_KEYS
-    if unknown:
-        raise ParameterError("[run]", f"takes only {', '.join(sorted(RUN_KEYS))}",
-                             ", ".join(sorted(unknown)), "remove or rename the key")
     start = parse_assignments([from_], "--from", "omega=5.6")
     (name, value), = start.items()
     if param is not None and param != name:
@@ -71,10 +67,10 @@ def continue_cmd(
         start_value = float(value)
     except ValueError:
         raise ParameterError("--from", "must be NAME=NUMBER", from_, "e.g. --from omega=5.6") from None
-    cli = dict(period=period, transient=transient, steps_per_period=steps, phi0=phi0, step=step,
-               max_step=max_step, max_points=max_points, tol=tol, locate_tol=locate_tol,
-               switch=switch, max_period=max_period, out=out)
-    opts = {**run, **{k: v for k, v in cli.items() if v is not None}}
+    opts = run_options(run, RUN_KEYS, dict(
+        period=period, transient=transient, steps_per_period=steps, phi0=phi0, step=step,
+        max_step=max_step, max_points=max_points, tol=tol, locate_tol=locate_tol,
+        switch=switch, max_period=max_period, out=out))
     out_path = check_output(opts.pop("out", "branch.nc"), suffixes=(".nc",))
     if diagram is not None and not diagram.exists():
         raise ParameterError("--diagram", "must be an existing orbit diagram file", str(diagram),

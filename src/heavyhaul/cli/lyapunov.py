@@ -6,9 +6,8 @@ import warnings
 
 import typer
 
-from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
 
 RUN_KEYS = {"transient", "record", "steps_per_period", "phi0", "x0"}
 
@@ -28,12 +27,8 @@ def lyapunov_cmd(
     from .progress import Reporter
 
     P_, run = resolve(preset, config, set_)
-    unknown = set(run) - RUN_KEYS
-    if unknown:
-        raise ParameterError("[run]", f"takes only {', '.join(sorted(RUN_KEYS))}",
-                             ", ".join(sorted(unknown)), "remove or rename the key")
-    cli = dict(transient=transient, record=record, steps_per_period=steps, phi0=phi0)
-    opts = {**run, **{k: v for k, v in cli.items() if v is not None}}
+    opts = run_options(run, RUN_KEYS, dict(
+        transient=transient, record=record, steps_per_period=steps, phi0=phi0))
     with warnings.catch_warnings(record=True) as caught, \
             Reporter("recorded periods", opts.get("record", 300), unit="periods") as rep:
         warnings.simplefilter("always")

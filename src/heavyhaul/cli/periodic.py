@@ -9,7 +9,7 @@ import typer
 
 from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
 
 RUN_KEYS = {"period", "guess", "transient", "steps_per_period", "phi0", "tol", "max_iter",
             "x0", "out"}
@@ -47,13 +47,9 @@ def periodic_cmd(
     from ..results import check_output, save
 
     P_, run = resolve(preset, config, set_)
-    unknown = set(run) - RUN_KEYS
-    if unknown:
-        raise ParameterError("[run]", f"takes only {', '.join(sorted(RUN_KEYS))}",
-                             ", ".join(sorted(unknown)), "remove or rename the key")
-    cli = dict(period=period, guess=guess, transient=transient, steps_per_period=steps,
-               phi0=phi0, tol=tol, max_iter=max_iter, x0=x0, out=out)
-    opts = {**run, **{k: v for k, v in cli.items() if v is not None}}
+    opts = run_options(run, RUN_KEYS, dict(
+        period=period, guess=guess, transient=transient, steps_per_period=steps, phi0=phi0,
+        tol=tol, max_iter=max_iter, x0=x0, out=out))
     for key, example in (("guess", "0.05,-0.05,0.01,0.05"), ("x0", "0.05,-0.05,0.01,0.05")):
         if isinstance(opts.get(key), str):
             opts[key] = _numbers(opts[key], f"--{key.replace('_', '-')}", example)

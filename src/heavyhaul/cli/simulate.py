@@ -9,7 +9,7 @@ import typer
 
 from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
 
 RUN_KEYS = {"t_end", "dt", "x0", "integrator", "save_every", "t_save_from", "u_bound", "out"}
 
@@ -34,13 +34,9 @@ def simulate_cmd(
     from .progress import Reporter
 
     P_, run = resolve(preset, config, set_)
-    unknown = set(run) - RUN_KEYS
-    if unknown:
-        raise ParameterError("[run]", f"takes only {', '.join(sorted(RUN_KEYS))}",
-                             ", ".join(sorted(unknown)), "remove or rename the key")
-    cli = dict(t_end=t_end, dt=dt, x0=x0, integrator=integrator, save_every=save_every,
-               t_save_from=t_save_from, out=out)
-    opts = {**run, **{k: v for k, v in cli.items() if v is not None}}
+    opts = run_options(run, RUN_KEYS, dict(
+        t_end=t_end, dt=dt, x0=x0, integrator=integrator, save_every=save_every,
+        t_save_from=t_save_from, out=out))
     if isinstance(opts.get("x0"), str):
         try:
             opts["x0"] = [float(v) for v in opts["x0"].split(",")]

@@ -78,6 +78,20 @@ def new_twork(m, q, nc):
                  np.empty(m), np.zeros(1))
 
 
+@njit(inline="always")
+def _column_uw(V, c, n, a, b):
+    """Tangent column c's elongation and rate of an element between nodes a and b."""
+    du = 0.0
+    dw = 0.0
+    if a >= 0:
+        du += V[a, c]
+        dw += V[n + a, c]
+    if b >= 0:
+        du -= V[b, c]
+        dw -= V[n + b, c]
+    return du, dw
+
+
 @njit(**HOT)
 def jv(t, y, s, ch, modes, V, K, d, tr):
     """``K = J V``: the right-hand side's derivative in ``z = [y, s]`` on the branches
@@ -105,14 +119,7 @@ def jv(t, y, s, ch, modes, V, K, d, tr):
         if b >= 0:
             tr[0] -= d[1] * ch.minv[b]
         for c in range(nc):
-            du = 0.0
-            dw = 0.0
-            if a >= 0:
-                du += V[a, c]
-                dw += V[n + a, c]
-            if b >= 0:
-                du -= V[b, c]
-                dw -= V[n + b, c]
+            du, dw = _column_uw(V, c, n, a, b)
             df = d[0] * du + d[1] * dw
             if so >= 0:
                 for i in range(STATE_SIZE[ke]):
@@ -207,12 +214,8 @@ def saltation(t, y, s, ch, wk, tw, V, e, k, info, surf):
         plus -= gu * tw.fp[b] + gw * tw.fp[n + b]
     info[I_LOG_SALTATION] += math.log(abs(plus / rate)) if plus != 0.0 else -math.inf
     for c in range(V.shape[1]):
-        gv = 0.0
-        if a >= 0:
-            gv += gu * V[a, c] + gw * V[n + a, c]
-        if b >= 0:
-            gv -= gu * V[b, c] + gw * V[n + b, c]
-        fac = gv / rate
+        du, dw = _column_uw(V, c, n, a, b)
+        fac = (gu * du + gw * dw) / rate
         for i in range(m):
             V[i, c] += (tw.fp[i] - tw.fm[i]) * fac
 
@@ -312,14 +315,7 @@ def tangent_commit(y, s, ch, tw, V):
         u, w = _uw(y, n, a, b)
         partials(ENVELOPE, ch.p, ch.off[e], s, so, u, w, 0.0, 0, d)
         for c in range(V.shape[1]):
-            du = 0.0
-            dw = 0.0
-            if a >= 0:
-                du += V[a, c]
-                dw += V[n + a, c]
-            if b >= 0:
-                du -= V[b, c]
-                dw -= V[n + b, c]
+            du, dw = _column_uw(V, c, n, a, b)
             df = (d[0] * du + d[1] * dw + d[2 + ES_F] * V[m + so + ES_F, c]
                   + d[2 + ES_U] * V[m + so + ES_U, c])
             V[m + so + ES_F, c] = df
