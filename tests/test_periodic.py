@@ -230,3 +230,15 @@ def test_lyapunov_cli_prints_the_spectrum_and_says_when_the_step_does_not_resolv
     assert "Lyapunov exponents over 10 periods" in r.stdout
     assert len(r.stdout.splitlines()[1].split()) == 4
     assert "does not resolve the fastest modes" in r.stderr
+
+
+def test_the_paper_presets_multipliers_by_shooting_match_finite_differences():
+    model = hh.Model.from_params(hh.preset("paper"))
+    n4 = 4 * po.Setup(model).nper  # finite differences near the flow's own derivative
+    ds = po.periodic_orbit(model, transient=20, steps_per_period=n4)
+    z = ds["strobe"].values[0]
+    fd = po.finite_difference_matrix(model, z, periods=1, steps_per_period=n4, rel=1e-5)
+    mu_fd = np.linalg.eigvals(fd)
+    mu_fd = mu_fd[np.argsort(-np.abs(mu_fd))]
+    assert ds["multiplier_abs"].values[0] == pytest.approx(abs(mu_fd[0]), rel=2e-3)
+    assert ds["multiplier_re"].values[0] == pytest.approx(mu_fd[0].real, rel=2e-3)

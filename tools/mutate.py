@@ -458,6 +458,11 @@ MUTATIONS = [
       "            V[i, c] += (tw.fp[i] - tw.fm[i]) * fac", "            V[i, c] += 0.0 * fac",
       ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts",),
       "the tangent crosses impacts and branch switches without the saltation matrix"),
+    M("multiplier-without-damping", "integrate/variational.py",
+      "            df = d[0] * du + d[1] * dw\n", "            df = d[0] * du\n",
+      ("test_periodic.py::test_the_paper_presets_multipliers_by_shooting_match_finite_differences",),
+      "the tangent leaves the elements' rate derivatives out: the paper preset's multiplier "
+      "by shooting is wrong"),
     M("tangent-stage-weights", "integrate/variational.py",
       "            V[i, c] += h6 * (tw.K1[i, c] + 2.0 * (tw.K2[i, c] + tw.K3[i, c]) + tw.K4[i, c])",
       "            V[i, c] += h6 * (tw.K1[i, c] + 2.0 * (tw.K2[i, c] + tw.K2[i, c]) + tw.K4[i, c])",
