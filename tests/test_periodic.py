@@ -1,6 +1,8 @@
 """Monodromy across events, shooting and Floquet multipliers against known answers.
 
 * A forced linear oscillator: the monodromy matrix is ``expm(A T)`` in closed form.
+* A piecewise-linear impact oscillator: orbit and multipliers against the closed-form
+  solutions of its two linear pieces matched at the crossing times.
 * Every preset and gear model: the variational equations with saltation against
   central finite differences of the flow (2 q + 1 runs), across the period's impacts
   and branch switches.
@@ -49,6 +51,82 @@ def test_linear_oscillator_orbit_and_multipliers_in_closed_form():
     assert abs(ds["multiplier_im"].values[0]) == pytest.approx(abs(mu.imag), rel=1e-6)
     assert ds.attrs["floquet_exponent"] == pytest.approx(-0.1, rel=1e-8)
     assert ds.attrs["stability"] == "stable" and ds.attrs["iterations"] == 1
+
+
+# A piecewise-linear impact oscillator: m x'' + c x' + k x = F sin(w t) + B, with a
+# linear spring-damper Kn (x - d) + Cc x' beyond the gap x = d (one-sided: the bias B
+# keeps the orbit off -d). Cc makes the force jump at entry, so the saltation matters.
+PWL = dict(m=1.0, k=1.0, c=0.1, Kn=40.0, Cc=0.5, d=0.5, F=0.3, w=0.8, B=0.15)
+
+
+def impact_oscillator():
+    P = PWL
+    return hh.Model.build({"m": P["m"]}, [
+        ("f", "harmonic", None, "m", dict(Ft=P["F"], omega=P["w"], phi=0.0)),
+        ("bias", "harmonic", None, "m", dict(Ft=P["B"], omega=0.0, phi=math.pi / 2)),
+        ("k", "spring", "m", None, dict(k=P["k"], c=P["c"], k3=0.0)),
+        ("stop", "contact", "m", None, dict(Kn=P["Kn"], Cc=P["Cc"], d=P["d"], cospsi=1.0,
+                                            musin=0.0, no_adhesion=0.0, friction_mode=0.0,
+                                            friction_eps=1.0))], x0=[0.0, 0.0])
+
+
+def _piece(contact):
+    """The closed-form solution z(t) = z_p(t) + exp(A (t - t0)) (z0 - z_p(t0)) of one
+    linear piece, z_p the harmonic plus static particular solution."""
+    P = PWL
+    m, w = P["m"], P["w"]
+    ke = P["k"] + (P["Kn"] if contact else 0.0)
+    ce = P["c"] + (P["Cc"] if contact else 0.0)
+    A = np.array([[0.0, 1.0], [-ke / m, -ce / m]])
+    det = (ke - m * w * w) ** 2 + (ce * w) ** 2
+    a, b = P["F"] * (ke - m * w * w) / det, -P["F"] * ce * w / det
+    xs = (P["B"] + (P["Kn"] * P["d"] if contact else 0.0)) / ke
+
+    def zp(t):
+        return np.array([a * math.sin(w * t) + b * math.cos(w * t) + xs,
+                         w * (a * math.cos(w * t) - b * math.sin(w * t))])
+    return lambda t, t0, z0: zp(t) + sl.expm(A * (t - t0)) @ (z0 - zp(t0))
+
+
+def _closed_form_map(z0, crossings):
+    """One forcing period from t = 0, piece by piece: each crossing of x = d is the root
+    (brentq) of the current piece's closed form, bracketed on a grid of 400."""
+    import scipy.optimize as so
+    T = 2 * math.pi / PWL["w"]
+    d = PWL["d"]
+    t, z = 0.0, np.asarray(z0, float)
+    inside = z[0] > d
+    grid = np.linspace(0.0, T, 401)
+    for lo, hi in zip(grid[:-1], grid[1:]):
+        f = _piece(inside)
+        g = lambda s, f=f, t=t, z=z: f(s, t, z)[0] - d  # noqa: E731
+        if g(lo) * g(hi) < 0.0:
+            s = so.brentq(g, lo, hi, xtol=1e-15, rtol=1e-15)
+            z, t, inside = f(s, t, z), s, not inside
+            crossings.append(s)
+    return _piece(inside)(T, t, z)
+
+
+def test_impact_oscillator_orbit_and_multipliers_against_matched_closed_form_pieces():
+    ds = po.periodic_orbit(impact_oscillator(), steps_per_period=2000, transient=200)
+    zs = ds["strobe"].values[0, :2]
+    # the closed-form orbit: the fixed point of the matched pieces' map (Newton)...
+    z = zs.copy()
+    for _ in range(8):
+        r = _closed_form_map(z, []) - z
+        J = np.column_stack([(_closed_form_map(z + 1e-6 * e, []) - _closed_form_map(z - 1e-6 * e, []))
+                             / 2e-6 for e in np.eye(2)])
+        z = z - np.linalg.solve(J - np.eye(2), r)
+    crossings = []
+    assert np.abs(_closed_form_map(z, crossings) - z).max() < 1e-12
+    assert len(crossings) == 2 == ds.attrs["events"]  # into the stop and out of it
+    # ... and its multipliers: the eigenvalues of its central-difference Jacobian, which
+    # knows nothing of saltation matrices
+    mu = np.sort_complex(np.linalg.eigvals(J))
+    shot = np.sort_complex(ds["multiplier_re"].values + 1j * ds["multiplier_im"].values)
+    assert np.abs(zs - z).max() < 2e-9  # RK4 at 2000 steps a period (4e-10 measured)
+    assert np.abs(shot - mu).max() < 1e-8  # (1.5e-9 measured)
+    assert abs(mu[0].imag) > 0.1 and abs(mu[0]) < 1.0  # a stable focus, not a trivial case
 
 
 CASES = {  # id: (preset keywords, strobe phase, relative finite-difference step)

@@ -458,6 +458,12 @@ MUTATIONS = [
       "            V[i, c] += (tw.fp[i] - tw.fm[i]) * fac", "            V[i, c] += 0.0 * fac",
       ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts",),
       "the tangent crosses impacts and branch switches without the saltation matrix"),
+    M("saltation-jump-reversed", "integrate/variational.py",
+      "            V[i, c] += (tw.fp[i] - tw.fm[i]) * fac",
+      "            V[i, c] += (tw.fm[i] - tw.fp[i]) * fac",
+      ("test_periodic.py::test_impact_oscillator_orbit_and_multipliers_against_matched_closed_form_pieces",),
+      "the saltation matrix takes the field's jump with the wrong sign: the impact "
+      "oscillator's multipliers no longer match the closed-form pieces"),
     M("multiplier-without-damping", "integrate/variational.py",
       "            df = d[0] * du + d[1] * dw\n", "            df = d[0] * du\n",
       ("test_periodic.py::test_the_paper_presets_multipliers_by_shooting_match_finite_differences",),
