@@ -88,3 +88,10 @@ def test_basins_cli_writes_the_grid_and_resumes_a_partial_file(tmp_path):
     hh.save(part, tmp_path / "basins.nc")
     r2 = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
     assert r2.returncode == 0 and "resuming" in r2.stderr and "2 of 3 rows done" in r2.stderr
+    # the same grid on local Dask worker processes
+    pytest.importorskip("distributed")
+    r3 = subprocess.run(args + ["--dask", "local", "--out", "dask.nc"], cwd=tmp_path,
+                        capture_output=True, text=True)
+    assert r3.returncode == 0, r3.stderr
+    dk = hh.load(tmp_path / "dask.nc")
+    np.testing.assert_array_equal(dk["strobe"].values, ds["strobe"].values)

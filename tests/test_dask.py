@@ -24,3 +24,28 @@ def test_sweep_on_a_dask_cluster_equals_the_local_run(quiet):
         np.testing.assert_array_equal(remote[k].values, local[k].values)
     assert list(remote["label"].values) == list(local["label"].values)
     assert remote.attrs["complete"] == 1 and max(seen) == len(values) and -1 in seen
+
+
+def test_basins_on_a_dask_cluster_equal_the_local_run(quiet):
+    """A start per point travels to the workers: the basins equal the local run's,
+    with the grid's rows in groups (checkpointed after each)."""
+    from heavyhaul.analysis.basins import basins
+
+    M = hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=0.2, omega=1.2, phi=1.5707963267948966))],
+        x0=[1.0, 0.0])
+    kw = dict(x_range=(-2.0, 2.0), y_range=(-2.0, 2.0), n=(3, 5), transient=40, record=16,
+              steps_per_period=100, u_bound=10.0)
+    local = basins(M, "q_0", "qdot_0", **kw)
+    saved = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        remote = basins(M, "q_0", "qdot_0", client=client,
+                        checkpoint=lambda d: saved.append(int(d["row_done"].sum())), **kw)
+    for k in ("attractor", "strobe", "lyapunov", "attractor_fraction"):
+        np.testing.assert_array_equal(remote[k].values, local[k].values)
+    assert len(set(local["attractor"].values.ravel())) == 2  # both wells are in the grid
+    # 2 workers x 4 tasks over rows of 3: groups of 3 rows, so two checkpoints
+    assert saved == [3, 5]

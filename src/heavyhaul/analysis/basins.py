@@ -2,7 +2,7 @@
 
 Over a grid of initial states (two chosen coordinates of the state varied, the rest
 held at ``x0``) every start is integrated like a point of an orbit diagram (the same
-kernels, in parallel on the Numba threads: ``transient`` periods, then ``record``
+kernels, in parallel on the Numba threads or as tasks on a Dask cluster: ``transient`` periods, then ``record``
 strobe points, the twin exponent and the label). The starts are then sorted into
 attractors by what the record shows:
 
@@ -37,7 +37,7 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
            transient: int = 300, record: int = 60, steps_per_period=None, phi0: float = 0.0,
            lyapunov: bool = True, match: float = 1e-4, match_cloud: float = 0.5,
            u_bound: float = 1.0, checkpoint: Callable | None = None, resume=None,
-           progress: Callable | None = None):
+           progress: Callable | None = None, client=None):
     """The attractor reached from each start of a grid of initial states.
 
     Parameters
@@ -53,6 +53,13 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
         as :func:`heavyhaul.orbit_diagram` takes them, for every start.
     match, match_cloud
         the tolerances that say two starts reached the same attractor (see the module).
+    checkpoint, resume, progress
+        ``checkpoint(ds)`` after every group of rows; ``resume``: a partial result of the
+        same grid, whose finished rows are kept; ``progress(done, total)`` in starts.
+    client
+        a ``distributed.Client``: the starts run as tasks on its cluster, as many rows at
+        a time as give each worker four tasks (default: a row at a time on this
+        machine's Numba threads).
 
     Returns
     -------
@@ -109,19 +116,23 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
         return _dataset(model, xs, ys, x, y, label, period, lam, strobe, rows_done, match,
                         match_cloud, transient, record, phi0, __version__)
 
-    for j in range(ny):
-        if rows_done[j]:
-            continue
-        starts = np.repeat(base[None], nx, axis=0)
-        starts[:, ix] = xs
-        starts[:, iy] = ys[j]
-        od = _orbit(model, "omega", np.full(nx, omega), steps_per_period, None, starts=starts,
-                    **kw)
-        label[j] = od["label"].values
-        period[j] = od["period"].values
-        lam[j] = od["lyapunov"].values
-        strobe[j] = od["strobe"].values
-        rows_done[j] = True
+    group = 1
+    if client is not None:
+        workers = max(1, sum(client.nthreads().values()))
+        group = max(1, math.ceil(4 * workers / nx))
+    todo = [j for j in range(ny) if not rows_done[j]]
+    for g in range(0, len(todo), group):
+        rows = todo[g:g + group]
+        starts = np.repeat(base[None], nx * len(rows), axis=0)
+        starts[:, ix] = np.tile(xs, len(rows))
+        starts[:, iy] = np.repeat(ys[rows], nx)
+        od = _orbit(model, "omega", np.full(len(starts), omega), steps_per_period, None,
+                    starts=starts, client=client, **kw)
+        label[rows] = od["label"].values.reshape(len(rows), nx)
+        period[rows] = od["period"].values.reshape(len(rows), nx)
+        lam[rows] = od["lyapunov"].values.reshape(len(rows), nx)
+        strobe[rows] = od["strobe"].values.reshape(len(rows), nx, *strobe.shape[2:])
+        rows_done[rows] = True
         if checkpoint is not None:
             checkpoint(dataset())
         if progress is not None:

@@ -36,12 +36,16 @@ def basins_cmd(
     out: Path = typer.Option(Path("basins.nc"), "--out", help="result, .nc (written after "
                              "every grid row; an existing partial file is resumed)"),
     plot: bool = typer.Option(False, "--plot", help="draw the basins beside --out (.png)"),
+    dask: str = typer.Option(None, "--dask", help="run the starts on a Dask cluster: its "
+                             "scheduler address (tcp://host:8786), or 'local' for processes "
+                             "on this machine [default: Numba threads here, no server]"),
 ):
     """Which attractor each start of a grid of initial states reaches, and each basin's
     share (resumable: rerun the same command after an interruption)."""
     from ..analysis.basins import basins
     from ..params import describe
     from ..results import check_output, load, save
+    from ..sweep import dask_client
     from .progress import Reporter
 
     P_, _ = resolve(preset, config, set_)
@@ -59,14 +63,14 @@ def basins_cmd(
             resume = old
             typer.echo(f"resuming {out}: {int(old['row_done'].sum())} of {old.sizes['y']} rows "
                        "done", err=True)
-    with warnings.catch_warnings(record=True) as caught, \
+    with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \
             Reporter("starts", nx * ny) as rep:
         warnings.simplefilter("always")
         try:
             ds = basins(P_, x, y, x_range=xr_, y_range=yr_, n=(nx, ny), x0=x0v,
                         transient=transient, record=record, steps_per_period=steps,
                         checkpoint=lambda d: save(d, out), resume=resume,
-                        progress=lambda done, total: rep.update(done))
+                        progress=lambda done, total: rep.update(done), client=client)
         except KeyboardInterrupt:
             typer.echo(f"interrupted: the finished rows are in {out}; run the same command "
                        "to go on", err=True)

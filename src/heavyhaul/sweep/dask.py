@@ -13,7 +13,8 @@ from ..errors import ParameterError
 
 def dask_sweep(client, job, take, store, todo, y0, checkpoint, partial, progress, done):
     """The points as tasks on a Dask cluster, a few per task; each finished task is
-    stored (and checkpointed) as it comes back, so an interrupted sweep keeps it."""
+    stored (and checkpointed) as it comes back, so an interrupted sweep keeps it.
+    ``y0``: the start of every point, or a row per point (a basin's starts)."""
     from distributed import as_completed
 
     from .local import sweep_batch
@@ -24,8 +25,8 @@ def dask_sweep(client, job, take, store, todo, y0, checkpoint, partial, progress
     futures = {}
     for i in range(0, len(todo), size):
         idx = todo[i:i + size]
-        fut = client.submit(sweep_batch, shared, take(idx), np.repeat(y0[None], len(idx), 0),
-                            1, pure=False)
+        starts = y0[idx] if y0.ndim == 2 else np.repeat(y0[None], len(idx), 0)
+        fut = client.submit(sweep_batch, shared, take(idx), starts, 1, pure=False)
         futures[fut] = idx
     try:
         for fut in as_completed(futures):
