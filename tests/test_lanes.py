@@ -94,3 +94,41 @@ def test_a_lane_kernel_about_to_compile_says_so(monkeypatch, caplog):
         lanes.module(pk, {})  # once per process
     said = [r.message for r in caplog.records if "SIMD lane kernel" in r.message]
     assert len(said) == 1 and "1-2 minutes" in said[0]
+
+
+def gear_and_stop():
+    """A car on the preset's envelope gear (element 0, a force state) and a stop beyond
+    a gap (a contact after it), driven harmonically: the smallest chain with what the
+    paper's envelope model has, so that its lane kernel compiles in a minute."""
+    from heavyhaul.models import elements as el
+
+    ref = hh.Model.from_params(hh.preset("paper", gear_model="envelope", Cc=2e3,
+                                         **{"buffer.travel": 1.0})).chain.elements
+    gear, stop = (dict(zip(el.KINDS[k].fields, map(float, e.params)))
+                  for k, e in ((el.ENVELOPE, ref[0]), (el.CONTACT, ref[1])))
+    return hh.Model.build({"car": 8e4}, [
+        ("gear", "envelope", "car", None, gear),
+        ("stop", "contact", "car", None, stop),
+        ("drive", "harmonic", None, "car", dict(Ft=1.5e6, omega=4.1, phi=0.0))],
+        x0=[0.0, 0.3])
+
+
+@pytest.mark.parametrize("integrator", ["rk4", "rk4_event"])
+def test_envelope_gear_lanes_equal_the_scalar_path(integrator):
+    """The envelope gear carries a force state committed after every step. The lanes
+    once lost it two ways: Numba's dead-code elimination dropped the stores through a
+    Lane (the gear kept its initial force), and on plain RK4 the contact's start
+    elongation overwrote element 0's end elongation before its commit. Over a few
+    periods (contact entries and gear clips at every point), lanes and scalar must agree
+    to rounding."""
+    kw = dict(transient=0, record=6, integrator=integrator, lyapunov=False)
+    vals = np.linspace(3.0, 5.0, lanes.MIN_POINTS)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a, b = (hh.orbit_diagram(gear_and_stop(), "omega", vals, kernel=k, **kw)
+                for k in ("lanes", "scalar"))
+    assert not np.array_equal(a["strobe"].values, b["strobe"].values)  # the lanes ran
+    assert (b["impacts_per_period"].values > 0).all()
+    scale = np.abs(b["strobe"].values).max(axis=(0, 1))  # m and m/s, per coordinate
+    d = np.abs(a["strobe"].values - b["strobe"].values).max(axis=(0, 1)) / scale
+    assert d.max() < 1e-7, d

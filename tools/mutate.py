@@ -453,6 +453,18 @@ MUTATIONS = [
       ("test_cache.py::test_a_first_run_says_that_it_compiles",),
       "the first run after installing sits silent while Numba compiles"),
 
+    M("lane-stores-dropped", "models/lanemath.py",
+      'ir_utils.alias_func_extensions[("Lane", __name__)] = _lane_aliases',
+      "_lane_aliases = None",
+      ("test_lanes.py::test_envelope_gear_lanes_equal_the_scalar_path",),
+      "Numba's dead-code elimination drops the envelope gear's commit through a Lane: the "
+      "lanes run the gear with its initial force state"),
+    M("lane-element-0-clobbered", "integrate/lanes.py",
+      'f"        ustart = {ustart}",', 'f"        ustart = {ustart}; u0 = ustart",',
+      ("test_lanes.py::test_envelope_gear_lanes_equal_the_scalar_path",),
+      "on plain RK4 the contact's start elongation overwrites element 0's end elongation "
+      "before its commit"),
+
     # periodic orbits: the monodromy across events, shooting (tests/test_periodic.py)
     M("saltation-off", "integrate/variational.py",
       "            V[i, c] += (tw.fp[i] - tw.fm[i]) * fac", "            V[i, c] += 0.0 * fac",

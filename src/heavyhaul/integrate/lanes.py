@@ -66,7 +66,7 @@ for _opt in ("-runtime-memory-check-threshold=100000", "-vectorize-memory-check-
 NL = LANE_STRIDE  # lanes per block: points, or points and their Lyapunov twins (half each)
 Layout = namedtuple("Layout", "p y t k ko s s2 h m f sn r rows")
 MIN_POINTS = 16  # fewer points in a group: the scalar sweep (a new lane kernel compiles ~1.5 min)
-GENERATOR_VERSION = 2
+GENERATOR_VERSION = 3  # 3: the commit's stores kept, element 0's end elongation not clobbered
 REDO, FAIL_NONFINITE, FAIL_BOUND = 1, 2, 3  # lane flags after a vector step (0: fine)
 
 
@@ -197,11 +197,13 @@ def _source(struct, baked: dict) -> str:
                     lines.append(f"        redo = redo | (switching({k}, lp, {o}, u{e}, w{e}, md, {j})"
                                  f" * inside({k}, md, {j}) < 0.0)")
             elif k == el.CONTACT:
-                u0, _ = uw("y", a, b)
+                # the contact's elongation at the step's start, in a name of its own
+                # (``u{e}`` are the elements' elongations at its end, committed below)
+                ustart, _ = uw("y", a, b)
                 lines += [f"        d = lp[{o + el.C_D}]",
-                          f"        u0 = {u0}",
-                          f"        redo = redo | (({W(lay.r)} > 0.0) & (((u0 - d < 0.0) & (0.0 <= u{e} - d)) "
-                          f"| ((-u0 - d < 0.0) & (0.0 <= -u{e} - d))))"]
+                          f"        ustart = {ustart}",
+                          f"        redo = redo | (({W(lay.r)} > 0.0) & (((ustart - d < 0.0) & (0.0 <= u{e} - d)) "
+                          f"| ((-ustart - d < 0.0) & (0.0 <= -u{e} - d))))"]
         finite = " & ".join(f"(z{i} - z{i} == 0.0)" for i in range(m))
         lines += [
             # a flagged step goes to the scalar step whatever its end: an event located

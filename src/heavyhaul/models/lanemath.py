@@ -38,7 +38,7 @@ import warnings
 
 from llvmlite import ir
 from numba import njit, types
-from numba.core import cgutils
+from numba.core import cgutils, ir_utils
 from numba.core.errors import NumbaIRAssumptionWarning
 from numba.core.imputils import impl_ret_borrowed
 from numba.extending import (intrinsic, lower_builtin, make_attribute_wrapper, models, overload,
@@ -63,6 +63,19 @@ class LaneType(types.Type):
     def __init__(self, arr):
         self.arr = arr
         super().__init__(name=f"Lane({arr})")
+
+
+def _lane_aliases(lhs, args, alias_map, arg_aliases):
+    """``Lane(A, l)`` is a view of ``A``. Numba's dead-code elimination (run on the IR
+    after inlining) keeps a store only if its target may alias something live, and it
+    knows no alias of a call's result but numpy's; without this, the envelope gear's
+    state committed through a Lane that is not read again in the same function was
+    dropped, so the lane kernels ran the gear with its initial force state
+    (``tests/test_lanes.py::test_envelope_gear_lanes_equal_the_scalar_path``)."""
+    ir_utils._add_alias(lhs, args[0].name, alias_map, arg_aliases)
+
+
+ir_utils.alias_func_extensions[("Lane", __name__)] = _lane_aliases
 
 
 @register_model(LaneType)
