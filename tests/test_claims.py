@@ -328,3 +328,28 @@ def test_claim_readme_Ft4e5_is_1P_with_ten_entries_and_bounded_exponents_below_2
     assert set(ds["impacts_per_period"].values) == {10.0}
     low = ds["omega"].values < 2
     assert ds["lyapunov_is_bound"].values[low].all()
+
+
+@slow
+def test_claim_the_band_undoubles_and_its_1p_ends_nonsmoothly():
+    # "Not a boundary crisis": the 1 N s/m sweep down from 3655 and continuation from its
+    # 1P at 3640 (about 8 minutes)
+    vals = np.arange(3630.0, 3656.0)
+    od = run(E2, param="Cc", values=vals, x0=[-0.05, -0.05, 0.1, 0.05], seed="continue",
+             direction="down", transient=150, record=40)
+    want = {**{c: "chaotic" for c in range(3652, 3656)}, 3651: "4P", 3650: "4P",
+            **{c: "2P" for c in range(3644, 3650)}, **{c: "1P" for c in range(3630, 3644)}}
+    expect_labels(od, "Cc", want)
+    v2 = dict(zip(od["Cc"].values, od["strobe"].values[:, -1, 3]))
+    assert all(0.1003 < v2[c] < 0.1006 for c in range(3636, 3644))  # the band's 1P
+    assert all(abs(v2[c] - 0.0971) < 2e-4 for c in range(3630, 3636))  # the distant one
+    k = list(od["Cc"].values).index(3640.0)
+    g = np.r_[od.state_end.values[k], od.element_state_end.values[k]]
+    P = hh.preset("paper", **{**E2, "Cc": 3640.0})
+    down = hh.continue_orbit(P, "Cc", 3640.0, 3620.0, guess=g, transient=0)
+    assert down.attrs["stopped"].startswith("Newton did not converge at Cc = 3635.45")
+    assert down["stable"].values.all()
+    up = hh.continue_orbit(P, "Cc", 3640.0, 3645.0, guess=g, transient=0)
+    kinds = list(up["special_kind"].values)
+    assert up["special_param"].values[kinds.index("period-doubling")] == pytest.approx(
+        3643.905, abs=0.002)
