@@ -353,3 +353,16 @@ def test_claim_the_band_undoubles_and_its_1p_ends_nonsmoothly():
     kinds = list(up["special_kind"].values)
     assert up["special_param"].values[kinds.index("period-doubling")] == pytest.approx(
         3643.905, abs=0.002)
+
+
+@slow
+def test_claim_four_intertwined_basins_at_Cc_3655():
+    # "The basins at Cc = 3655": 16 x 16 starts, 150 + 40 periods (about 5 minutes)
+    b = hh.basins(hh.preset("paper", **{**E2, "Cc": 3655.0}), "q_0", "qdot_0",
+                  x_range=(-0.05, 0.15), y_range=(-0.5, 0.5), n=(16, 16), transient=150,
+                  record=40)
+    got = sorted(zip(np.round(100 * b["attractor_fraction"].values, 1),
+                     b["attractor_label"].values,
+                     np.round(b["attractor_strobe"].values[:, 3], 4)), reverse=True)
+    assert got == [(42.6, "1P", 0.0973), (40.2, "1P", 0.1104), (12.9, "chaotic", 0.1084),
+                   (4.3, "chaotic", 0.1007)]

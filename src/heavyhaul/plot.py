@@ -8,9 +8,11 @@ Agg backend; from Python the session's backend is used.
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 
 import matplotlib.pyplot as plt
+
 import numpy as np
 import xarray as xr
 from matplotlib.figure import Figure
@@ -567,27 +569,40 @@ def basins(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     na = ds.sizes["attractor_id"]
     colours = [plt.get_cmap("tab10")(k % 10) for k in range(max(na, 1))]
     cmap = ListedColormap(["white"] + colours)
-    fig, ax = plt.subplots(figsize=(7.5, 6), constrained_layout=True)
-    ax.pcolormesh(ds["x"].values, ds["y"].values, idx + 1, cmap=cmap,
+    fig, ax = plt.subplots(figsize=(9, 6), constrained_layout=True)
+    xs, ys = ds["x"].values, ds["y"].values
+    ax.pcolormesh(xs, ys, idx + 1, cmap=cmap,
                   norm=BoundaryNorm(np.arange(-0.5, na + 1.5), na + 1), shading="nearest")
     names = list(ds["state"].values)
     ix, iy = names.index(ds.attrs["x_coordinate"]), names.index(ds.attrs["y_coordinate"])
+
+    def span(v):  # the cells' extent (shading "nearest": half a cell beyond the ends)
+        h = 0.5 * (v[-1] - v[0]) / max(len(v) - 1, 1)
+        return v[0] - h, v[-1] + h
+
+    (x0, x1), (y0, y1) = span(xs), span(ys)
     handles = []
     for k in range(na):
         sp = ds["attractor_strobe"].values[k]
-        ax.plot(sp[ix], sp[iy], "*", color="k", ms=11, mfc=colours[k], mew=0.8)
-        handles.append(Patch(facecolor=colours[k], edgecolor="0.4",
-                             label=f"{ds['attractor_label'].values[k]} "
-                                   f"({100 * ds['attractor_fraction'].values[k]:.1f} %)"))
+        label = (f"{ds['attractor_label'].values[k]} "
+                 f"({100 * ds['attractor_fraction'].values[k]:.1f} %)")
+        if x0 <= sp[ix] <= x1 and y0 <= sp[iy] <= y1:
+            ax.plot(sp[ix], sp[iy], "*", color="k", ms=11, mfc=colours[k], mew=0.8)
+        else:  # the axes stay on the grid; the point is named instead
+            label += f"\nstrobe point off the grid:\n({sp[ix]:.4g}, {sp[iy]:.4g})"
+        handles.append(Patch(facecolor=colours[k], edgecolor="0.4", label=label))
     if (idx < 0).any():
         handles.append(Patch(facecolor="white", edgecolor="0.4", label="not computed"))
-    ax.legend(handles=handles, loc="upper right", fontsize=8, framealpha=0.9)
+    ax.set_xlim(x0, x1)
+    ax.set_ylim(y0, y1)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+              framealpha=0.9, title="attractor (share of the starts)", title_fontsize=8)
     ax.set_xlabel(ds.attrs["x_coordinate"] + (" (m)" if ds.attrs["x_coordinate"].startswith("q_")
                                                else " (m/s)"))
     ax.set_ylabel(ds.attrs["y_coordinate"] + (" (m)" if ds.attrs["y_coordinate"].startswith("q_")
                                                else " (m/s)"))
     a = ds.attrs
-    ax.set_title(f"basins of attraction: {describe(a)}\n{a['transient_periods']} + "
-                 f"{a['record_periods']} forcing periods per start; stars: a strobe point of "
-                 "each attractor", fontsize=9)
+    ax.set_title(textwrap.fill(f"basins of attraction: {describe(a)}", 80)
+                 + f"\n{a['transient_periods']} + {a['record_periods']} forcing periods per "
+                 "start; stars: a strobe point of each attractor", fontsize=9)
     return _finish(fig, path, 130)
