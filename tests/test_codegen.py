@@ -21,9 +21,11 @@ def test_parameter_changes_do_not_recompile(quiet):
     assert len(plain_kernel(build_chain(hh.preset("paper", omega=4.2)).pack()).signatures) == 1
 
 
-@pytest.mark.parametrize("name,kw", [("paper", {}), ("paper", dict(drive="both", no_adhesion=True)),
-                                     ("paper", dict(friction="coulomb", branch_switch="sharp")),
-                                     ("twocar", {})])
+@pytest.mark.parametrize("name,kw", [
+    ("paper", {}),
+    pytest.param("paper", dict(drive="both", no_adhesion=True), marks=pytest.mark.slow),  # 41 s
+    ("paper", dict(friction="coulomb", branch_switch="sharp")),
+    ("twocar", {})])
 def test_generated_kernel_matches_generic(name, kw, quiet):
     import heavyhaul.simulation as S
     from heavyhaul.models.chain import build_chain

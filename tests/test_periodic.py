@@ -276,6 +276,7 @@ def test_spectrum_across_impacts_obeys_liouville_with_the_saltation_determinants
     assert r["sum"] == pytest.approx(r["contraction"], rel=1e-6)
 
 
+@pytest.mark.slow  # 32 s; the Floquet exponent against the twin stays in make test
 def test_largest_exponent_equals_the_twin():
     P = hh.preset("paper")
     r = hh.lyapunov_exponents(P, transient=100, record=100)
