@@ -2,9 +2,9 @@
 
 Over a grid of initial states (two chosen coordinates of the state varied, the rest
 held at ``x0``) every start is integrated like a point of an orbit diagram (the same
-kernels, in parallel on the Numba threads or as tasks on a Dask cluster: ``transient`` periods, then ``record``
-strobe points, the twin exponent and the label). The starts are then sorted into
-attractors by what the record shows:
+kernels, in parallel on the Numba threads or as tasks on a Dask cluster: ``transient``
+periods, then ``record`` strobe points, the twin exponent and the label). The starts
+are then sorted into attractors by what the record shows:
 
 * periodic (nP): the same n and the same set of strobe points, within ``match`` of
   the state's size (the n points of one start against those of the other, in any
