@@ -3,6 +3,8 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
+# pytest-xdist workers for make test: pytest-xdist workers for make test (the compiles are single-threaded)
+JOBS ?= 2
 
 .PHONY: setup demo test test-slow mutate bench bench-peers bench-startup bench-compile docs clean
 
@@ -21,7 +23,7 @@ demo: $(STAMP)
 	@echo "demo: data in demo/paper.nc, figures in demo/paper_time.png and demo/paper_phase.png"
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --durations=20
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile --durations=20
 
 test-slow: $(STAMP)  # the cases marked slow (pytest's "no tests" exit 5 is fine)
 	$(BIN)/python -m pytest -q -m slow; s=$$?; [ $$s -eq 0 ] || [ $$s -eq 5 ]
