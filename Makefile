@@ -3,7 +3,7 @@ PY ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
-# pytest-xdist workers for make test: pytest-xdist workers for make test (the compiles are single-threaded)
+# pytest-xdist workers for make test (the kernel compiles are single-threaded)
 JOBS ?= 2
 
 .PHONY: setup demo test test-slow mutate bench bench-peers bench-startup bench-compile docs clean
