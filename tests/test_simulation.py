@@ -122,3 +122,22 @@ def test_a_default_step_never_warns_about_itself():
     # a given step still warns where it is beyond RK4's stability
     with pytest.warns(hh.CoarseStepWarning, match="beyond RK4's stability"):
         hh.simulate("twocar", dt=ds.attrs["dt_default"], t_end=1.0)
+
+
+def test_a_run_from_an_orbit_points_end_state_goes_on():
+    """``s0`` carries the envelope gear's force: a run from an orbit point's end state
+    and element state is the same trajectory as one long run from x0."""
+    import math
+
+    P = hh.preset("paper", gear_model="envelope", omega=5.0)
+    od = hh.orbit_diagram(P, "omega", [5.0], transient=6, record=4, kernel="scalar")
+    T = 2 * math.pi / 5.0
+    dt = float(od["dt"].values[0])
+    long = hh.simulate(P, t_end=12 * T, dt=dt, t_save_from=10 * T, save_every=1)
+    on = hh.simulate(P, t_end=2 * T, dt=dt, x0=od["state_end"].values[0],
+                     s0=od["element_state_end"].values[0], save_every=1)
+    np.testing.assert_allclose(on["X1"].values[-1], long["X1"].values[-1], rtol=1e-6)
+    np.testing.assert_allclose(on["F_DGL"].values[::50], long["F_DGL"].values[::50],
+                               rtol=1e-6, atol=1.0)
+    with pytest.raises(hh.ParameterError, match="s0"):
+        hh.simulate(P, t_end=T, s0=[1.0])

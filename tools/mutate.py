@@ -570,6 +570,25 @@ MUTATIONS = [
       ("test_periodic.py::test_spectrum_across_impacts_obeys_liouville_with_the_saltation_determinants",),
       "the phase-volume check leaves the damping of an element's first node out"),
 
+    # regime maps (tests/test_regime.py)
+    M("regime-row-at-base-y", "analysis/regime.py",
+      "        at = model.at(y, float(ys[j]))", "        at = model",
+      ("test_regime.py::test_every_cell_is_the_orbit_diagram_of_its_row",),
+      "every row of the map runs at the model's own y, not the row's"),
+    M("regime-resume-recomputes", "analysis/regime.py",
+      "        if rows[j] is not None:\n            continue", "        if False:\n            continue",
+      ("test_regime.py::test_an_interrupted_map_resumes_to_the_same_result",),
+      "a resumed map recomputes the rows it already has"),
+    M("regime-peak-from-x0", "analysis/regime.py",
+      "                       x0=od[\"state_end\"].values[i], s0=s0, integrator=integrator,",
+      "                       x0=None, s0=s0, integrator=integrator,",
+      ("test_regime.py::test_peak_force_is_that_of_the_trajectory_going_on",),
+      "the peak force is taken from a run that starts again at x0, not where the point ended"),
+    M("simulate-s0-ignored", "simulation.py",
+      "    s = pk.state0() if s0 is None else s0.copy()", "    s = pk.state0()",
+      ("test_simulation.py::test_a_run_from_an_orbit_points_end_state_goes_on",),
+      "a run given the envelope gear's state starts it again from zero force"),
+
 ]
 
 

@@ -40,6 +40,7 @@ _API = {
     "continue_orbit": ("analysis.continuation", "continue_orbit"),
     "lyapunov_exponents": ("analysis.lyapunov", "lyapunov_exponents"),
     "basins": ("analysis.basins", "basins"),
+    "regime_map": ("analysis.regime", "regime_map"),
     "save": ("results", "save"), "load": ("results", "load"),
     "plot": ("plot", None),
     "simulate_model": ("model", "simulate_model"), "model_orbit": ("model", "model_orbit"),

@@ -606,3 +606,77 @@ def basins(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
                  + f"\n{a['transient_periods']} + {a['record_periods']} forcing periods per "
                  "start; stars: a strobe point of each attractor", fontsize=9)
     return _finish(fig, path, 130)
+
+
+REGIME_FIELDS = {"label": "motion", "lyapunov": "largest Lyapunov exponent (1/s)",
+                 "impacts_per_period": "contact entries per period",
+                 "peak_force": "peak coupler force (MN)"}
+
+
+def regime_map(ds: xr.Dataset, path: str | Path | None = None, field: str = "label",
+               marks=None) -> Figure:
+    """A regime map: the motion's label over two parameters as coloured cells with a
+    legend (hatched: the label changes at half the step), or one of ``REGIME_FIELDS``
+    as a colour scale. ``marks``: ``[(x, y, text), ...]`` points drawn on top (e.g.
+    doublings located by continuation).
+
+    >>> fig = regime_map(hh.regime_map("paper", "omega", [4, 5], "Ft", [4e5, 5e5]))  # doctest: +SKIP
+    """
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    if field not in REGIME_FIELDS:
+        from .errors import ParameterError
+        raise ParameterError("field", f"must be one of {', '.join(REGIME_FIELDS)}", field,
+                             "e.g. field='label'")
+    xs, ys = ds["x"].values, ds["y"].values
+    fig, ax = plt.subplots(figsize=(9, 5.5), constrained_layout=True)
+    if field == "label":
+        labels = [str(v) for v in ds["label"].values.ravel()]
+        periods = _periods(labels)
+        seen = list(dict.fromkeys(periods + [lb for lb in _LABEL_COLOURS if lb in labels]))
+        code = np.array([seen.index(lb) for lb in labels]).reshape(ds["label"].shape)
+        cmap = ListedColormap([_label_colour(lb, periods) for lb in seen])
+        ax.pcolormesh(xs, ys, code, cmap=cmap, shading="nearest",
+                      norm=BoundaryNorm(np.arange(-0.5, len(seen) + 0.5), len(seen)))
+        handles = [Patch(facecolor=_label_colour(lb, periods), edgecolor="0.45", lw=0.6,
+                         label=f"{lb} ({100 * labels.count(lb) / len(labels):.0f} %)")
+                   for lb in seen]
+        if "label_changed" in ds and ds["label_changed"].values.astype(bool).any():
+            ch = ds["label_changed"].values.astype(float)
+            ax.pcolor(*_cell_edges(xs, ys), np.ma.masked_where(ch == 0, ch), hatch="////",
+                      alpha=0.0, shading="flat")
+            handles.append(Patch(facecolor="none", edgecolor="k", hatch="////",
+                                 label="changes at dt/2"))
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
+                  title="motion (share)", title_fontsize=8)
+    else:
+        v = ds[field].values * (1e-6 if field == "peak_force" else 1.0)
+        kw = {}
+        if field == "lyapunov":
+            lim = float(np.nanmax(np.abs(v))) if np.isfinite(v).any() else 1.0
+            kw = dict(cmap="RdBu_r", vmin=-lim, vmax=lim)
+        m = ax.pcolormesh(xs, ys, v, shading="nearest", **kw)
+        fig.colorbar(m, ax=ax, label=REGIME_FIELDS[field])
+    for mx, my, text in marks or ():
+        ax.plot(mx, my, "o", mfc="white", mec="k", ms=6)
+        ax.annotate(text, (mx, my), textcoords="offset points", xytext=(5, 4), fontsize=8)
+    for axis, c, setter in (("x", ds["x"], ax.set_xlabel), ("y", ds["y"], ax.set_ylabel)):
+        unit = c.attrs.get("units", "")
+        name = c.attrs.get("parameter", axis)
+        setter(f"{name} ({unit})" if unit else name)
+    a = ds.attrs
+    ax.set_title(textwrap.fill(f"regime map: {describe(a, (a['x_parameter'], a['y_parameter']))}",
+                               90) + f"\n{a.get('map_integrator', 'rk4_event')}, "
+                 f"{a['transient_periods']} + {a['record_periods']} forcing periods per point, "
+                 "every point from x0", fontsize=9)
+    return _finish(fig, path, 130)
+
+
+def _cell_edges(xs, ys):
+    def edges(v):
+        if len(v) == 1:
+            return np.array([v[0] - 0.5, v[0] + 0.5])
+        mid = 0.5 * (v[1:] + v[:-1])
+        return np.r_[2 * v[0] - mid[0], mid, 2 * v[-1] - mid[-1]]
+    return np.meshgrid(edges(xs), edges(ys))

@@ -55,6 +55,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
              save_every: int | None = None, t_save_from: float = 0.0,
              u_bound: float = U_BOUND, throw: bool = True,
              progress: Callable[[float], None] | None = None,
+             s0: Sequence[float] | None = None,
              _refined: tuple[float, ...] = ()) -> xr.Dataset:
     """Integrate a model with fixed-step RK4 and return its time history.
 
@@ -89,6 +90,11 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
         ``attrs["status"] = "interrupted"``.
     progress
         called with the fraction done, between chunks of a long run.
+    s0
+        the element state at the start (each envelope gear's force in N and elongation
+        in m, in chain order: an orbit diagram's ``element_state_end``, so that a run
+        from its ``state_end`` goes on where the point ended); default: as if locked
+        from zero force at zero elongation.
 
     Notes
     -----
@@ -165,9 +171,15 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
     ylast = np.empty(2 * chain.n)
     stat = np.zeros(5, dtype=np.int64)
     n_tail = n_steps - n_skip - (n_save - 1) * save_every
+    if s0 is not None:
+        s0 = np.asarray(s0, dtype=np.float64).ravel()
+        if s0.shape != (pk.n_state,) or not np.all(np.isfinite(s0)):
+            raise ParameterError("s0", f"must be {pk.n_state} finite numbers (each envelope "
+                                 "gear's force and elongation)", list(s0),
+                                 "give an orbit diagram's element_state_end, or leave it out")
     n_ok, interrupted = _run_chunks(y0, float(dt), n_skip, n_save, int(save_every), n_tail,
                                     K.METHODS[integrator], float(u_bound), pk, out, ylast,
-                                    stat, progress)
+                                    stat, progress, s0=s0)
     status = "ok"
     if interrupted:
         status = "interrupted"
@@ -194,7 +206,7 @@ def simulate(params: Model | Params | str | Mapping[str, Any] | None = "paper",
         finer = period / math.ceil(period / (STIFF_FACTOR / rate))
         ds = simulate(model, t_end, finer, x0, integrator=integrator,
                       save_every=save_every if save_given else None, t_save_from=t_save_from,
-                      u_bound=u_bound, throw=throw, progress=progress,
+                      u_bound=u_bound, throw=throw, progress=progress, s0=s0,
                       _refined=_refined + (float(dt),))
         ds.attrs["notes"] = "\n".join(
             [f"default step refined from {dt:.4g} s to {finer:.4g} s: the gear reaches a stroke "
@@ -227,7 +239,7 @@ CHUNK_STEPS = 2_000_000  # a long run is cut into kernel calls of about this man
 
 
 def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk, out, ylast,
-                stat, progress, fast=True):
+                stat, progress, fast=True, s0=None):
     """Run the kernel in chunks (for progress); return the number of rows saved and
     whether Ctrl-C stopped it (between chunks: the rows before it are kept, ``ylast``
     and ``stat[S_STEP]`` are those of the last kept row).
@@ -246,7 +258,7 @@ def _run_chunks(y0, dt, n_skip, n_save, save_every, n_tail, method, u_bound, pk,
     note_compiling(K.__file__)
     kern = codegen.plain_kernel(pk) if fast and codegen.usable(pk, method) else K.integrate
     ch = pk.kernel()
-    s = pk.state0()
+    s = pk.state0() if s0 is None else s0.copy()
     rows_per_chunk = max(1, CHUNK_STEPS // save_every)
     y = y0.copy()
     counts = [0, 0, 0, 0]
