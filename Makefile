@@ -6,7 +6,7 @@ STAMP := $(VENV)/.installed-stamp
 # pytest-xdist workers for make test (the kernel compiles are single-threaded)
 JOBS ?= 2
 
-.PHONY: setup demo test test-slow mutate bench bench-peers bench-startup bench-compile docs clean
+.PHONY: setup demo reproduce browser test test-slow mutate bench bench-peers bench-startup bench-compile docs clean
 
 $(STAMP): pyproject.toml
 	@$(PY) -c 'import sys; sys.exit(sys.version_info < (3, 11))' || \
@@ -18,11 +18,26 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-demo: $(STAMP)
+demo: $(STAMP)  # the paper preset's run, then the quick report (about 3 minutes on 2 cores)
 	$(BIN)/heavyhaul simulate --preset paper --out demo/paper.nc --plot
-	@echo "demo: data in demo/paper.nc, figures in demo/paper_time.png and demo/paper_phase.png"
+	$(BIN)/heavyhaul reproduce --out demo/report
+	@echo "demo: data in demo/paper.nc, figures in demo/paper_time.png and demo/paper_phase.png;"
+	@echo "demo: the quick report in demo/report/index.html (Markdown twin demo/report/index.md,"
+	@echo "      figures in demo/report/img, runs in demo/report/runs); make reproduce writes the full one"
 
-test: $(STAMP)
+reproduce: $(STAMP)  # the full report in report/ (about 30 minutes on 2 cores; it says so first)
+	$(BIN)/heavyhaul reproduce --full --out report
+
+# Debian's chromium and chromedriver for the report's browser test: installed where this
+# runs as root with apt-get (as on CI); elsewhere the test is skipped (it fails on CI).
+browser:
+	@if command -v chromium >/dev/null && command -v chromedriver >/dev/null; then :; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null; then \
+	  echo "browser: installing chromium and chromium-driver (apt-get)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium chromium-driver >/dev/null; \
+	else echo "browser: no chromium/chromedriver and not root: the browser test will be skipped"; fi
+
+test: $(STAMP) browser
 	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile --durations=20
 
 test-slow: $(STAMP)  # the cases marked slow (pytest's "no tests" exit 5 is fine)
@@ -49,4 +64,4 @@ docs: $(STAMP)  # the documentation site in site/; strict: a broken link or refe
 	$(BIN)/mkdocs build --strict --site-dir site
 
 clean:
-	rm -rf demo benchmarks/bin site .pytest_cache
+	rm -rf demo report benchmarks/bin site .pytest_cache

@@ -17,6 +17,7 @@ nav:
   - Python: python.md
   - Speed: speed.md
   - The paper's phenomena: phenomena.md
+  - The report (reproduce): report.md
   - Architecture: architecture.md
 
 validation:

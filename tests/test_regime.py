@@ -81,3 +81,41 @@ def test_regime_map_refuses_an_order_dependent_seed_and_a_repeated_axis():
         regime_map(duffing(), "f.omega", XS, "f.Ft", YS, seed="continue", **KW)
     with pytest.raises(ParameterError, match="must differ"):
         regime_map(duffing(), "f.omega", XS, "f.omega", YS, **KW)
+
+
+def test_regime_map_cli_writes_draws_resumes_and_runs_on_dask(tmp_path):
+    """The command writes the map and its four figures, resumes a partial file with the
+    same command, and gives the same map on local Dask worker processes."""
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-m", "heavyhaul", "regime-map", "--set", "branch_switch=smooth",
+            "--set", "v_eps=0.05", "--x", "omega=4:6:2", "--y", "Ft=4e5:5e5:2",
+            "--transient", "6", "--record", "4", "--plot"]
+    r = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    ds = hh.load(tmp_path / "regime.nc")
+    assert ds.sizes["x"] == 2 and ds.sizes["y"] == 2 and ds.attrs["complete"] == 1
+    assert "2 x 2 points over omega x Ft" in r.stdout and "labels:" in r.stdout
+    for f in ("label", "lyapunov", "impacts_per_period", "peak_force"):
+        assert (tmp_path / f"regime_{f}.png").stat().st_size > 10_000
+    assert np.isfinite(ds["peak_force"].values).all() and (ds["peak_force"].values > 0).all()
+    part = ds.copy(deep=True)
+    part["row_done"].values[-1] = False
+    part.attrs["complete"] = 0
+    (tmp_path / "regime.nc").unlink()
+    hh.save(part, tmp_path / "regime.nc")
+    r2 = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
+    assert r2.returncode == 0 and "resuming" in r2.stderr and "1 of 2 rows done" in r2.stderr
+    np.testing.assert_array_equal(hh.load(tmp_path / "regime.nc")["lyapunov"].values,
+                                  ds["lyapunov"].values)
+    pytest.importorskip("distributed")
+    r3 = subprocess.run(args + ["--dask", "local", "--out", "dask.nc"], cwd=tmp_path,
+                        capture_output=True, text=True)
+    assert r3.returncode == 0, r3.stderr
+    dk = hh.load(tmp_path / "dask.nc")
+    for k in ("strobe", "lyapunov", "peak_force"):
+        np.testing.assert_array_equal(dk[k].values, ds[k].values)
+    bad = subprocess.run(args[:4] + ["--x", "omega=4:6", "--y", "Ft=4e5:5e5:2"],
+                         cwd=tmp_path, capture_output=True, text=True)
+    assert bad.returncode == 2 and "--x must be NAME=A:B:N" in bad.stderr

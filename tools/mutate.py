@@ -589,6 +589,28 @@ MUTATIONS = [
       ("test_simulation.py::test_a_run_from_an_orbit_points_end_state_goes_on",),
       "a run given the envelope gear's state starts it again from zero force"),
 
+    # the report (tests/test_report.py)
+    M("report-unconverged-counted", "report/items.py",
+      "    return ~ds[\"label_changed\"].values.astype(bool)",
+      "    return np.ones(ds[\"label\"].shape, dtype=bool)",
+      ("test_report.py::test_a_label_that_changes_at_half_the_step_counts_as_not_converged",),
+      "a label that changes at half the step counts as found"),
+    M("report-key-ignores-options", "report/runs.py",
+      "        text = json.dumps([self.kind, self.preset, self.params, _plain(self.options),",
+      "        text = json.dumps([self.kind, self.preset, self.params, None,",
+      ("test_report.py::test_a_run_is_keyed_by_its_inputs",),
+      "a run with other options is loaded from the cache of the old ones"),
+    M("report-cache-never-read", "report/runs.py",
+      "    if path.exists():\n        ds = load(path)\n        if ds.attrs.get(\"complete\", 1):",
+      "    if False:\n        ds = load(path)\n        if ds.attrs.get(\"complete\", 1):",
+      ("test_report.py::test_a_second_reproduce_loads_every_run_from_the_cache",),
+      "a second reproduce recomputes every run"),
+    M("report-click-y-flipped", "report/write.py",
+      "  var y=Y[0]+(a.bottom-fy)/(a.bottom-a.top)*(Y[1]-Y[0]);",
+      "  var y=Y[0]+(fy-a.top)/(a.bottom-a.top)*(Y[1]-Y[0]);",
+      ("test_report.py::test_the_report_in_a_headless_browser",),
+      "a click on a regime map shows the point mirrored in y"),
+
 ]
 
 

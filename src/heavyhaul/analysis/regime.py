@@ -28,7 +28,7 @@ from ..errors import ParameterError
 from ..model import as_model
 
 # Samples per forcing period kept of each point's time history (the explorer's views).
-VIEW_SAMPLES = 64
+VIEW_SAMPLES = 160
 # The options of orbit_diagram a regime map passes on (seed and direction are fixed).
 ORBIT_OPTIONS = ("transient", "record", "integrator", "steps_per_period", "phi0", "x0",
                  "lyapunov", "d0", "tol", "max_period", "lyap_tol", "max_impacts_per_period",

@@ -38,6 +38,7 @@ from . import params as _params  # noqa: E402,F401
 from . import periodic as _periodic  # noqa: E402,F401
 from . import plot as _plot  # noqa: E402,F401
 from . import regime as _regime  # noqa: E402,F401
+from . import reproduce as _reproduce  # noqa: E402,F401
 from . import simulate as _simulate  # noqa: E402,F401
 
 

@@ -1,0 +1,44 @@
+"""``heavyhaul reproduce``: the paper's analyses rerun, written as a report."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import typer
+
+from . import app
+
+# what each mode costs on the 2-core development machine, said before it starts
+EXPECTED = {"quick": "about 3 minutes (first run; cached runs are loaded)",
+            "full": "about 30 minutes on 2 cores (first run; cached runs are loaded)"}
+
+
+@app.command("reproduce")
+def reproduce_cmd(
+    full: bool = typer.Option(False, "--full/--quick", help="the full report at its default "
+                              "resolution, or the quick one (minutes) [default: --quick]"),
+    out: Path = typer.Option(Path("report"), "--out", help="the report's folder: index.html, "
+                             "index.md, img/, data/, runs/ (the cached runs)"),
+    only: list[str] = typer.Option(None, "--only", help="a section to run (repeatable): "
+                                   "gears, omega, amplitude, maps, cascade, procedure"),
+):
+    """Run the paper's analyses and write the report: each of the paper's statements
+    beside what the model gives, with the figures and commands behind it. Runs are
+    cached by their inputs under --out/runs: a second call recomputes only what changed."""
+    from ..report import reproduce
+
+    mode = "full" if full else "quick"
+    typer.echo(f"reproduce ({mode}): {EXPECTED[mode]}; report in {out}/", err=True)
+    t0 = time.perf_counter()
+    last = [0.0]
+
+    def progress(name, done, total):
+        now = time.perf_counter()
+        if done >= total or now - last[0] > 5:
+            last[0] = now
+            typer.echo(f"  {name}: {done}/{total} points, {now - t0:.0f} s", err=True)
+
+    page = reproduce(out, mode, progress=progress, only=only or None)
+    typer.echo(f"report: {page} (and {page.with_suffix('.md')}), "
+               f"{time.perf_counter() - t0:.0f} s")

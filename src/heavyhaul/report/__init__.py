@@ -1,0 +1,161 @@
+"""``heavyhaul reproduce``: the paper's analyses rerun, as a report to browse.
+
+:func:`reproduce` runs every section of :mod:`heavyhaul.report.items` at the mode's
+resolution (``quick``: minutes, for a first look and CI; ``full``: the report at its
+default resolution), each run cached by its inputs under ``<out>/runs``, and writes
+``<out>/index.html`` (self-contained: no network; an explorer shows the Poincare map,
+phase plane and time history of any point of an orbit diagram or regime map it is
+clicked at) with its Markdown twin ``<out>/index.md``. Figures are in ``<out>/img``,
+the explorer's data in ``<out>/data``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from ..errors import ParameterError
+from .items import Figure, sections
+from .runs import Run, execute
+
+MODES = ("quick", "full")
+
+
+class Context:
+    """What a section's build step draws with: figures and explorer data under ``out``."""
+
+    def __init__(self, out: Path):
+        self.out = out
+        self.marks: dict[str, list] = {}
+        self.explorers: dict[str, dict] = {}
+        self._axes: dict[str, dict] = {}
+
+    def figure(self, name: str, draw: Callable) -> str:
+        """Draw with ``draw(None)`` (a Figure), keep its first axes' place for the
+        explorer, write ``img/<name>``; return the name."""
+        import matplotlib.pyplot as plt
+
+        (self.out / "img").mkdir(parents=True, exist_ok=True)
+        fig = draw(None)
+        fig.canvas.draw()
+        ax = fig.axes[0]
+        b = ax.get_position()
+        self._axes[name] = dict(left=b.x0, right=b.x1, top=1 - b.y1, bottom=1 - b.y0,
+                                xlim=list(ax.get_xlim()), ylim=list(ax.get_ylim()))
+        fig.savefig(self.out / "img" / name, dpi=110)
+        plt.close(fig)
+        return name
+
+    def explorer(self, name: str, run: Run) -> str | None:
+        """Write ``data/<name>.js``: each point's label, exponent, strobe points and
+        views, and where the last figure's axes lie; return ``name``."""
+        ds = run.result
+        if "view_t" not in ds:
+            return None
+        last = list(self._axes)[-1]
+        regime = "y" in ds.dims
+        pts = []
+        labels = ds["label"].values
+        shape = labels.shape
+        for idx in np.ndindex(shape):
+            if str(labels[idx]) == "not computed":
+                continue
+            strobe = ds["strobe"].values[idx]
+            vt = ds["view_t"].values[idx]
+            vs = ds["view_state"].values[idx]
+            ok = np.isfinite(vt)
+            changed = bool(ds["label_changed"].values[idx]) if "label_changed" in ds else None
+            x = float(ds["x"].values[idx[1]]) if regime else float(ds[ds.attrs["swept"]].values[idx[0]])
+            p = dict(x=x, label=str(labels[idx]), lyapunov=_f(ds["lyapunov"].values[idx]),
+                     changed=changed, status=str(ds["status"].values[idx]),
+                     strobe=[[_f(a), _f(b)] for a, b in strobe[:, [0, strobe.shape[1] // 2]]
+                             if math.isfinite(a)],
+                     t=[_f(v) for v in vt[ok]],
+                     q0=[_f(v) for v in vs[ok, 0]],
+                     v0=[_f(v) for v in vs[ok, vs.shape[1] // 2]],
+                     q1=[_f(v) for v in vs[ok, 1]] if vs.shape[1] >= 4 else [])
+            if regime:
+                p["y"] = float(ds["y"].values[idx[0]])
+            if "peak_force" in ds:
+                p["peak_force"] = _f(ds["peak_force"].values[idx])
+            pts.append(p)
+        model = run.model()
+        n = model.chain.n
+        data = dict(name=name, kind="map" if regime else "orbit", axes=self._axes[last],
+                    image=f"img/{last}", points=pts,
+                    x_name=(ds["x"].attrs.get("parameter") if regime else ds.attrs["swept"]),
+                    y_name=ds["y"].attrs.get("parameter") if regime else None,
+                    coords=[f"q_0", f"qdot_0", f"q_1" if n > 1 else ""],
+                    command=run.command())
+        self.explorers[name] = data
+        (self.out / "data").mkdir(parents=True, exist_ok=True)
+        (self.out / "data" / f"{name}.js").write_text(
+            "window.HH = window.HH || {};\nHH[" + json.dumps(name) + "] = " +
+            json.dumps(data, separators=(",", ":")) + ";\n")
+        return name
+
+    def history(self, run: Run, j: int, path):
+        """Time history of point ``j`` of an orbit run: its next periods, from its end
+        state (the run's own step and integrator)."""
+        import heavyhaul as hh
+        from .. import plot as P
+
+        ds = run.result
+        param = ds.attrs["swept"]
+        model = run.model().at(param, float(ds[param].values[j]))
+        T = 2 * math.pi / model.omega
+        s0 = ds["element_state_end"].values[j] if "element_state_end" in ds else None
+        sim = hh.simulate(model, t_end=4 * T, dt=float(ds["dt"].values[j]),
+                          x0=ds["state_end"].values[j], s0=s0, throw=False)
+        return P.time_history(sim, path)
+
+
+def _f(v) -> float | None:
+    v = float(v)
+    return round(v, 7) if math.isfinite(v) else None
+
+
+def reproduce(out: str | Path = "report", mode: str = "quick",
+              progress: Callable[[str, int, int], None] | None = None,
+              only: list[str] | None = None) -> Path:
+    """Run the paper's analyses (``mode`` ``quick`` or ``full``) and write the report;
+    return the path of ``index.html``. ``progress(run_name, done, total)`` reports each
+    run's points; ``only``: section keys to run (default all)."""
+    from .write import write
+
+    if mode not in MODES:
+        raise ParameterError("mode", f"must be one of {', '.join(MODES)}", mode,
+                             "use mode='quick' (minutes) or mode='full'")
+    out = Path(out)
+    secs = sections()
+    keys = [s.key for s in secs]
+    if only:
+        bad = [k for k in only if k not in keys]
+        if bad:
+            raise ParameterError("only", f"must name sections ({', '.join(keys)})", bad[0],
+                                 f"e.g. only=['{keys[0]}']")
+        secs = [s for s in secs if s.key in only]
+    out.mkdir(parents=True, exist_ok=True)
+    ctx = Context(out)
+    t0 = time.perf_counter()
+    runs_of = {}
+    for s in secs:
+        runs_of[s.key] = [execute(r, out / "runs",
+                                  (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
+                          for r in s.runs(mode)]
+        if progress:
+            for r in runs_of[s.key]:
+                progress(r.name, 1, 1)
+    # the cascade's continuation marks the omega x Cc map: build it first
+    order = sorted(secs, key=lambda s: s.key != "cascade")
+    for s in order:
+        s.figures, s.findings, s.tables = s.build(runs_of[s.key], ctx)
+    return write(out, mode, secs, time.perf_counter() - t0)
+
+
+__all__ = ["reproduce", "MODES", "Figure"]

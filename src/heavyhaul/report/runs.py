@@ -1,0 +1,192 @@
+"""The report's runs: each cached by its inputs, with the command that makes it.
+
+A run is one call of a heavyhaul analysis (``orbit_diagram``, ``regime_map``,
+``impact_test``, ``continue_orbit``) with named settings. Its result is kept in
+``<report>/runs/<name>-<key>.nc``, the key a hash of the call, its settings, the
+heavyhaul version and the numerical sources: a second ``reproduce`` loads what it
+has and computes only what changed. Each run also knows the ``heavyhaul`` command
+that computes the same result, which the report prints under its figure.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+# The settings the report calls $E in the docs: the envelope gear with the printed
+# brackets as envelopes, no solid stop, contact damping lowered to about 0.5 % of
+# critical (docs/phenomena.md).
+ENVELOPE = {"gear_model": "envelope", "buffer.travel": 1.0, "Cc": 2e3}
+
+
+@dataclass
+class Run:
+    """One analysis call: ``kind`` (orbit, regime, impact, continuation), the preset and
+    its parameters, and the call's options."""
+    name: str
+    kind: str
+    params: dict[str, Any]
+    options: dict[str, Any]
+    preset: str = "paper"
+    result: xr.Dataset | None = None
+    seconds: float = math.nan
+    cached: bool = False
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def key(self) -> str:
+        from .. import __version__
+        from ..integrate._cache import sources_digest
+
+        text = json.dumps([self.kind, self.preset, self.params, _plain(self.options),
+                           __version__, sources_digest(), _package_digest()], sort_keys=True)
+        return hashlib.sha1(text.encode()).hexdigest()[:12]
+
+    def command(self) -> str:
+        """The ``heavyhaul`` command that computes this run."""
+        sets = " ".join(f"--set {k}={_num(v)}" for k, v in self.params.items())
+        pre = f"--preset {self.preset} " if self.preset != "paper" else ""
+        o = self.options
+        common = _flags(o, ("transient", "record", "steps_per_period", "integrator"))
+        if self.kind == "orbit":
+            vals = o["values"]
+            span = _span(vals)
+            extra = " --check-step" if o.get("check_step") else ""
+            extra += f" --seed {o['seed']} --direction {o.get('direction', 'up')}" \
+                if o.get("seed", "fixed") != "fixed" else ""
+            return (f"heavyhaul orbit-diagram {pre}{sets} --param {o['param']} {span}"
+                    f" {common}{extra}").replace("  ", " ")
+        if self.kind == "regime":
+            x = f"--x {o['x']}={_num(o['xv'][0])}:{_num(o['xv'][-1])}:{len(o['xv'])}"
+            y = f"--y {o['y']}={_num(o['yv'][0])}:{_num(o['yv'][-1])}:{len(o['yv'])}"
+            extra = " --check-step" if o.get("check_step") else ""
+            return f"heavyhaul regime-map {pre}{sets} {x} {y} {common}{extra}".replace("  ", " ")
+        if self.kind == "impact":
+            speeds = ",".join(_num(v) for v in o["v0"])
+            return (f"heavyhaul impact-test {pre}{sets} --v0 {speeds} --target "
+                    f"{o.get('target', 'wagon')}").replace("  ", " ")
+        if self.kind == "continuation":
+            return (f"heavyhaul continue {pre}{sets} --from {o['param']}={_num(o['start'])} "
+                    f"--to {_num(o['stop'])} --switch --max-period {o['max_period']} "
+                    f"--transient {o['transient']}").replace("  ", " ")
+        raise ValueError(self.kind)
+
+    def model(self):
+        from ..model import as_model
+        from ..params import Params
+
+        return as_model(Params(self.preset, {k: str(v) for k, v in self.params.items()}))
+
+
+def _num(v) -> str:
+    return v if isinstance(v, str) else f"{float(v):g}"
+
+
+def _span(vals) -> str:
+    vals = np.asarray(vals, dtype=float)
+    if len(vals) > 2 and np.allclose(np.diff(vals), vals[1] - vals[0]):
+        return f"--range {_num(vals[0])}:{_num(vals[-1])} --n {len(vals)}"
+    return "--values " + ",".join(_num(v) for v in vals)
+
+
+def _flags(o, keys) -> str:
+    out = []
+    for k in keys:
+        v = o.get(k)
+        if v is None or (k == "integrator" and v == "rk4_event"):
+            continue
+        if isinstance(v, (list, tuple, np.ndarray)):
+            continue  # per-point steps: in the caption instead
+        out.append(f"--{k.replace('_', '-')} {v}")
+    return " ".join(out)
+
+
+def _plain(o):
+    if isinstance(o, dict):
+        return {k: _plain(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple, np.ndarray)):
+        return [_plain(v) for v in o]
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    return o
+
+
+_DIGEST: list[str] = []
+
+
+def _package_digest() -> str:
+    """A hash of the analysis and integration sources: a changed algorithm recomputes."""
+    if not _DIGEST:
+        root = Path(__file__).resolve().parents[1]
+        h = hashlib.sha1()
+        for sub in ("analysis", "integrate", "models", "sweep"):
+            for p in sorted((root / sub).glob("*.py")):
+                h.update(p.read_bytes())
+        for p in ("simulation.py", "model.py", "params.py", "gears.py"):
+            h.update((root / p).read_bytes())
+        _DIGEST.append(h.hexdigest()[:12])
+    return _DIGEST[0]
+
+
+def execute(run: Run, folder: Path, progress=None) -> Run:
+    """Load ``run`` from ``folder`` if it was computed with the same inputs, else compute
+    and keep it (a regime map keeps its finished rows as it goes)."""
+    from ..results import load, save
+
+    folder.mkdir(parents=True, exist_ok=True)
+    path = folder / f"{run.name}-{run.key()}.nc"
+    if path.exists():
+        ds = load(path)
+        if ds.attrs.get("complete", 1):
+            run.result, run.seconds, run.cached = ds, float(ds.attrs["run_seconds"]), True
+            return run
+    t0 = time.perf_counter()
+    ds = _compute(run, path, progress)
+    run.seconds = time.perf_counter() - t0 + float(ds.attrs.get("run_seconds_before", 0.0))
+    ds.attrs["run_seconds"] = run.seconds
+    ds.attrs["report_command"] = run.command()
+    save(ds, path)
+    run.result = ds
+    return run
+
+
+def _compute(run: Run, path: Path, progress) -> xr.Dataset:
+    import heavyhaul as hh
+    from ..results import load, save
+
+    o = dict(run.options)
+    model = run.model()
+    if run.kind == "orbit":
+        from ..analysis.regime import point_views
+
+        param, values, views = o.pop("param"), o.pop("values"), o.pop("views", 2)
+        ds = hh.orbit_diagram(model, param, values, progress=progress, **o)
+        if views:  # each point run on from its end state: the explorer's views
+            peak, vt, vs = point_views(model, param, ds, views, o.get("integrator", "rk4_event"))
+            ds["peak_force"] = (param, peak, {"units": "N"})
+            ds["view_t"] = ((param, "view"), vt, {"units": "s"})
+            ds["view_state"] = ((param, "view", "state"), vs)
+        return ds
+    if run.kind == "regime":
+        x, xv, y, yv = o.pop("x"), o.pop("xv"), o.pop("y"), o.pop("yv")
+        resume = None
+        if path.exists():
+            old = load(path)
+            if not old.attrs.get("complete", 1):
+                resume = old
+        return hh.regime_map(model, x, xv, y, yv, progress=progress, resume=resume,
+                             checkpoint=lambda d: save(d, path), **o)
+    if run.kind == "impact":
+        return hh.impact_test(model.params, o["v0"], target=o.get("target", "wagon"))
+    if run.kind == "continuation":
+        return hh.continue_orbit(model, o["param"], o["start"], o["stop"], switch=True,
+                                 max_period=o["max_period"], transient=o["transient"],
+                                 locate_tol=o.get("locate_tol", 1e-3))
+    raise ValueError(run.kind)

@@ -1,0 +1,192 @@
+"""``heavyhaul reproduce``: the quick report, its files, its cache, its findings, and the
+page in a real headless browser (Debian's chromium, driven by selenium)."""
+
+import json
+import os
+import re
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from heavyhaul.report import items as I
+from heavyhaul.report.runs import Run
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM, DRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """The quick report, made by the command a user runs."""
+    out = tmp_path_factory.mktemp("report")
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "heavyhaul", "reproduce", "--out", str(out)],
+                       capture_output=True, text=True, cwd=out)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return out, r, time.perf_counter() - t0
+
+
+def test_the_quick_report_has_every_figure_and_data_file_it_names(report):
+    out, r, _ = report
+    assert "report:" in r.stdout and "index.html" in r.stdout
+    page = (out / "index.html").read_text()
+    md = (out / "index.md").read_text()
+    imgs = re.findall(r"src='(img/[^']+)'", page)
+    assert len(imgs) >= 15
+    for src in imgs:  # a PNG that is one, and named in the Markdown twin too
+        assert (out / src).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", src
+        assert f"]({src})" in md, src
+    scripts = re.findall(r"<script src='(data/[^']+)'>", page)
+    assert len(scripts) >= 6
+    for src in scripts:
+        text = (out / src).read_text()
+        data = json.loads(text.split("] = ", 1)[1].rstrip().rstrip(";"))
+        assert data["points"] and (out / data["image"]).exists()
+        assert all(p["label"] and p["t"] for p in data["points"] if p["label"] != "diverged")
+    assert "http://" not in page and "https://" not in page  # nothing from the network
+    # every finding of the page is in the Markdown twin's summary, with its verdict
+    verdicts = re.findall(r"<td class=verdict[^>]*>([^<]+)</td>", page)
+    assert len(verdicts) >= 15 and set(verdicts) <= set(I.VERDICTS)
+    assert md.count("| **") == len(verdicts)
+
+
+def test_every_figure_names_its_command_periods_and_run_time(report):
+    out, _, _ = report
+    md = (out / "index.md").read_text()
+    caps = [ln for ln in md.splitlines() if ln.startswith("*") and "heavyhaul " in ln]
+    assert len(caps) >= 15
+    for c in caps:
+        assert re.search(r"`heavyhaul [a-z-]+ ", c) and re.search(r"\d+ s", c), c
+        if "orbit-diagram" in c or "regime-map" in c:
+            assert "forcing periods" in c and "step " in c and \
+                ("step-checked" in c or "no step check" in c), c
+
+
+def test_a_second_reproduce_loads_every_run_from_the_cache(report, tmp_path):
+    out, _, first = report
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "heavyhaul", "reproduce", "--out", str(out)],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr[-2000:]
+    again = time.perf_counter() - t0
+    md = (out / "index.md").read_text()
+    runs = re.findall(r"; (\d+) s( \(cached\))?", md)
+    assert runs and all(c for _, c in runs)  # every run loaded, none recomputed
+    assert again < first
+
+
+def test_a_run_is_keyed_by_its_inputs():
+    a = Run("x", "orbit", {"Cc": 2e3}, dict(param="omega", values=[4.0, 5.0], transient=10,
+                                             record=10))
+    same = Run("x", "orbit", {"Cc": 2e3}, dict(param="omega", values=[4.0, 5.0], transient=10,
+                                                record=10))
+    assert a.key() == same.key()
+    for other in (Run("x", "orbit", {"Cc": 3e3}, a.options),
+                  Run("x", "orbit", a.params, {**a.options, "record": 11}),
+                  Run("x", "orbit", a.params, {**a.options, "values": [4.0, 5.5]}),
+                  Run("x", "orbit", a.params, a.options, preset="twocar")):
+        assert other.key() != a.key()
+    assert a.command().startswith("heavyhaul orbit-diagram --set Cc=2000 --param omega "
+                                  "--values 4,5 --transient 10 --record 10")
+
+
+def _diagram(labels, half=None):
+    n = len(labels)
+    ds = xr.Dataset({"label": ("omega", np.array(labels, dtype=object))},
+                    coords={"omega": np.linspace(4.0, 5.0, n)}, attrs={"swept": "omega"})
+    if half is not None:
+        ds["label_half_step"] = ("omega", np.array(half, dtype=object))
+        ds["label_changed"] = ("omega", np.array(labels) != np.array(half))
+    return ds
+
+
+def test_a_label_that_changes_at_half_the_step_counts_as_not_converged():
+    ds = _diagram(["1P", "2P", "chaotic", "1P"], half=["1P", "4P", "chaotic", "1P"])
+    text = I.summary(ds)
+    assert "not converged" in text and "4.333" in text and "2P at" not in text
+    assert I.kinds_found(ds) == {"1P", "chaotic"}  # the 2P is not counted
+    assert I.label_at(ds, 4.33) == ("2P", False)
+    assert I.verdict_kinds({"nP", "chaotic"}, I.kinds_found(ds)) == "partly"
+    assert I.verdict_kinds({"nP", "chaotic"}, I.kinds_found(_diagram(["2P", "chaotic"]))) \
+        == "reproduced"
+    assert I.verdict_kinds({"nP"}, I.kinds_found(_diagram(["1P", "1P"]))) == "not reproduced"
+
+
+def _browser():
+    if not (CHROMIUM and DRIVER):
+        if os.environ.get("CI"):
+            pytest.fail("chromium and chromedriver are missing on CI: `make browser` installs "
+                        "them (make test runs it)")
+        pytest.skip("no chromium/chromedriver here: `make browser` installs them (as root)")
+    webdriver = pytest.importorskip("selenium.webdriver")
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    for a in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1300,1000"):
+        opts.add_argument(a)
+    opts.binary_location = CHROMIUM
+    opts.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(DRIVER), options=opts)  # no driver download
+
+
+def test_the_report_in_a_headless_browser(report, tmp_path):
+    """The page loads without console errors, every image loads, and a click on a point
+    of an orbit diagram and of a regime map shows that point's views."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.by import By
+
+    out, _, _ = report
+    d = _browser()
+    try:
+        d.get((out / "index.html").as_uri())
+        time.sleep(1.0)
+        imgs = d.find_elements(By.TAG_NAME, "img")
+        assert imgs
+        broken = [i.get_attribute("src") for i in imgs if not d.execute_script(
+            "return arguments[0].complete && arguments[0].naturalWidth > 0", i)]
+        assert not broken
+        names = d.execute_script("return Object.keys(window.HH || {})")
+        figs = d.find_elements(By.CSS_SELECTOR, "figure.explore")
+        assert len(figs) == len(names) >= 6
+        for kind in ("orbit", "map"):
+            fig = next(f for f in figs if d.execute_script(
+                "return HH[arguments[0]].kind", f.get_attribute("data-name")) == kind)
+            data = d.execute_script("return HH[arguments[0]]", fig.get_attribute("data-name"))
+            p = data["points"][len(data["points"]) // 2]  # aim at this point's pixel
+            a = data["axes"]
+            fx = a["left"] + (p["x"] - a["xlim"][0]) / (a["xlim"][1] - a["xlim"][0]) * \
+                (a["right"] - a["left"])
+            y = p.get("y", 0.5 * (a["ylim"][0] + a["ylim"][1]))
+            fy = a["bottom"] - (y - a["ylim"][0]) / (a["ylim"][1] - a["ylim"][0]) * \
+                (a["bottom"] - a["top"])
+            img = fig.find_element(By.TAG_NAME, "img")
+            d.execute_script("arguments[0].scrollIntoView()", img)
+            w, h = img.size["width"], img.size["height"]
+            ActionChains(d).move_to_element_with_offset(
+                img, int((fx - 0.5) * w), int((fy - 0.5) * h)).click().perform()
+            time.sleep(0.3)
+            views = fig.find_element(By.CSS_SELECTOR, ".views")
+            assert views.is_displayed()
+            text = fig.find_element(By.CSS_SELECTOR, ".what").text
+            assert f"{p['x']:.6g}"[:5] in text and p["label"] in text, (text, p)
+            if kind == "map":
+                assert f"{data['y_name']} = {p['y']:.6g}"[:-1] in text, (text, p)
+            drawn = d.execute_script(
+                "var c=arguments[0].querySelector('canvas.phase').getContext('2d');"
+                "var px=c.getImageData(0,0,330,260).data, n=0;"
+                "for(var i=0;i<px.length;i+=4){if(px[i]<100&&px[i+2]>100)n++;} return n;",
+                fig)
+            assert drawn > 50  # the phase plane's curve is on the canvas
+            d.execute_script("arguments[0].scrollIntoView()", views)
+            d.save_screenshot(str(tmp_path / f"report_{kind}.png"))
+            shutil.copy(tmp_path / f"report_{kind}.png", out / f"screenshot_{kind}.png")
+        errors = [e for e in d.get_log("browser") if e["level"] == "SEVERE"]
+        assert not errors, errors
+    finally:
+        d.quit()
