@@ -119,3 +119,17 @@ def test_regime_map_cli_writes_draws_resumes_and_runs_on_dask(tmp_path):
     bad = subprocess.run(args[:4] + ["--x", "omega=4:6", "--y", "Ft=4e5:5e5:2"],
                          cwd=tmp_path, capture_output=True, text=True)
     assert bad.returncode == 2 and "--x must be NAME=A:B:N" in bad.stderr
+
+
+def test_ctrl_c_inside_a_row_ends_the_map_before_that_row():
+    calls = []
+
+    def stop_in_the_second_row(done, total):
+        calls.append(done)
+        if done > len(XS):  # a point of the second row
+            raise KeyboardInterrupt
+
+    m = regime_map(duffing(), "f.omega", XS, "f.Ft", YS, progress=stop_in_the_second_row,
+                   **{**KW, "steps_per_period": 50})
+    assert m.attrs["complete"] == 0 and list(m["row_done"].values) == [True, False, False]
+    assert set(m["label"].values[1].ravel()) == {"not computed"}

@@ -190,3 +190,33 @@ def test_the_report_in_a_headless_browser(report, tmp_path):
         assert not errors, errors
     finally:
         d.quit()
+
+
+def test_an_interrupted_reproduce_keeps_its_finished_runs_and_points(tmp_path):
+    """Ctrl-C in the middle of a sweep: the runs before it are kept whole, the sweep's
+    finished points in its partial file; the same call goes on from there."""
+    from heavyhaul.report import reproduce
+
+    seen = []
+
+    def stop_in_the_second_sweep(name, done, total):
+        if name == "procedure_4e5":
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        reproduce(tmp_path / "r", "quick", only=["procedure"],
+                  progress=stop_in_the_second_sweep)
+    runs = tmp_path / "r" / "runs"
+    assert len(list(runs.glob("procedure_5e5-*[0-9a-f].nc"))) == 1  # finished, kept
+    part = list(runs.glob("procedure_4e5-*.part.nc"))
+    assert len(part) == 1  # the interrupted sweep's finished batch
+    kept = int((xr.open_dataset(part[0])["status"].values != "not computed").sum())
+    assert 0 < kept < 12
+    reproduce(tmp_path / "r", "quick", only=["procedure"], on_run=seen.append)
+    assert [r.cached for r in seen] == [True, False, False]
+    assert not list(runs.glob("*.part.nc"))
+    fresh = []
+    reproduce(tmp_path / "f", "quick", only=["procedure"], on_run=fresh.append)
+    for a, b in zip(seen, fresh):
+        assert list(a.result["label"].values) == list(b.result["label"].values)
+        np.testing.assert_array_equal(a.result["strobe"].values, b.result["strobe"].values)

@@ -11,7 +11,8 @@ step and integrator: the trajectory goes on) over ``peak_periods`` forcing perio
 which also gives each point's short time history (``view_*``) for the report's explorer.
 
 Rows are written by ``checkpoint`` as they finish; ``resume`` takes a partial map's
-finished rows, so an interrupted map loses only the row in progress.
+finished rows, so an interrupted map loses only the row in progress. Ctrl-C inside a
+row ends the map there: the result has the rows before it and ``complete = 0``.
 
 Units: the parameters' own (SI), forces in N, exponents in 1/s.
 """
@@ -132,6 +133,8 @@ def regime_map(params, x: str, x_values: Sequence[float], y: str, y_values: Sequ
 
         od = orbit_diagram(at, x, xs, transient=transient, record=record, seed="fixed",
                            client=client, progress=row_progress, **kw)
+        if not od.attrs["complete"]:  # Ctrl-C inside the row: the map ends before it
+            break
         rows[j] = _row(at, x, od, peak_periods, kw.get("integrator", "rk4_event"),
                        kw.get("u_bound", 1.0))
         done_points += nx

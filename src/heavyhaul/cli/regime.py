@@ -89,6 +89,10 @@ def regime_cmd(
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)
     save(ds, out)
+    if not ds.attrs["complete"]:
+        typer.echo(f"interrupted: the finished rows are in {out}; run the same command to go "
+                   "on", err=True)
+        raise typer.Exit(130)
     labels = [str(v) for v in ds["label"].values.ravel()]
     share = ", ".join(f"{lb} {labels.count(lb)}" for lb in dict.fromkeys(sorted(labels)))
     typer.echo(f"{describe(ds.attrs, (xname, yname))}: {len(xs)} x {len(ys)} points over "

@@ -35,10 +35,19 @@ def reproduce_cmd(
 
     def progress(name, done, total):
         now = time.perf_counter()
-        if done >= total or now - last[0] > 5:
+        if now - last[0] > 10:
             last[0] = now
             typer.echo(f"  {name}: {done}/{total} points, {now - t0:.0f} s", err=True)
 
-    page = reproduce(out, mode, progress=progress, only=only or None)
+    def finished(run):
+        typer.echo(f"  {run.name}: {'loaded' if run.cached else 'computed'} "
+                   f"({run.seconds:.0f} s{' when computed' if run.cached else ''})", err=True)
+
+    try:
+        page = reproduce(out, mode, progress=progress, only=only or None, on_run=finished)
+    except KeyboardInterrupt:
+        typer.echo(f"interrupted: the finished runs (and a sweep's finished points) are in "
+                   f"{out}/runs; run the same command to go on", err=True)
+        raise typer.Exit(130)
     typer.echo(f"report: {page} (and {page.with_suffix('.md')}), "
                f"{time.perf_counter() - t0:.0f} s")

@@ -99,20 +99,32 @@ class Context:
             json.dumps(data, separators=(",", ":")) + ";\n")
         return name
 
-    def history(self, run: Run, j: int, path):
+    def history(self, run: Run, j: int, path, periods: int = 4):
         """Time history of point ``j`` of an orbit run: its next periods, from its end
         state (the run's own step and integrator)."""
-        import heavyhaul as hh
         from .. import plot as P
+
+        return P.time_history(self._going_on(run, j, periods), path)
+
+    def phase(self, run: Run, j: int, path, periods: int = 8):
+        """Phase planes of point ``j`` over its next ``periods`` forcing periods."""
+        from .. import plot as P
+
+        sim = self._going_on(run, j, periods)
+        return P.phase_planes(sim, path, t_from=float(sim["t"].values[0]))
+
+    @staticmethod
+    def _going_on(run: Run, j: int, periods: int):
+        import heavyhaul as hh
 
         ds = run.result
         param = ds.attrs["swept"]
         model = run.model().at(param, float(ds[param].values[j]))
         T = 2 * math.pi / model.omega
         s0 = ds["element_state_end"].values[j] if "element_state_end" in ds else None
-        sim = hh.simulate(model, t_end=4 * T, dt=float(ds["dt"].values[j]),
-                          x0=ds["state_end"].values[j], s0=s0, throw=False)
-        return P.time_history(sim, path)
+        return hh.simulate(model, t_end=periods * T, dt=float(ds["dt"].values[j]),
+                           x0=ds["state_end"].values[j], s0=s0, throw=False,
+                           integrator=ds.attrs.get("integrator", "rk4_event"))
 
 
 def _f(v) -> float | None:
@@ -122,10 +134,12 @@ def _f(v) -> float | None:
 
 def reproduce(out: str | Path = "report", mode: str = "quick",
               progress: Callable[[str, int, int], None] | None = None,
-              only: list[str] | None = None) -> Path:
+              only: list[str] | None = None,
+              on_run: Callable[[Run], None] | None = None) -> Path:
     """Run the paper's analyses (``mode`` ``quick`` or ``full``) and write the report;
     return the path of ``index.html``. ``progress(run_name, done, total)`` reports each
-    run's points; ``only``: section keys to run (default all)."""
+    run's points, ``on_run(run)`` each finished run (its ``seconds``, ``cached``);
+    ``only``: section keys to run (default all)."""
     from .write import write
 
     if mode not in MODES:
@@ -145,12 +159,13 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     t0 = time.perf_counter()
     runs_of = {}
     for s in secs:
-        runs_of[s.key] = [execute(r, out / "runs",
-                                  (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
-                          for r in s.runs(mode)]
-        if progress:
-            for r in runs_of[s.key]:
-                progress(r.name, 1, 1)
+        runs_of[s.key] = []
+        for r in s.runs(mode):
+            execute(r, out / "runs",
+                    (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
+            runs_of[s.key].append(r)
+            if on_run:
+                on_run(r)
     # the cascade's continuation marks the omega x Cc map: build it first
     order = sorted(secs, key=lambda s: s.key != "cascade")
     for s in order:

@@ -287,6 +287,10 @@ def _omega_build(runs, ctx):
                                       lambda p, j=j: P.poincare(oe, p, j=j)),
                            f"Poincare maps at omega = {f:g} ($E; the paper: {want})",
                            E_NOTE, [runs[1]]))
+        figs.append(Figure(ctx.figure(f"phase_{f:g}.png",
+                                      lambda p, j=j: ctx.phase(runs[1], j, p)),
+                           f"Phase planes at omega = {f:g} ($E; the paper: {want}): eight "
+                           "forcing periods after the record", E_NOTE, [runs[1]]))
     finds = [Finding(
         "Sec. 3.1, Fig. 6: at Ft = 5e5 N the motion goes 1P -> 2P -> 4P -> 8P -> chaos as "
         "omega falls over [4, 5.654], with a crisis at 4.34.",
@@ -305,6 +309,13 @@ def _omega_build(runs, ctx):
             f"{'' if oke else ' (not converged)'}",
             "reproduced" if match else "not reproduced",
             f"Poincare maps at {f:g}"))
+    threes = [v for v, lb, c in zip(oe["omega"].values, oe["label"].values, converged(oe))
+              if c and lb == "3P"]
+    finds.append(Finding(
+        "Sec. 3.1, Fig. 9: a 3P window inside the chaotic range (at 5.18).",
+        f"$E: 3P at {_list(threes)}" if threes else "$E: no converged 3P on this grid",
+        "partly" if threes else "not reproduced",
+        "the $E orbit diagram (docs/phenomena.md lists the 3P windows of finer sweeps)"))
     return figs, finds, []
 
 
@@ -361,6 +372,17 @@ def _amp_build(runs, ctx):
     figs.append(Figure(ctx.figure("ft4e6_history.png", lambda p: ctx.history(runs[1], j, p)),
                        f"Time history at omega = {b['omega'].values[j]:.4g}, Ft = 4e6 N "
                        "(Figs. 13-14): the periods after the record", E_NOTE, [runs[1]]))
+    figs.append(Figure(ctx.figure("ft4e6_phase.png", lambda p: ctx.phase(runs[1], j, p)),
+                       f"Phase planes at omega = {b['omega'].values[j]:.4g}, Ft = 4e6 N "
+                       "(Figs. 13-14)", E_NOTE, [runs[1]]))
+    figs.append(Figure(ctx.figure("ft4e6_poincare.png", lambda p: P.poincare(b, p, j=j)),
+                       f"Poincare maps at omega = {b['omega'].values[j]:.4g}, Ft = 4e6 N "
+                       "(Fig. 12)", E_NOTE, [runs[1]]))
+    k = int(np.argmax([lb != "1P" for lb in a["label"].values])) if \
+        any(lb != "1P" for lb in a["label"].values) else 0
+    figs.append(Figure(ctx.figure("ft4e5_poincare.png", lambda p: P.poincare(a, p, j=k)),
+                       f"Poincare maps at omega = {a['omega'].values[k]:.4g}, Ft = 4e5 N "
+                       "(Fig. 11)", E_NOTE, [runs[0]]))
     finds = [Finding(
         "Sec. 3.2, Figs. 10a, 11: at Ft = 4e5 N quasi-periodic motion at omega = 0.5, 1P "
         "from 0.535, phase locking from 0.98, period doubling over [1.384, 2.5].",
@@ -420,7 +442,27 @@ def _map_build(runs, ctx):
     for r in runs[2:]:
         finds.append(Finding(f"Where the envelope gear is chaotic: {titles[r.name]}.",
                              map_summary(r.result), "no claim", "the map"))
+    for r, claim, sign in ((runs[0], "chaos grows with the load Mv", 1),
+                           (runs[3], "chaos grows with the forcing amplitude Ft", 1),
+                           (runs[2], "chaos grows as the contact damping Cc falls", -1)):
+        finds.append(_trend(r.result, claim, sign))
     return figs, finds, []
+
+
+def _trend(ds, claim, sign) -> Finding:
+    """Whether the converged chaotic share of a map's rows grows along ``y`` (``sign``
+    +1) or falls (-1): compared between the lower and the upper half of the rows."""
+    ch = (ds["label"].values == "chaotic") & converged(ds)
+    share = ch.mean(axis=1)
+    ys = ds["y"].values
+    half = len(ys) // 2
+    lo, hi = share[:half].mean(), share[len(ys) - half:].mean()
+    name = ds["y"].attrs.get("parameter", "y")
+    grows = (hi - lo) * sign > 0
+    rows = ", ".join(f"{y:.4g}: {100 * s:.0f} %" for y, s in zip(ys, share))
+    return Finding(f"Sec. 3: {claim}.", f"chaotic share of each {name} row: {rows}",
+                   "reproduced" if grows else "not reproduced",
+                   f"the omega x {name} map")
 
 
 def map_kinds(ds) -> set[str]:

@@ -148,16 +148,24 @@ def execute(run: Run, folder: Path, progress=None) -> Run:
             run.result, run.seconds, run.cached = ds, float(ds.attrs["run_seconds"]), True
             return run
     t0 = time.perf_counter()
-    ds = _compute(run, path, progress)
+    # checkpoints of a sweep go beside it: only a finished run has the run's own name
+    part = path.with_suffix(".part.nc")
+    ds = _compute(run, part, progress)
+    if not ds.attrs.get("complete", 1):  # a sweep stopped by Ctrl-C returns what it has
+        save(ds, part)
+        raise KeyboardInterrupt
     run.seconds = time.perf_counter() - t0 + float(ds.attrs.get("run_seconds_before", 0.0))
     ds.attrs["run_seconds"] = run.seconds
     ds.attrs["report_command"] = run.command()
     save(ds, path)
+    part.unlink(missing_ok=True)
     run.result = ds
     return run
 
 
 def _compute(run: Run, path: Path, progress) -> xr.Dataset:
+    """Compute ``run``, writing a sweep's checkpoints to ``path`` and resuming from a
+    partial file there."""
     import heavyhaul as hh
     from ..results import load, save
 
@@ -167,7 +175,9 @@ def _compute(run: Run, path: Path, progress) -> xr.Dataset:
         from ..analysis.regime import point_views
 
         param, values, views = o.pop("param"), o.pop("values"), o.pop("views", 2)
-        ds = hh.orbit_diagram(model, param, values, progress=progress, **o)
+        resume = load(path) if path.exists() else None  # an interrupted run's points
+        ds = hh.orbit_diagram(model, param, values, progress=progress, resume=resume,
+                              checkpoint=lambda d: save(d, path), **o)
         if views:  # each point run on from its end state: the explorer's views
             peak, vt, vs = point_views(model, param, ds, views, o.get("integrator", "rk4_event"))
             ds["peak_force"] = (param, peak, {"units": "N"})
