@@ -220,3 +220,24 @@ def test_an_interrupted_reproduce_keeps_its_finished_runs_and_points(tmp_path):
     for a, b in zip(seen, fresh):
         assert list(a.result["label"].values) == list(b.result["label"].values)
         np.testing.assert_array_equal(a.result["strobe"].values, b.result["strobe"].values)
+
+
+def test_a_trend_counts_only_converged_chaos_and_must_hold_row_after_row():
+    def rmap(rows, changed=None):
+        lab = np.array(rows, dtype=object)
+        ds = xr.Dataset({"label": (("y", "x"), lab)},
+                        coords={"y": ("y", np.arange(len(rows), dtype=float),
+                                      {"parameter": "Mv"}), "x": np.arange(len(rows[0]))})
+        if changed is not None:
+            ds["label_changed"] = (("y", "x"), np.array(changed))
+            ds["label_half_step"] = ds["label"]
+        return ds
+
+    up = [["1P", "1P"], ["chaotic", "1P"], ["chaotic", "chaotic"]]
+    assert I._trend(rmap(up), "c", +1).verdict == "reproduced"
+    assert I._trend(rmap(up), "c", -1).verdict == "not reproduced"
+    zigzag = [["chaotic", "1P"], ["1P", "1P"], ["chaotic", "chaotic"]]
+    assert I._trend(rmap(zigzag), "c", +1).verdict == "partly"
+    # the top row's chaos changes at half the step: without it there is no trend
+    unchecked = [[False, False], [False, False], [True, True]]
+    assert I._trend(rmap(up, unchecked), "c", +1).verdict == "not reproduced"

@@ -643,9 +643,12 @@ def regime_map(ds: xr.Dataset, path: str | Path | None = None, field: str = "lab
                          label=f"{lb} ({100 * labels.count(lb) / len(labels):.0f} %)")
                    for lb in seen]
         if "label_changed" in ds and ds["label_changed"].values.astype(bool).any():
-            ch = ds["label_changed"].values.astype(float)
-            ax.pcolor(*_cell_edges(xs, ys), np.ma.masked_where(ch == 0, ch), hatch="////",
-                      alpha=0.0, shading="flat")
+            from matplotlib.patches import Rectangle
+
+            ex, ey = _cell_edges(xs, ys)
+            for j, i in zip(*np.nonzero(ds["label_changed"].values.astype(bool))):
+                ax.add_patch(Rectangle((ex[i], ey[j]), ex[i + 1] - ex[i], ey[j + 1] - ey[j],
+                                       fill=False, hatch="////", edgecolor="k", lw=0))
             handles.append(Patch(facecolor="none", edgecolor="k", hatch="////",
                                  label="changes at dt/2"))
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
@@ -660,7 +663,9 @@ def regime_map(ds: xr.Dataset, path: str | Path | None = None, field: str = "lab
         fig.colorbar(m, ax=ax, label=REGIME_FIELDS[field])
     for mx, my, text in marks or ():
         ax.plot(mx, my, "o", mfc="white", mec="k", ms=6)
-        ax.annotate(text, (mx, my), textcoords="offset points", xytext=(5, 4), fontsize=8)
+        if text:
+            ax.annotate(text, (mx, my), textcoords="offset points", xytext=(6, 4), fontsize=8,
+                        bbox=dict(boxstyle="round,pad=0.2", fc="white", ec="0.6", alpha=0.9))
     for axis, c, setter in (("x", ds["x"], ax.set_xlabel), ("y", ds["y"], ax.set_ylabel)):
         unit = c.attrs.get("units", "")
         name = c.attrs.get("parameter", axis)
@@ -674,9 +679,10 @@ def regime_map(ds: xr.Dataset, path: str | Path | None = None, field: str = "lab
 
 
 def _cell_edges(xs, ys):
+    """The cells' edges along x and y (shading "nearest": halfway between values)."""
     def edges(v):
         if len(v) == 1:
             return np.array([v[0] - 0.5, v[0] + 0.5])
         mid = 0.5 * (v[1:] + v[:-1])
         return np.r_[2 * v[0] - mid[0], mid, 2 * v[-1] - mid[-1]]
-    return np.meshgrid(edges(xs), edges(ys))
+    return edges(np.asarray(xs, float)), edges(np.asarray(ys, float))

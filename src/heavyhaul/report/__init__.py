@@ -170,6 +170,7 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     order = sorted(secs, key=lambda s: s.key != "cascade")
     for s in order:
         s.figures, s.findings, s.tables = s.build(runs_of[s.key], ctx)
+        s.ran = runs_of[s.key]
     return write(out, mode, secs, time.perf_counter() - t0)
 
 

@@ -54,6 +54,7 @@ class Section:
     figures: list[Figure] = field(default_factory=list)
     findings: list[Finding] = field(default_factory=list)
     tables: list[str] = field(default_factory=list)  # Markdown tables
+    ran: list[Run] = field(default_factory=list)  # its runs, once done
 
 
 def Q(mode, quick, full):
@@ -73,8 +74,10 @@ def labels_of(ds, param=None) -> list[str]:
 
 
 def converged(ds) -> np.ndarray:
+    """Where the label survived halving the step (everywhere, for a run without the
+    check: its caption says "no step check")."""
     if "label_changed" not in ds:
-        return np.zeros(ds["label"].shape, dtype=bool)
+        return np.ones(ds["label"].shape, dtype=bool)
     return ~ds["label_changed"].values.astype(bool)
 
 
@@ -83,7 +86,7 @@ def summary(ds) -> str:
     param = ds.attrs["swept"]
     x = ds[param].values
     lab = [str(v) for v in ds["label"].values]
-    ok = converged(ds) if "label_changed" in ds else np.ones(len(lab), bool)
+    ok = converged(ds)
     n = len(lab)
     parts = []
     for lb in sorted(set(lab), key=_order):
@@ -113,7 +116,7 @@ def kinds_found(ds) -> set[str]:
     """The kinds of motion among the converged points: 1P, nP (n > 1), quasi-periodic,
     chaotic."""
     lab = np.asarray([str(v) for v in ds["label"].values.ravel()])
-    ok = converged(ds).ravel() if "label_changed" in ds else np.ones(lab.size, bool)
+    ok = converged(ds).ravel()
     out = set()
     for lb in lab[ok]:
         if lb == "1P":
@@ -129,7 +132,7 @@ def label_at(ds, value) -> tuple[str, bool]:
     """(label, converged) at the swept value nearest ``value``."""
     param = ds.attrs["swept"]
     j = int(np.argmin(np.abs(ds[param].values - value)))
-    ok = bool(converged(ds)[j]) if "label_changed" in ds else True
+    ok = bool(converged(ds)[j])
     return str(ds["label"].values[j]), ok
 
 
@@ -399,8 +402,10 @@ def _amp_build(runs, ctx):
 def _map_runs(mode):
     tr, rec = Q(mode, 12, 50), Q(mode, 8, 30)
     nx, ny = Q(mode, 3, 16), Q(mode, 2, 5)
+    # the twocar chain's car bodies settle slowly: longer runs, fewer load values
     return [_regime("map_mv", ENVELOPE, "omega", np.linspace(7.0, 9.0, nx), "Mv",
-                    np.linspace(1e5, 5e5, ny), transient=tr, record=rec, preset="twocar"),
+                    np.linspace(1e5, 5e5, Q(mode, 2, 3)), transient=Q(mode, 12, 150),
+                    record=Q(mode, 8, 60), preset="twocar"),
             _regime("map_xmax", ENVELOPE, "omega", np.linspace(8.0, 10.0, nx),
                     "buffer.loading.xmax", np.linspace(0.2, 0.35, ny), transient=tr, record=rec),
             _regime("map_cc", {k: v for k, v in ENVELOPE.items() if k != "Cc"}, "omega",
@@ -451,18 +456,20 @@ def _map_build(runs, ctx):
 
 def _trend(ds, claim, sign) -> Finding:
     """Whether the converged chaotic share of a map's rows grows along ``y`` (``sign``
-    +1) or falls (-1): compared between the lower and the upper half of the rows."""
+    +1) or as ``y`` falls (-1): reproduced if it does so row after row (never the other
+    way, at least once), partly if it does on the whole (correlation above 0.3)."""
     ch = (ds["label"].values == "chaotic") & converged(ds)
     share = ch.mean(axis=1)
     ys = ds["y"].values
-    half = len(ys) // 2
-    lo, hi = share[:half].mean(), share[len(ys) - half:].mean()
+    steps = np.diff(share) * sign
+    corr = float(np.corrcoef(ys, share)[0, 1]) * sign if len(ys) > 1 and share.std() > 0 \
+        else 0.0
+    verdict = ("reproduced" if (steps >= 0).all() and (steps > 0).any() else
+               "partly" if corr > 0.3 else "not reproduced")
     name = ds["y"].attrs.get("parameter", "y")
-    grows = (hi - lo) * sign > 0
-    rows = ", ".join(f"{y:.4g}: {100 * s:.0f} %" for y, s in zip(ys, share))
-    return Finding(f"Sec. 3: {claim}.", f"chaotic share of each {name} row: {rows}",
-                   "reproduced" if grows else "not reproduced",
-                   f"the omega x {name} map")
+    rows = ", ".join(f"{y:.4g}: {100 * v:.0f} %" for y, v in zip(ys, share))
+    return Finding(f"Sec. 3: {claim}.", f"converged chaotic share of each {name} row: {rows}",
+                   verdict, f"the omega x {name} map")
 
 
 def map_kinds(ds) -> set[str]:
@@ -471,7 +478,7 @@ def map_kinds(ds) -> set[str]:
 
 def map_summary(ds) -> str:
     lab = np.asarray([str(v) for v in ds["label"].values.ravel()])
-    ok = converged(ds).ravel() if "label_changed" in ds else np.ones(lab.size, bool)
+    ok = converged(ds).ravel()
     parts = [f"{int(((lab == lb) & ok).sum())} {lb}" for lb in sorted(set(lab[ok]), key=_order)]
     bad = int((~ok).sum())
     x, y = ds["x"].attrs.get("parameter", "x"), ds["y"].attrs.get("parameter", "y")
@@ -510,9 +517,7 @@ def _cascade_build(runs, ctx):
                    "Orbit diagram over Cc at omega = 4.1 (the envelope gear), following the "
                    "attractor down", "seed continue, direction down", [runs[0]],
                    explore=ctx.explorer("cascade_cc", runs[0]) if "view_t" in od else None)]
-    kinds = kinds_found(od) if "label_changed" in od else {
-        ("1P" if lb == "1P" else "nP" if lb.endswith("P") else lb) for lb in
-        (str(v) for v in od["label"].values)}
+    kinds = kinds_found(od)
     found = summary(od) + ("" if "label_changed" in od else
                            " (quick mode: no step check; the full report checks)")
     finds = [Finding("Sec. 3.1: period-doubling cascades (2P -> 8P, cascade into chaos).",
@@ -525,7 +530,8 @@ def _cascade_build(runs, ctx):
         pd = br["special_param"].values[kind == "period-doubling"]
         figs.append(Figure(ctx.figure("cascade_branch.png", lambda p: P.branch(br, p)),
                            "The Cc cascade followed by continuation", "", [runs[1]]))
-        ctx.marks["map_cc"] = [(4.1, float(v), f"PD {v:.1f}") for v in pd]
+        ctx.marks["map_cc"] = [(4.1, float(v), "" if k else "period doublings (continuation): "
+                                + ", ".join(f"{u:.1f}" for u in pd)) for k, v in enumerate(pd)]
         finds.append(Finding("The doublings' parameter values (the paper gives those over "
                              "omega only).", "period doublings located by continuation at Cc = "
                              + _list(list(pd)) + " N s/m", "no claim", "the branch figure"))

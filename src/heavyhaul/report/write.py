@@ -67,9 +67,15 @@ MODE_NOTES = {
     "full": "The full report, at its default resolution."}
 
 
-def _head(mode, seconds):
-    return (f"heavyhaul {__version__}, {mode} mode, {seconds:.0f} s on "
-            f"{platform.machine()} ({platform.python_version()}). {MODE_NOTES[mode]} Every "
+def _head(mode, seconds, secs):
+    runs = {r.name: r for s in secs for r in s.ran}
+    done = sum(r.seconds for r in runs.values() if not r.cached)
+    kept = [r for r in runs.values() if r.cached]
+    cache = (f"; {len(kept)} of its {len(runs)} runs loaded from the cache (they took "
+             f"{sum(r.seconds for r in kept):.0f} s when computed)") if kept else ""
+    return (f"heavyhaul {__version__}, {mode} mode: written in {seconds:.0f} s on "
+            f"{platform.machine()} (Python {platform.python_version()}), {done:.0f} s of it "
+            f"computing runs{cache}. {MODE_NOTES[mode]} Every "
             "label has passed the step check (its run repeated at half the step) or is "
             "marked not converged, except in the runs whose caption says 'no step check'. "
             "Verdicts are computed from the runs: reproduced, partly (some of the statement, "
@@ -79,7 +85,7 @@ def _head(mode, seconds):
 
 
 def _markdown(mode, secs, seconds) -> str:
-    lines = ["# The paper, reproduced", "", _head(mode, seconds), "",
+    lines = ["# The paper, reproduced", "", _head(mode, seconds, secs), "",
              "| section | the paper | found here | verdict |", "|---|---|---|---|"]
     for s, f in _findings_rows(secs):
         lines.append(f"| {s.title.split(':')[0]} | {_cell(f.claim)} | {_cell(f.found)} | "
@@ -125,7 +131,7 @@ def _inline(text: str) -> str:
 
 
 def _html(mode, secs, seconds, out: Path) -> str:
-    parts = [f"<h1>The paper, reproduced</h1><p class=meta>{_inline(_head(mode, seconds))}</p>",
+    parts = [f"<h1>The paper, reproduced</h1><p class=meta>{_inline(_head(mode, seconds, secs))}</p>",
              "<table class=summary><tr><th>section</th><th>the paper</th><th>found here</th>"
              "<th>verdict</th></tr>"]
     for s, f in _findings_rows(secs):
