@@ -11,7 +11,7 @@ from . import app
 
 # what each mode costs on the 2-core development machine, said before it starts
 EXPECTED = {"quick": "about 3 minutes (first run; cached runs are loaded)",
-            "full": "about 30 minutes on 2 cores (first run; cached runs are loaded)"}
+            "full": "about 25 minutes on 2 cores (first run; cached runs are loaded)"}
 
 
 @app.command("reproduce")
