@@ -49,3 +49,38 @@ def test_basins_on_a_dask_cluster_equal_the_local_run(quiet):
     assert len(set(local["attractor"].values.ravel())) == 2  # both wells are in the grid
     # 2 workers x 4 tasks over rows of 3: groups of 3 rows, so two checkpoints
     assert saved == [3, 5]
+
+
+def test_a_regime_map_survives_a_worker_killed_mid_map(quiet):
+    """A worker process killed while the map runs: Dask reruns its tasks on the other
+    worker, and the map equals the local run."""
+    import os
+    import signal
+
+    from heavyhaul.analysis.regime import regime_map
+
+    M = hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=0.2, omega=1.2, phi=1.5707963267948966))],
+        x0=[1.0, 0.0])
+    kw = dict(transient=200, record=16, steps_per_period=1500, u_bound=10.0, peak_periods=0)
+    xs, ys = np.linspace(1.0, 1.4, 8), [0.2, 0.3]
+    local = regime_map(M, "f.omega", xs, "f.Ft", ys, **kw)
+    killed = []
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        pids = client.run(os.getpid)
+
+        def kill_one(done, total):
+            if not killed:
+                addr, pid = sorted(pids.items())[0]
+                os.kill(pid, signal.SIGKILL)
+                killed.append(addr)
+
+        remote = regime_map(M, "f.omega", xs, "f.Ft", ys, client=client, progress=kill_one,
+                            **kw)
+    assert killed
+    for k in ("label", "lyapunov", "strobe"):
+        np.testing.assert_array_equal(remote[k].values, local[k].values)
+    assert remote.attrs["complete"] == 1

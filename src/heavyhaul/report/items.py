@@ -58,6 +58,7 @@ class Section:
 
 
 def Q(mode, quick, full):
+    """The quick or the full value of a setting: every run's resolution in one place."""
     return quick if mode == "quick" else full
 
 
@@ -148,9 +149,11 @@ def verdict_kinds(want: set[str], found: set[str]) -> str:
 
 def _orbit(name, params, param, values, mode, *, transient, record, check=True,
            preset="paper", steps=None, integrator="rk4_event", seed="fixed",
-           direction="up", views=2):
+           direction="up", views=2, kernel=None):
     opts = dict(param=param, values=[float(v) for v in values], transient=transient,
                 record=record, check_step=check, integrator=integrator, views=views)
+    if kernel is not None:
+        opts["kernel"] = kernel
     if steps is not None:
         opts["steps_per_period"] = steps
     if seed != "fixed":
@@ -268,7 +271,7 @@ def _omega_runs(mode):
     grid_d = np.linspace(4.0, 5.7, Q(mode, 0, 8))
     grid_e = np.linspace(4.0, 5.7, Q(mode, 4, 35))
     return [_orbit("omega_default", {}, "omega", np.union1d(grid_d, named), mode,
-                   transient=Q(mode, 12, 50), record=Q(mode, 8, 30)),
+                   transient=Q(mode, 10, 50), record=Q(mode, 6, 30)),
             _orbit("omega_envelope", ENVELOPE, "omega", np.union1d(grid_e, named), mode,
                    transient=Q(mode, 24, 150), record=Q(mode, 16, 60))]
 
@@ -400,7 +403,7 @@ def _amp_build(runs, ctx):
 # -- Figs. 15-21 and the maps ------------------------------------------------------------
 
 def _map_runs(mode):
-    tr, rec = Q(mode, 12, 50), Q(mode, 8, 30)
+    tr, rec = Q(mode, 10, 50), Q(mode, 6, 30)
     nx, ny = Q(mode, 3, 16), Q(mode, 2, 5)
     # the twocar chain's car bodies settle slowly: longer runs, fewer load values
     return [_regime("map_mv", ENVELOPE, "omega", np.linspace(7.0, 9.0, nx), "Mv",
@@ -438,11 +441,11 @@ def _map_build(runs, ctx):
     finds.append(Finding(
         "Sec. 3.3, Figs. 15-18: at omega = 8.2, growing load Mv turns 2P into "
         "quasi-periodic motion.", "twocar, $E: " + map_summary(mv),
-        verdict_kinds({"nP", "quasi-periodic"}, map_kinds(mv)), "the omega x Mv map"))
+        verdict_kinds({"nP", "quasi-periodic"}, kinds_found(mv)), "the omega x Mv map"))
     finds.append(Finding(
         "Sec. 3.3, Figs. 19-21: at omega = 9, growing xmax from 0.20 to 0.35 m gives 3P -> "
         "quasi-periodic -> chaos.", "$E: " + map_summary(xm),
-        verdict_kinds({"nP", "quasi-periodic", "chaotic"}, map_kinds(xm)),
+        verdict_kinds({"nP", "quasi-periodic", "chaotic"}, kinds_found(xm)),
         "the omega x xmax map"))
     for r in runs[2:]:
         finds.append(Finding(f"Where the envelope gear is chaotic: {titles[r.name]}.",
@@ -472,10 +475,6 @@ def _trend(ds, claim, sign) -> Finding:
                    verdict, f"the omega x {name} map")
 
 
-def map_kinds(ds) -> set[str]:
-    return kinds_found(ds)
-
-
 def map_summary(ds) -> str:
     lab = np.asarray([str(v) for v in ds["label"].values.ravel()])
     ok = converged(ds).ravel()
@@ -499,8 +498,8 @@ E2 = {"gear_model": "envelope", "buffer.travel": 1.0, "omega": 4.1}
 
 def _cascade_runs(mode):
     vals = np.linspace(3740.0, 3820.0, Q(mode, 5, 9))
-    runs = [_orbit("cascade_cc", E2, "Cc", vals, mode, transient=Q(mode, 60, 150),
-                   record=Q(mode, 24, 60), seed="continue", direction="down",
+    runs = [_orbit("cascade_cc", E2, "Cc", vals, mode, transient=Q(mode, 40, 150),
+                   record=Q(mode, 20, 60), seed="continue", direction="down",
                    check=mode != "quick", views=Q(mode, 0, 2))]
     if mode == "full":
         runs.append(Run("cascade_continuation", "continuation", E2, dict(
@@ -553,7 +552,7 @@ def _proc_runs(mode):
         runs.append(_orbit(f"procedure_{tag.split()[-1]}", {"branch_switch": "sharp", "Ft": ft},
                            "omega", vals, mode, transient=Q(mode, 40, 150),
                            record=Q(mode, 24, 60), steps=per, integrator="rk4", check=False,
-                           views=0))
+                           views=0, kernel="core"))  # the compiled core: no compile of its own
     return runs
 
 
@@ -582,6 +581,12 @@ def _proc_build(runs, ctx):
                     f"sharp switch, plain RK4: {', '.join(f'{s}: {lb}' for s, lb in zip(steps, row))}",
                     "reproduced" if stable else ("artefact" if at else "not reproduced"),
                     f"the procedure table, {tag}"))
-        tables.append(f"**{tag} N**, sharp switch, plain RK4, every point from x0:\n\n" + head +
-                      "\n" + "\n".join(rows))
+        said = [w for w in str(ds.attrs.get("run_warnings", "")).split("\n") if w]
+        tables.append(f"**{tag} N**, sharp switch, plain RK4, every point from x0, "
+                      f"{ds.attrs['transient_periods']} + {ds.attrs['record_periods']} forcing "
+                      f"periods (`{r.command()}` with the steps per period of each column; "
+                      "no step check: the columns are the check; "
+                      f"{r.seconds:.0f} s{' (cached)' if r.cached else ''}"
+                      f"{'; warnings: ' + ' / '.join(said) if said else ''}):"
+                      "\n\n" + head + "\n" + "\n".join(rows))
     return [], finds, tables

@@ -14,6 +14,7 @@ import hashlib
 import json
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -59,6 +60,7 @@ class Run:
             vals = o["values"]
             span = _span(vals)
             extra = " --check-step" if o.get("check_step") else ""
+            extra += f" --kernel {o['kernel']}" if o.get("kernel") else ""
             extra += f" --seed {o['seed']} --direction {o.get('direction', 'up')}" \
                 if o.get("seed", "fixed") != "fixed" else ""
             return (f"heavyhaul orbit-diagram {pre}{sets} --param {o['param']} {span}"
@@ -150,7 +152,11 @@ def execute(run: Run, folder: Path, progress=None) -> Run:
     t0 = time.perf_counter()
     # checkpoints of a sweep go beside it: only a finished run has the run's own name
     part = path.with_suffix(".part.nc")
-    ds = _compute(run, part, progress)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        ds = _compute(run, part, progress)
+    said = list(dict.fromkeys(str(w.message) for w in caught))
+    ds.attrs["run_warnings"] = "\n".join(said)
     if not ds.attrs.get("complete", 1):  # a sweep stopped by Ctrl-C returns what it has
         save(ds, part)
         raise KeyboardInterrupt

@@ -42,6 +42,9 @@ def caption(fig) -> str:
         elif "label" in ds:
             bits.append("no step check")
         bits.append(f"{r.seconds:.0f} s{' (cached)' if r.cached else ''}")
+        said = [w for w in str(a.get("run_warnings", "")).split("\n") if w]
+        if said:
+            bits.append("warnings: " + " / ".join(said))
         parts.append("; ".join(bits))
     return " | ".join(parts)
 
