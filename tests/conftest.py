@@ -37,3 +37,12 @@ def quiet():
         warnings.simplefilter("ignore", hh.CoarseStepWarning)
         warnings.simplefilter("ignore", hh.ModelWarning)
         yield
+
+
+def drop_last_row(ds, path):
+    """Rewrite ``path`` as a partial grid: ``ds`` with its last row not done."""
+    part = ds.copy(deep=True)
+    part["row_done"].values[-1] = False
+    part.attrs["complete"] = 0
+    path.unlink()
+    hh.save(part, path)

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import heavyhaul as hh
+from conftest import drop_last_row
 from heavyhaul.analysis.basins import basins
 
 
@@ -81,11 +82,7 @@ def test_basins_cli_writes_the_grid_and_resumes_a_partial_file(tmp_path):
     assert "attractor 0: 1P, 100.0 % of the starts" in r.stdout
     assert (tmp_path / "basins.png").stat().st_size > 10_000
     # a partial file (its last row not done) is resumed, not recomputed from scratch
-    part = ds.copy(deep=True)
-    part["row_done"].values[-1] = False
-    part.attrs["complete"] = 0
-    (tmp_path / "basins.nc").unlink()
-    hh.save(part, tmp_path / "basins.nc")
+    drop_last_row(ds, tmp_path / "basins.nc")
     r2 = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
     assert r2.returncode == 0 and "resuming" in r2.stderr and "2 of 3 rows done" in r2.stderr
     # the same grid on local Dask worker processes

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import heavyhaul as hh
+from conftest import drop_last_row
 from heavyhaul.analysis.regime import regime_map
 from heavyhaul.errors import ParameterError
 
@@ -100,11 +101,7 @@ def test_regime_map_cli_writes_draws_resumes_and_runs_on_dask(tmp_path):
     for f in ("label", "lyapunov", "impacts_per_period", "peak_force"):
         assert (tmp_path / f"regime_{f}.png").stat().st_size > 10_000
     assert np.isfinite(ds["peak_force"].values).all() and (ds["peak_force"].values > 0).all()
-    part = ds.copy(deep=True)
-    part["row_done"].values[-1] = False
-    part.attrs["complete"] = 0
-    (tmp_path / "regime.nc").unlink()
-    hh.save(part, tmp_path / "regime.nc")
+    drop_last_row(ds, tmp_path / "regime.nc")
     r2 = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
     assert r2.returncode == 0 and "resuming" in r2.stderr and "1 of 2 rows done" in r2.stderr
     np.testing.assert_array_equal(hh.load(tmp_path / "regime.nc")["lyapunov"].values,

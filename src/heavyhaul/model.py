@@ -226,19 +226,26 @@ class Model:
             raise ParameterError("x0", "must be finite", list(y), "give finite numbers")
         return y
 
+    def element_outputs(self, t: np.ndarray, ys: np.ndarray):
+        """Every element's elongation (m), rate (m/s) and force (N) at times ``t`` and
+        states ``ys`` (rows ``[y, s]``; without ``s`` a stateful element's force is nan):
+        three arrays (time, element)."""
+        pk = self.chain.pack()
+        want = 2 * self.chain.n + pk.n_state
+        if ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
+            ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
+        ne = len(self.chain.elements)
+        U, W, F = (np.empty((len(t), ne)) for _ in range(3))
+        K.element_outputs(np.ascontiguousarray(ys), np.asarray(t, dtype=np.float64), pk.kernel(),
+                          U, W, F)
+        return U, W, F
+
     def outputs(self, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
         """Named outputs at times ``t`` and states ``ys`` (rows ``[y, s]``: the element
         state after the mechanical one; without it a stateful element's force is nan)."""
         chain = self.chain
-        pk = chain.pack()
         n = chain.n
-        want = 2 * n + pk.n_state
-        if ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
-            ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
-        ne = len(chain.elements)
-        U, W, F = (np.empty((len(t), ne)) for _ in range(3))
-        K.element_outputs(np.ascontiguousarray(ys), np.asarray(t, dtype=np.float64), pk.kernel(),
-                          U, W, F)
+        U, W, F = self.element_outputs(t, ys)
         src = {"u": U, "w": W, "F": F, "x": ys[:, :n], "v": ys[:, n:2 * n]}
         data = {}
         for o in self.observables or self.default_observables():

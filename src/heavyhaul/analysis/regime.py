@@ -172,13 +172,23 @@ def _row(model, x, od: xr.Dataset, peak_periods: int, integrator: str,
     return row
 
 
+def going_on(model, x: str, od: xr.Dataset, i: int, periods: int, **kw) -> xr.Dataset:
+    """Point ``i`` of an orbit diagram over ``x`` run on for ``periods`` forcing periods
+    from its end state (element state included) at its own step: the trajectory goes on.
+    ``kw``: options of :func:`heavyhaul.simulate`."""
+    from ..simulation import simulate
+
+    at = model.at(x, float(od[x].values[i]))
+    s0 = od["element_state_end"].values[i] if "element_state_end" in od else None
+    return simulate(at, t_end=periods * 2 * math.pi / at.omega, dt=float(od["dt"].values[i]),
+                    x0=od["state_end"].values[i], s0=s0, throw=False, **kw)
+
+
 def point_views(model, x: str, od: xr.Dataset, periods: int, integrator: str = "rk4_event",
                 u_bound: float = 1.0):
     """Each point of an orbit diagram over ``x`` run on for ``periods`` forcing periods
     from its end state (element state included) at its step: (peak coupler force in N,
     times in s, states) with ``VIEW_SAMPLES`` samples a period; nan where it diverged."""
-    from ..simulation import simulate
-
     nx = od.sizes[x]
     ns = 2 * model.chain.n
     which = _coupler_elements(model)
@@ -186,16 +196,12 @@ def point_views(model, x: str, od: xr.Dataset, periods: int, integrator: str = "
     peak = np.full(nx, np.nan)
     vt = np.full((nx, n_view), np.nan)
     vs = np.full((nx, n_view, ns), np.nan)
-    for i, xv in enumerate(od[x].values):
+    for i in range(nx):
         if od["period"].values[i] in (-1, 0) or not np.isfinite(od["dt"].values[i]):
             continue  # diverged or not computed: nothing to go on from
-        at = model.at(x, float(xv))
-        T = 2 * math.pi / at.omega
         nper = int(od["steps_per_period"].values[i])
-        s0 = od["element_state_end"].values[i] if "element_state_end" in od else None
-        run = simulate(at, t_end=periods * T, dt=float(od["dt"].values[i]),
-                       x0=od["state_end"].values[i], s0=s0, integrator=integrator,
-                       save_every=max(1, nper // VIEW_SAMPLES), u_bound=u_bound, throw=False)
+        run = going_on(model, x, od, i, periods, integrator=integrator, u_bound=u_bound,
+                       save_every=max(1, nper // VIEW_SAMPLES))
         ys = np.hstack([run["q"].values, run["qdot"].values])
         peak[i] = _peak_force(model, run["t"].values, ys, which)
         m = min(n_view, len(ys))
@@ -207,15 +213,7 @@ def point_views(model, x: str, od: xr.Dataset, periods: int, integrator: str = "
 def _peak_force(model, t, ys, which) -> float:
     """The largest |F| of elements ``which`` over the rows ``ys`` (stateless elements:
     a stateful one's force needs its state, which a time history does not carry)."""
-    from ..integrate import kernels as K
-
-    pk = model.chain.pack()
-    full = np.hstack([ys, np.full((len(ys), pk.n_state), np.nan)])
-    ne = len(model.chain.elements)
-    U, W, F = (np.empty((len(t), ne)) for _ in range(3))
-    K.element_outputs(np.ascontiguousarray(full), np.ascontiguousarray(t, dtype=np.float64),
-                      pk.kernel(), U, W, F)
-    vals = np.abs(F[:, which])
+    vals = np.abs(model.element_outputs(t, ys)[2][:, which])
     return float(np.nanmax(vals)) if np.isfinite(vals).any() else math.nan
 
 

@@ -9,7 +9,7 @@ import typer
 
 from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, partial_file, resolve
 
 
 def _pair(text, option, cast, example):
@@ -44,7 +44,7 @@ def basins_cmd(
     share (resumable: rerun the same command after an interruption)."""
     from ..analysis.basins import basins
     from ..params import describe
-    from ..results import check_output, load, save
+    from ..results import check_output, save
     from ..sweep import dask_client
     from .progress import Reporter
 
@@ -56,13 +56,7 @@ def basins_cmd(
     if x0:
         x0v = [float(v) for v in x0.split(",")]
     out = check_output(out, suffixes=(".nc",))
-    resume = None
-    if out.exists():
-        old = load(out)
-        if not old.attrs.get("complete", 0):
-            resume = old
-            typer.echo(f"resuming {out}: {int(old['row_done'].sum())} of {old.sizes['y']} rows "
-                       "done", err=True)
+    resume = partial_file(out)
     with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \
             Reporter("starts", nx * ny) as rep:
         warnings.simplefilter("always")

@@ -118,3 +118,18 @@ def cli_words(text: str, flags: dict[str, str]) -> str:
         return m.group(0)
 
     return _ARG.sub(arg, text)
+
+
+def partial_file(out: Path, rows: str = "rows"):
+    """The partial result in ``out`` to resume (saying so on stderr), or None: a grid's
+    finished rows (``row_done``) are kept by the command that rewrites it."""
+    from ..results import load
+
+    if not out.exists():
+        return None
+    old = load(out)
+    if old.attrs.get("complete", 0):
+        return None
+    typer.echo(f"resuming {out}: {int(old['row_done'].sum())} of {old.sizes['y']} {rows} done",
+               err=True)
+    return old

@@ -9,7 +9,7 @@ import typer
 
 from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, partial_file, resolve
 from .orbit import Common
 
 
@@ -57,7 +57,7 @@ def regime_cmd(
     point from x0 (resumable: rerun the same command after an interruption)."""
     from ..analysis.regime import regime_map
     from ..params import describe
-    from ..results import check_output, load, save
+    from ..results import check_output, save
     from ..sweep import dask_client
     from .progress import Reporter
 
@@ -65,13 +65,7 @@ def regime_cmd(
     xname, xs = parse_axis(x, "--x")
     yname, ys = parse_axis(y, "--y")
     out = check_output(out, suffixes=(".nc",))
-    resume = None
-    if out.exists():
-        old = load(out)
-        if not old.attrs.get("complete", 0):
-            resume = old
-            typer.echo(f"resuming {out}: {int(old['row_done'].sum())} of {old.sizes['y']} rows "
-                       "done", err=True)
+    resume = partial_file(out)
     with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \
             Reporter("points", len(xs) * len(ys)) as rep:
         warnings.simplefilter("always")

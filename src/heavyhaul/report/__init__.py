@@ -90,7 +90,7 @@ class Context:
                     image=f"img/{last}", points=pts,
                     x_name=(ds["x"].attrs.get("parameter") if regime else ds.attrs["swept"]),
                     y_name=ds["y"].attrs.get("parameter") if regime else None,
-                    coords=[f"q_0", f"qdot_0", f"q_1" if n > 1 else ""],
+                    coords=["q_0", "qdot_0", "q_1" if n > 1 else ""],
                     command=run.command())
         self.explorers[name] = data
         (self.out / "data").mkdir(parents=True, exist_ok=True)
@@ -115,16 +115,11 @@ class Context:
 
     @staticmethod
     def _going_on(run: Run, j: int, periods: int):
-        import heavyhaul as hh
+        from ..analysis.regime import going_on
 
         ds = run.result
-        param = ds.attrs["swept"]
-        model = run.model().at(param, float(ds[param].values[j]))
-        T = 2 * math.pi / model.omega
-        s0 = ds["element_state_end"].values[j] if "element_state_end" in ds else None
-        return hh.simulate(model, t_end=periods * T, dt=float(ds["dt"].values[j]),
-                           x0=ds["state_end"].values[j], s0=s0, throw=False,
-                           integrator=ds.attrs.get("integrator", "rk4_event"))
+        return going_on(run.model(), ds.attrs["swept"], ds, j, periods,
+                        integrator=ds.attrs.get("integrator", "rk4_event"))
 
 
 def _f(v) -> float | None:

@@ -11,7 +11,6 @@ marked "not converged".
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -63,16 +62,6 @@ def Q(mode, quick, full):
 
 
 # -- reading results ---------------------------------------------------------------------
-
-def labels_of(ds, param=None) -> list[str]:
-    """Labels, each marked where it changes at half the step."""
-    lab = [str(v) for v in ds["label"].values.ravel()]
-    if "label_changed" in ds:
-        ch = ds["label_changed"].values.astype(bool).ravel()
-        lab = [f"{lb} (not converged: {h} at dt/2)" if c else lb for lb, c, h in
-               zip(lab, ch, [str(v) for v in ds["label_half_step"].values.ravel()])]
-    return lab
-
 
 def converged(ds) -> np.ndarray:
     """Where the label survived halving the step (everywhere, for a run without the

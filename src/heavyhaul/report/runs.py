@@ -15,7 +15,7 @@ import json
 import math
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +40,6 @@ class Run:
     result: xr.Dataset | None = None
     seconds: float = math.nan
     cached: bool = False
-    extra: dict[str, Any] = field(default_factory=dict)
 
     def key(self) -> str:
         from .. import __version__

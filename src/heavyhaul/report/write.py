@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import html
-import json
-import math
 import platform
 import re
 from pathlib import Path
