@@ -1,19 +1,27 @@
 """The CLI's fixed cost (issue 13, goal 6): time from the interpreter's start to the
-sweep's first step, with a warm cache.
+sweep's first step, with a warm cache, and from its last step to the end of the command.
 
 Each run is a fresh process of ``heavyhaul orbit-diagram`` on a small sweep (the
-command below). It starts the clock, imports the CLI, wraps ``run_points`` (the
-sweep's first call into the kernels) to read the clock there, and runs the command
-in-process, so the figure holds everything before the first step: imports, parsing,
-model building, the time estimate's calibration run and loading the compiled kernels
-from the disk cache. The interpreter's own start (``python -c pass``) is measured apart
-and added. Best of REPEAT, wall and CPU time; a first run fills the cache.
+command below). It starts the clock, imports the CLI, wraps ``sweep_batch`` (the
+sweep's calls into the kernels) and runs the command in-process. The wrapper reads the
+clock when each call returns; after the command it runs every call again on copies of
+its arguments, now with every kernel loaded, which is the sweep's own time. So:
+
+* **before the first step** = the first call's return - its rerun's time: imports,
+  parsing, model building, the time estimate, and loading the compiled kernels from the
+  disk cache (which happens inside the call);
+* **the whole call less the sweep** = the command's end - the reruns' time: the above,
+  and the checkpoints, building the result and writing the NetCDF file.
+
+The interpreter's own start (``python -c pass``) is measured apart and added. Best of
+REPEAT, wall and CPU time; a first run fills the caches (the kernels and the estimate's
+calibration, which is remembered).
 
     python benchmarks/startup.py
 
-Then the CPU time of the phases before the first step, in one fresh process: imports
-(the CLI, numpy, numba, xarray, the analysis modules), the first sweep call (loading the
-compiled kernels from the cache) and a calibration-sized call at the default step.
+Then the CPU time of the phases, in one fresh process, and the floor no Numba program
+goes below: a fresh process that imports numpy and numba and calls one trivial
+``@njit(cache=True)`` function from the cache.
 """
 
 from __future__ import annotations
@@ -21,31 +29,53 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+import tempfile
 import time
+from pathlib import Path
 
 REPEAT = 5
 ARGS = ["orbit-diagram", "--range", "4:6", "--n", "16", "--transient", "2", "--record", "2",
         "--out", "/tmp/heavyhaul-startup.nc"]
 CHILD = r"""
-import json, sys, time
+import copy, json, sys, time
 t0, c0 = time.perf_counter(), time.process_time()
 from heavyhaul.cli import main
 from heavyhaul.sweep import local
-calls = []  # the estimate's calibration calls come first; the sweep's is the last
-inner = local.run_points
-def run_points(*a, **k):
-    calls.append(dict(wall=time.perf_counter() - t0, cpu=time.process_time() - c0))
-    return inner(*a, **k)
-local.run_points = run_points
-import heavyhaul.analysis.orbit as O
-O.run_points = run_points
+calls = []
+inner = local.sweep_batch
+def sweep_batch(*a, **k):
+    saved = copy.deepcopy((a, k))
+    r = inner(*a, **k)
+    calls.append(dict(wall=time.perf_counter() - t0, cpu=time.process_time() - c0, args=saved))
+    return r
+local.sweep_batch = sweep_batch
 sys.argv = ["heavyhaul", *sys.argv[1:]]
 try:
     main()
 except SystemExit:
     pass
-sys.stderr.write("\nSTARTUP " + json.dumps(dict(calls[-1], n=len(calls))) + "\n")
+out = dict(exit_wall=time.perf_counter() - t0, exit_cpu=time.process_time() - c0,
+           end_wall=calls[0]["wall"], end_cpu=calls[0]["cpu"], n=len(calls))
+for i, call in enumerate(calls):  # again, every kernel loaded: the batches' own time
+    a, k = call.pop("args")
+    w, c = time.perf_counter(), time.process_time()
+    inner(*a, **k)
+    w, c = time.perf_counter() - w, time.process_time() - c
+    if i == 0:
+        out.update(first_wall=w, first_cpu=c)
+    out["sweep_wall"] = out.get("sweep_wall", 0.0) + w
+    out["sweep_cpu"] = out.get("sweep_cpu", 0.0) + c
+sys.stderr.write("\nSTARTUP " + json.dumps(out) + "\n")
 """
+
+FLOOR = r"""
+from numba import njit
+@njit(cache=True)
+def f(x):
+    return x + 1.0
+"""
+FLOOR_CALL = ("import time; t = time.perf_counter(); import numpy, numba; from floor_f import f; "
+              "f(1.0); print(time.perf_counter() - t)")
 
 
 PHASES = r"""
@@ -58,13 +88,15 @@ def lap(name):
 import heavyhaul.cli; lap("import heavyhaul.cli")
 import numpy; lap("import numpy")
 import numba; lap("import numba")
-import xarray; lap("import xarray")
 from heavyhaul.analysis.orbit import orbit_diagram; lap("import heavyhaul.analysis.orbit")
 import warnings; warnings.simplefilter("ignore")
 v = [5.0] * 16
 orbit_diagram("paper", "omega", v, transient=0, record=2, steps_per_period=64)
-lap("first sweep call (kernels from the cache)")
-orbit_diagram("paper", "omega", v, transient=0, record=2); lap("a calibration run (2 periods)")
+lap("a first tiny sweep (kernels, xarray, dask.array)")
+ds = orbit_diagram("paper", "omega", v, transient=0, record=2, steps_per_period=64)
+lap("the same sweep again")
+from heavyhaul.results import save
+save(ds, "/tmp/heavyhaul-startup-phases.nc"); lap("its first NetCDF file (netCDF4, distributed)")
 print("PHASES " + json.dumps(out))
 """
 
@@ -85,30 +117,46 @@ def once(args):
     return json.loads(line[-1][8:])
 
 
-def interpreter():
+def best_time(argv, cwd=None):
     best = float("inf")
     for _ in range(REPEAT):
         t = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        subprocess.run(argv, check=True, cwd=cwd)
         best = min(best, time.perf_counter() - t)
     return best
 
 
+def floor():
+    """A fresh process: numpy, numba and one trivial cached function's first call, timed
+    in the process as the command is (so without the interpreter's exit)."""
+    with tempfile.TemporaryDirectory() as d:
+        Path(d, "floor_f.py").write_text(FLOOR)
+        subprocess.run([sys.executable, "-c", FLOOR_CALL], check=True, cwd=d,
+                       capture_output=True)  # fills the cache
+        return min(float(subprocess.run([sys.executable, "-c", FLOOR_CALL], check=True, cwd=d,
+                                        capture_output=True, text=True).stdout)
+                   for _ in range(REPEAT))
+
+
 def main():
-    once(ARGS)  # fill the cache
+    once(ARGS)  # fill the caches
     runs = [once(ARGS) for _ in range(REPEAT)]
-    py = interpreter()
-    wall = min(r["wall"] for r in runs)
-    cpu = min(r["cpu"] for r in runs)
-    print(f"\nCLI fixed cost, warm cache: heavyhaul {' '.join(ARGS)}")
-    print(f"{'python -c pass':44s} {py:7.3f} s")
-    print(f"{'start to the first step, wall (best of %d)' % REPEAT:44s} {wall + py:7.3f} s   "
-          f"(target < 0.5 s)")
-    print(f"{'start to the first step, CPU (best of %d)' % REPEAT:44s} {cpu + py:7.3f} s")
+    py = best_time([sys.executable, "-c", "pass"])
+    before = {x: min(r[f"end_{x}"] - r[f"first_{x}"] for r in runs) + py for x in ("wall", "cpu")}
+    total = {x: min(r[f"exit_{x}"] - r[f"sweep_{x}"] for r in runs) + py for x in ("wall", "cpu")}
+    base = floor() + py
+    print(f"\nCLI fixed cost, warm caches: heavyhaul {' '.join(ARGS)}")
+    print(f"{'python -c pass':46s} {py:7.3f} s")
+    print(f"{'Numba floor (numpy, numba, one cached call)':46s} {base:7.3f} s")
+    print(f"{'start to the first step, wall (best of %d)' % REPEAT:46s} {before['wall']:7.3f} s"
+          f"   (target < 0.5 s)")
+    print(f"{'start to the first step, CPU (best of %d)' % REPEAT:46s} {before['cpu']:7.3f} s")
+    print(f"{'the whole call less the sweep, wall (best of %d)' % REPEAT:46s} {total['wall']:7.3f} s")
+    print(f"{'the whole call less the sweep, CPU (best of %d)' % REPEAT:46s} {total['cpu']:7.3f} s")
     print("of which, CPU in one process:")
     for name, t in phases().items():
-        print(f"  {name:42s} {t:7.3f} s")
-    return wall + py
+        print(f"  {name:48s} {t:7.3f} s")
+    return before["wall"]
 
 
 if __name__ == "__main__":

@@ -68,3 +68,31 @@ def test_orbit_diagram_says_how_long_before_it_starts(tmp_path):
         in lines[0]
     assert lines[1].startswith("omega sweep: 0/4 points, 0 s elapsed, about ")
     assert lines[-1].startswith("omega sweep: 4/4 points") and lines[-1].endswith(", done")
+
+
+def test_a_calibration_is_remembered_and_reused_without_running(tmp_path, monkeypatch):
+    # every CLI call spent 0.5 s calibrating its estimate, also the second time
+    import heavyhaul.analysis.orbit as O
+
+    monkeypatch.setattr(O, "rates_file", lambda: tmp_path / "rates.json")
+    vals = np.linspace(4.5, 5.5, 4)
+    kw = dict(transient=3, record=3, lyapunov=False)
+    first = estimate_time("paper", "omega", vals, **kw)
+    assert first["remembered"] is None and first["calibration_s"] > 0
+    other = estimate_time("paper", "omega", vals, integrator="rk4", **kw)  # another key
+    assert other["remembered"] is None
+
+    def run(*a, **k):
+        raise AssertionError("a remembered calibration ran the model")
+    monkeypatch.setattr(O, "orbit_diagram", run)
+    again = estimate_time("paper", "omega", vals, **kw)
+    assert again["remembered"] is not None and again["seconds"] == pytest.approx(first["seconds"])
+    # another range of the same sweep: the remembered step (s) sets every point's steps
+    wider = estimate_time("paper", "omega", np.linspace(4.0, 6.0, 4), **kw)
+    steps = np.array([round(2 * np.pi / w / 3.383617355397429e-05) for w in np.linspace(4, 6, 4)])
+    assert wider["seconds"] == pytest.approx(first["per_step"] * steps.sum() * 6
+                                             / first["threads"], rel=0.02)
+    with pytest.raises(AssertionError, match="ran the model"):
+        estimate_time("paper", "omega", vals, recalibrate=True, **kw)
+    with pytest.raises(AssertionError, match="ran the model"):  # another model: calibrates
+        estimate_time(__import__("heavyhaul").preset("paper", Ft=4e5), "omega", vals, **kw)

@@ -625,6 +625,20 @@ MUTATIONS = [
       "  var y=Y[0]+(fy-a.top)/(a.bottom-a.top)*(Y[1]-Y[0]);",
       ("test_report.py::test_the_report_in_a_headless_browser",),
       "a click on a regime map shows the point mirrored in y"),
+    M("estimate-never-remembers", "analysis/orbit.py",
+      "    old = None if recalibrate else _rates().get(key)", "    old = None",
+      ("test_progress.py::test_a_calibration_is_remembered_and_reused_without_running",),
+      "every estimate runs its calibration again, also for the same sweep"),
+    M("estimate-key-ignores-integrator", "analysis/orbit.py",
+      "    key = _rate_key(model, param, integrator, on_lanes,",
+      "    key = _rate_key(model, param, on_lanes,",
+      ("test_progress.py::test_a_calibration_is_remembered_and_reused_without_running",),
+      "an rk4 sweep's estimate reuses the rk4_event calibration"),
+    M("estimate-remembered-step-ignored", "analysis/orbit.py",
+      "        steps = np.array([_period(model, param, float(x)) for x in values]) / old[\"h\"]",
+      "        steps = np.array([_period(model, param, v) for x in values]) / old[\"h\"]",
+      ("test_progress.py::test_a_calibration_is_remembered_and_reused_without_running",),
+      "a remembered calibration gives every point the middle point's steps"),
 
 ]
 

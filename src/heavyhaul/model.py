@@ -35,7 +35,6 @@ from dataclasses import dataclass, replace
 from typing import Any, Mapping, Sequence
 
 import numpy as np
-import xarray as xr
 
 from .errors import ParameterError
 from .integrate import kernels as K
@@ -243,6 +242,8 @@ class Model:
     def outputs(self, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
         """Named outputs at times ``t`` and states ``ys`` (rows ``[y, s]``: the element
         state after the mechanical one; without it a stateful element's force is nan)."""
+        import xarray as xr
+
         chain = self.chain
         n = chain.n
         U, W, F = self.element_outputs(t, ys)

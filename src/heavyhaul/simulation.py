@@ -7,7 +7,6 @@ import warnings
 from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
-import xarray as xr
 
 from . import __version__
 from .errors import CoarseStepWarning, DivergenceError, ModelWarning, ParameterError

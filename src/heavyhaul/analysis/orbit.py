@@ -15,7 +15,6 @@ import warnings
 from typing import Callable, Sequence
 
 import numpy as np
-import xarray as xr
 
 from .. import __version__
 from ..errors import CoarseStepWarning, ModelWarning, ParameterError
@@ -283,7 +282,7 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
                   record: int = 100, integrator: str = "rk4_event",
                   steps_per_period=None, lyapunov: bool = True, check_step: bool = False,
                   seed: str = "fixed", calibration: int = 2, kernel: str = "lanes",
-                  rtol: float = 1e-7) -> dict:
+                  rtol: float = 1e-7, recalibrate: bool = False) -> dict:
     """How long :func:`orbit_diagram` with these arguments will take here, in s: the
     middle value is run for ``calibration`` forcing periods, as one point or, where the
     sweep will run on the SIMD lanes, as a lane group of 16 (after a first call at 64
@@ -292,7 +291,15 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     the Numba threads the points share (``seed = "fixed"``; one after another with
     ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps). Returns
     ``seconds``, ``per_step`` (s per point and step), ``threads``, ``calibrated_at``
-    (the value), ``calibration_s`` and ``lanes`` (whether the lanes were calibrated).
+    (the value), ``calibration_s``, ``lanes`` (whether the lanes were calibrated) and
+    ``remembered`` (the date of an earlier calibration, or None).
+
+    A calibration is remembered on this machine (:func:`rates_file`), keyed by the
+    model's structure and parameters, the swept parameter's name, the integrator, the
+    kernel, the step and tolerance asked for and the version of the kernels: the same
+    estimate later (the same sweep over another range, a resumed sweep, the same command
+    again) reuses it and runs nothing, unless ``recalibrate``. The estimate takes one
+    rate per step for every value of the swept parameter either way.
 
     With ``integrator = "dp5"`` the middle value runs ``calibration`` periods at ``rtol``
     (after a 2-period run that loads the kernels) and its time per period is scaled by
@@ -313,47 +320,112 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     values = model.sweep_values(param, values, "values", "e.g. values=[4.0, 5.0]")
     mid = int(np.argsort(values, kind="stable")[len(values) // 2])
     v = float(values[mid])
+    threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
+    used = min(threads, len(values))
+    pk = model.chain.pack()
+    on_lanes = (integrator != "dp5" and seed == "fixed"
+                and LN.takes(kernel, pk, K.METHODS.get(integrator, -1), len(values)))
+    key = _rate_key(model, param, integrator, on_lanes, lyapunov, kernel, steps_per_period, rtol)
+    old = None if recalibrate else _rates().get(key)
     if integrator == "dp5":
-        kw = dict(transient=0, integrator="dp5", lyapunov=lyapunov, rtol=rtol,
-                  steps_per_period=steps_per_period, device="cpu")
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            orbit_diagram(model, param, [v], record=2, **kw)  # loads
-            t0 = time.perf_counter()
-            cal = orbit_diagram(model, param, [v], record=calibration, **kw)
-            elapsed = time.perf_counter() - t0
-        threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
-        used = min(threads, len(values))
+        if old is None:
+            kw = dict(transient=0, integrator="dp5", lyapunov=lyapunov, rtol=rtol,
+                      steps_per_period=steps_per_period, device="cpu")
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                orbit_diagram(model, param, [v], record=2, **kw)  # loads
+                t0 = time.perf_counter()
+                cal = orbit_diagram(model, param, [v], record=calibration, **kw)
+                elapsed = time.perf_counter() - t0
+            steps = float(cal["steps_accepted"].values[0]) or math.nan
+            old = _remember(key, per_step=elapsed / steps, per_period=elapsed / calibration,
+                            at=v, calibration_s=elapsed)
         work = len(values) * (transient + record) * (DP5_CHECK if check_step else 1)
-        steps = float(cal["steps_accepted"].values[0]) or math.nan
-        return dict(seconds=elapsed / calibration * work / used, per_step=elapsed / steps,
-                    threads=used, calibrated_at=v, calibration_s=elapsed, lanes=False)
-    on_lanes = seed == "fixed" and LN.takes(kernel, model.chain.pack(),
-                                             K.METHODS.get(integrator, -1), len(values))
+        return dict(seconds=old["per_period"] * work / used, per_step=old["per_step"],
+                    threads=used, calibrated_at=old["at"], calibration_s=old["calibration_s"],
+                    lanes=False, remembered=old.get("date"))
     width = LN.MIN_POINTS if on_lanes else 1
-    kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov, kernel=kernel)
     steps = None if steps_per_period is None else np.broadcast_to(
         np.asarray(steps_per_period, dtype=np.int64), values.shape)
-    cal_steps = None if steps is None else int(steps[mid])
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        orbit_diagram(model, param, [v] * width, record=2, steps_per_period=64, **kw)  # loads
-        t0 = time.perf_counter()
-        cal = orbit_diagram(model, param, [v] * width, record=calibration,
-                            steps_per_period=cal_steps, **kw)
-        elapsed = time.perf_counter() - t0
-    n_cal = int(cal["steps_per_period"].values[0])
-    threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
-    # the lane group ran on the threads its blocks could fill; a single point on one
-    share = min(threads, -(-width // (LN.NL // 2 if lyapunov else LN.NL))) if on_lanes else 1
-    per_step = elapsed * share / (calibration * n_cal * width)
-    if steps is None:  # the rule's steps of every point, relative to the calibrated one
-        T = np.array([2 * math.pi / model.at(param, float(x)).omega for x in values])
-        steps = n_cal * T / T[mid]
+    if old is None:
+        kw = dict(transient=0, integrator=integrator, lyapunov=lyapunov, kernel=kernel)
+        cal_steps = None if steps is None else int(steps[mid])
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            orbit_diagram(model, param, [v] * width, record=2, steps_per_period=64, **kw)
+            t0 = time.perf_counter()  # (that first call loaded the kernels)
+            cal = orbit_diagram(model, param, [v] * width, record=calibration,
+                                steps_per_period=cal_steps, **kw)
+            elapsed = time.perf_counter() - t0
+        n_cal = int(cal["steps_per_period"].values[0])
+        # the lane group ran on the threads its blocks could fill; a single point on one
+        share = min(threads, -(-width // (LN.NL // 2 if lyapunov else LN.NL))) if on_lanes else 1
+        old = _remember(key, per_step=elapsed * share / (calibration * n_cal * width), at=v,
+                        calibration_s=elapsed, h=_period(model, param, v) / n_cal)
+    if steps is None:  # every point at the calibrated step (s), for its own period
+        steps = np.array([_period(model, param, float(x)) for x in values]) / old["h"]
     work = float(np.sum(steps)) * (transient + record) * (3 if check_step else 1)
-    used = min(threads, len(values))
-    return dict(seconds=per_step * work / used, per_step=per_step, threads=used,
-                calibrated_at=v, calibration_s=elapsed, lanes=on_lanes)
+    return dict(seconds=old["per_step"] * work / used, per_step=old["per_step"], threads=used,
+                calibrated_at=old["at"], calibration_s=old["calibration_s"], lanes=on_lanes,
+                remembered=old.get("date"))
+
+
+def _period(model, param, v) -> float:
+    return 2 * math.pi / model.at(param, v).omega
+
+
+def rates_file():
+    """Where :func:`estimate_time` keeps its calibrations: ``rates.json`` in
+    ``$HEAVYHAUL_CACHE_DIR`` (default ``~/.cache/heavyhaul``)."""
+    from ..integrate.codegen import cache_dir
+
+    return cache_dir().parent / "rates.json"
+
+
+def _rate_key(model, param, *how) -> str:
+    import hashlib
+
+    from ..integrate._cache import sources_digest
+
+    pk = model.chain.pack()
+    text = repr((__version__, sources_digest(), pk.minv.tolist(), pk.kind.tolist(),
+                 pk.a.tolist(), pk.b.tolist(), pk.p.tolist(), param,
+                 [np.asarray(x).tolist() for x in how]))
+    return hashlib.sha1(text.encode()).hexdigest()[:20]
+
+
+def _rates() -> dict:
+    import json
+
+    try:
+        return json.loads(rates_file().read_text())
+    except (OSError, ValueError):  # none yet, or unreadable: calibrate
+        return {}
+
+
+def _remember(key: str, **rate) -> dict:
+    """Keep a calibration (the last ``RATES_KEPT``) for later estimates; return it as it
+    will be read back later (no date yet when it was just measured)."""
+    import datetime
+    import json
+    import os
+
+    rates = _rates()
+    rates.pop(key, None)
+    rates[key] = dict(rate, date=datetime.date.today().isoformat())
+    rates = dict(list(rates.items())[-RATES_KEPT:])
+    path = rates_file()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+        tmp.write_text(json.dumps(rates, indent=1))
+        os.replace(tmp, path)
+    except OSError:  # a read-only home: the estimate calibrates every time
+        pass
+    return dict(rate, date=None)
+
+
+RATES_KEPT = 200
 
 
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
@@ -609,6 +681,8 @@ def _dp5_status(res) -> str:
 def _dataset(model, param, values, out, done, H, nper, T, integrator, transient, record, seed,
              direction, phi0, tol, max_period, lyap_tol, lyapunov, d0, interrupted, hl=None,
              refined=None, rtol=None):
+    import xarray as xr
+
     nv = len(values)
     dp = integrator == "dp5"
     if dp:  # the mean accepted step and the accepted steps per period of each point

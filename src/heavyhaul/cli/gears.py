@@ -5,8 +5,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import typer
-from rich.console import Console
-from rich.table import Table
 
 from ..errors import ParameterError
 from . import app
@@ -58,6 +56,9 @@ def impact_cmd(
     save(ds, out)
     fig = plot or out.with_suffix(".png")
     PL.impact_loops(ds, fig)
+    from rich.console import Console  # (here: rich's import costs every CLI call 0.03 s)
+    from rich.table import Table
+
     table = Table(title=f"impact test: {P.describe()}; Mv = {P['Mv']:.4g} kg into a {target}")
     for col in ("v0 km/h", "F max MN", "x max mm", "E in kJ", "E abs kJ", "ratio %", "solid",
                 "dF/F dt/2"):
@@ -87,6 +88,9 @@ def gear_info_cmd(
     P = _params(preset, config, set_, gear, model)
     c = characteristics(P, travel)
     rated = RATED.get(P["gear"])
+    from rich.console import Console
+    from rich.table import Table
+
     table = Table(title=f"{P.describe()}: the gear closed to {c.travel * 1e3:.1f} mm")
     for col in ("figure", "this gear", "published (TB/T 2915)"):
         table.add_column(col, justify="right")
@@ -149,6 +153,9 @@ def fit_cmd(
                header="x [m],F [N],F_fit [N],F_fit - F [N]", comments="", fmt="%.6e")
     fig = plot or out.with_suffix(".png")
     PL.gear_fit(fit, fig)
+    from rich.console import Console
+    from rich.table import Table
+
     table = Table(title=f"{model} fit: {len(fit.record.x)} points, residual rms "
                         f"{fit.rms:.4g} N, record noise {q.noise:.4g} N")
     for col in ("parameter", "value", "± 1 sigma (local)"):

@@ -60,7 +60,8 @@ def _estimate(P, param, vals, n_diagrams, resume_file, **kw) -> float:
     points = round(len(vals) * n_diagrams * share)
     typer.echo(f"estimate: about {duration(seconds)} for {points} point(s) x "
                f"{kw['transient'] + kw['record']} forcing periods on {e['threads']} thread(s) "
-               f"(calibrated: {e['per_step'] * 1e6:.3g} us per point and "
+               f"(calibrated{' on ' + e['remembered'] if e['remembered'] else ''}: "
+               f"{e['per_step'] * 1e6:.3g} us per point and "
                f"{'accepted dp5' if kw.get('integrator') == 'dp5' else 'RK4'} step at {param} = "
                f"{e['calibrated_at']:.6g}{', on the SIMD lanes' if e['lanes'] else ''})",
                err=True)

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-from rich.console import Console
-from rich.table import Table
-
 from ..params import PRESETS
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
@@ -14,6 +11,9 @@ from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 def params_cmd(preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt):
     """List the parameters of a preset: name, value, unit, source, meaning."""
     P, _ = resolve(preset, config, set_)
+    from rich.console import Console
+    from rich.table import Table
+
     table = Table(title=f"preset '{P.preset.name}': {P.preset.description}", title_justify="left")
     for col in ("name", "value", "unit", "source", "meaning"):
         table.add_column(col, overflow="fold")

@@ -24,7 +24,6 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import eigh
 
 from ..errors import CoarseStepWarning, ParameterError
 from ..models import elements as el
@@ -83,7 +82,9 @@ def scales(chain, P) -> StepScales:
         if elem.a >= 0 and elem.b >= 0:
             K[elem.a, elem.b] -= k
             K[elem.b, elem.a] -= k
-    w2 = eigh(K, np.diag(chain.masses), eigvals_only=True)
+    d = 1.0 / np.sqrt(np.asarray(chain.masses, dtype=np.float64))  # K x = w2 M x, M diagonal
+    w2 = np.linalg.eigvalsh(d[:, None] * K * d[None, :])  # (numpy's: scipy.linalg's import
+    # costs a CLI call 0.08 s)
     wmax = math.sqrt(max(w2.max(), 1e-300))
     return StepScales(2 * math.pi / wmax, rate, stroke)
 

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from typing import Callable, Sequence
 
-import xarray as xr
-
 from ..errors import ParameterError
 
 
@@ -27,6 +25,8 @@ def orbit_stack(params, param: str, values: Sequence[float], param2: str,
     ...                                    [4e5, 5e5], transient=30, record=30)  # doctest: +SKIP
     >>> hh.plot.orbit_stack(stacked)                                             # doctest: +SKIP
     """
+    import xarray as xr
+
     from ..analysis.orbit import orbit_diagram
     from ..model import as_model
 
