@@ -3,8 +3,18 @@
 The orbit diagram of docs/speed.md (SIMD lanes): the paper preset, 32 values of omega
 in [4, 6], 2000 steps per period, 10 + 10 periods, Lyapunov exponent on, one Numba
 thread; lanes and scalar alternate in one process and the second run of each counts
-(the first may compile)."""
+(the first may compile).
 
+``python benchmarks/lanes.py steps``: the lanes' vector RK4 step alone (``step_plain``
+of each gear's lane module, driven 200,000 times from a compiled loop over a block of
+16 lanes at the preset's x0 and parameters), ns per lane and step, compiled 8 doubles
+wide (``heavyhaul._simd``) and 4 wide (``HEAVYHAUL_VECTOR_BITS=256``, LLVM's own
+choice on this CPU), each in its own process. The first run of each width compiles
+(minutes)."""
+
+import os
+import subprocess
+import sys
 import time
 import warnings
 
@@ -33,5 +43,73 @@ def main():
           f"scalar {res['rk4_event', 'scalar'] / res['rk4', 'scalar']:.2f}")
 
 
+GEARS = (("sharp", dict(branch_switch="sharp")), ("smooth", dict(branch_switch="smooth")),
+         ("envelope", dict(gear_model="envelope")))
+
+
+def steps_child():
+    from heavyhaul.integrate import codegen, lanes
+    from heavyhaul.model import as_model
+
+    for name, kw in GEARS:
+        m = as_model(hh.preset("paper", **kw))
+        pk = m.chain.pack()
+        mod = lanes.module(pk, {i: float(pk.p[i]) for i in lanes.baked_slots(pk)})
+        lay = lanes.layout(codegen.structure(pk))
+        NL = lanes.NL
+        W = np.zeros(lay[12] * NL)
+        rows = list(pk.p) + list(pk.minv)
+        for i, v in enumerate(rows):
+            W[i * NL:(i + 1) * NL] = v
+        x0 = np.asarray(m.x0, dtype=np.float64)
+        for i, v in enumerate(x0):
+            W[(lay.y + i) * NL:(lay.y + i + 1) * NL] = v
+        W[lay.h * NL:(lay.h + 1) * NL] = 1e-5
+        step = mod.step_plain
+
+        @numba.njit
+        def drive(W, n):
+            for _ in range(n):
+                step(W, 1e3)
+        drive(W.copy(), 10)
+        n = 200_000
+        best = min(_timed(drive, W, n) for _ in range(3))
+        print(f"STEP {name} {best / n / NL * 1e9:.1f}")
+
+
+def _timed(f, W, n):
+    w = W.copy()
+    t = time.perf_counter()
+    f(w, n)
+    return time.perf_counter() - t
+
+
+def steps():
+    res = {}
+    for bits in ("512", "256"):
+        env = dict(os.environ)
+        env.pop("NUMBA_CPU_FEATURES", None)
+        if bits == "256":
+            env["HEAVYHAUL_VECTOR_BITS"] = "256"
+        r = subprocess.run([sys.executable, __file__, "steps-child"], env=env, capture_output=True,
+                           text=True, check=True)
+        for line in r.stdout.splitlines():
+            if line.startswith("STEP "):
+                _, name, ns = line.split()
+                res[name, bits] = float(ns)
+    print("vector RK4 step, ns per lane (best of 3 x 200,000 steps of 16 lanes)")
+    print(f"{'gear':10s} {'8 wide':>8s} {'4 wide':>8s}  8 wide faster by")
+    for name, _ in GEARS:
+        print(f"{name:10s} {res[name, '512']:8.1f} {res[name, '256']:8.1f}  "
+              f"{res[name, '256'] / res[name, '512']:.2f}x")
+
+
 if __name__ == "__main__":
-    main()
+    arg = sys.argv[1:]
+    if arg == ["steps"]:
+        steps()
+    elif arg == ["steps-child"]:
+        warnings.simplefilter("ignore")
+        steps_child()
+    else:
+        main()

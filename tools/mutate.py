@@ -639,6 +639,20 @@ MUTATIONS = [
       "        steps = np.array([_period(model, param, v) for x in values]) / old[\"h\"]",
       ("test_progress.py::test_a_calibration_is_remembered_and_reused_without_running",),
       "a remembered calibration gives every point the middle point's steps"),
+    M("simd-not-asked", "__init__.py",
+      "prefer_wide_vectors()  # before any @njit of the process (see heavyhaul._simd)",
+      "pass  # before any @njit of the process (see heavyhaul._simd)",
+      ("test_simd.py::test_a_process_that_imports_heavyhaul_compiles_with_them",),
+      "the lane kernels compile 4 doubles wide on a CPU that takes 8"),
+    M("simd-user-features-overwritten", "_simd.py",
+      "    if have is not None:\n        return have.endswith(\",\" + TUNING)",
+      "    if False:\n        return have.endswith(\",\" + TUNING)",
+      ("test_simd.py::test_the_users_choice_stands",),
+      "the user's NUMBA_CPU_FEATURES is replaced by the host's"),
+    M("simd-without-avx512", "_simd.py",
+      "    if not features.get(\"avx512f\", False):", "    if False:",
+      ("test_simd.py::test_wide_vectors_are_asked_for_only_where_the_cpu_has_them",),
+      "512-bit vectors are asked for on a CPU without AVX-512"),
 
 ]
 

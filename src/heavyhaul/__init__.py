@@ -17,6 +17,9 @@ from __future__ import annotations
 
 from importlib import import_module
 
+from ._simd import prefer_wide_vectors
+
+prefer_wide_vectors()  # before any @njit of the process (see heavyhaul._simd)
 from .errors import (CoarseStepWarning as CoarseStepWarning, DivergenceError as DivergenceError,
                      FitWarning as FitWarning, HeavyhaulError as HeavyhaulError,
                      ModelWarning as ModelWarning, ParameterError as ParameterError)

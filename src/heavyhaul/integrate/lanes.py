@@ -9,8 +9,9 @@ of arrays), and every RK4 step is one loop over the lanes whose body is the whol
 step: state in registers, the element laws of ``models.elements`` (the same
 source as the scalar path; ``lanemath.Lane`` makes them read a lane's column and
 use the branch-free ``vexp``/``vpow``/``vtanh``), selects for branches. LLVM
-turns that loop into vector code (4 lanes of float64 per instruction on AVX2 and
-AVX-512). Each lane has its own step, steps per period and strobe phase (an omega
+turns that loop into vector code: 4 lanes of float64 per instruction on AVX2, 8 on
+AVX-512 (where :mod:`heavyhaul._simd` turns LLVM's preference for 256-bit vectors
+off). Each lane has its own step, steps per period and strobe phase (an omega
 sweep at the default step has a different step at every point); a block runs as
 long as its longest lane, so blocks are made of neighbours in steps per period.
 The forcing ``Ft sin(omega t + phi)`` is read from a table of each lane's step grid

@@ -1,0 +1,47 @@
+"""The width of the SIMD vectors Numba compiles for.
+
+On CPUs with AVX-512, LLVM's tuning for Intel cores prefers 256-bit vectors (a
+frequency concern of early AVX-512 chips), so the lane kernels
+(:mod:`heavyhaul.integrate.lanes`), whose loops over 16 lanes vectorise, ran 4 doubles
+wide where the CPU takes 8. Measured on the development machine (Rocket Lake, 2 cores;
+``benchmarks/lanes.py steps``), one vector RK4 step of the paper chain, ns per lane:
+sharp switch 158 -> 116, smooth blend 176 -> 141, envelope gear 492 -> 288 with 512-bit
+vectors. The arithmetic of each lane is the same either way (no sums across lanes, no
+reassociation), so the results are the same bits.
+
+:func:`prefer_wide_vectors` asks for them through ``NUMBA_CPU_FEATURES`` (the host's own
+features with LLVM's ``prefer-256-bit`` tuning off) when ``heavyhaul`` is imported:
+Numba reads it when its code generator is built, at the first ``@njit`` of the
+process, which is why it is done in the package's ``__init__``. It leaves
+alone a ``NUMBA_CPU_FEATURES`` set by the user, a CPU without AVX-512, and
+``HEAVYHAUL_VECTOR_BITS=256``, which keeps LLVM's choice. The setting is in the
+environment, so child processes (Dask workers on this machine) compile the same way;
+Numba keys its disk cache by the features, so the two settings do not mix.
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+
+TUNING = "-prefer-256-bit"
+
+
+def prefer_wide_vectors() -> bool:
+    """Ask Numba for 512-bit vectors where the CPU has AVX-512; True if it was asked
+    (here or by a parent process)."""
+    have = os.environ.get("NUMBA_CPU_FEATURES")
+    if have is not None:
+        return have.endswith("," + TUNING)
+    if os.environ.get("HEAVYHAUL_VECTOR_BITS", "").strip() == "256":
+        return False
+    from llvmlite import binding
+
+    features = binding.get_host_cpu_features()
+    if not features.get("avx512f", False):
+        return False
+    os.environ["NUMBA_CPU_FEATURES"] = features.flatten() + "," + TUNING
+    config = sys.modules.get("numba.core.config")
+    if config is not None:  # numba came first: its config read the environment already
+        config.CPU_FEATURES = os.environ["NUMBA_CPU_FEATURES"]
+    return True
