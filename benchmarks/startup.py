@@ -146,13 +146,14 @@ def main():
     total = {x: min(r[f"exit_{x}"] - r[f"sweep_{x}"] for r in runs) + py for x in ("wall", "cpu")}
     base = floor() + py
     print(f"\nCLI fixed cost, warm caches: heavyhaul {' '.join(ARGS)}")
-    print(f"{'python -c pass':46s} {py:7.3f} s")
-    print(f"{'Numba floor (numpy, numba, one cached call)':46s} {base:7.3f} s")
-    print(f"{'start to the first step, wall (best of %d)' % REPEAT:46s} {before['wall']:7.3f} s"
-          f"   (target < 0.5 s)")
-    print(f"{'start to the first step, CPU (best of %d)' % REPEAT:46s} {before['cpu']:7.3f} s")
-    print(f"{'the whole call less the sweep, wall (best of %d)' % REPEAT:46s} {total['wall']:7.3f} s")
-    print(f"{'the whole call less the sweep, CPU (best of %d)' % REPEAT:46s} {total['cpu']:7.3f} s")
+    rows = [("python -c pass", py), ("Numba floor (numpy, numba, one cached call)", base),
+            (f"start to the first step, wall (best of {REPEAT})", before["wall"]),
+            (f"start to the first step, CPU (best of {REPEAT})", before["cpu"]),
+            (f"the whole call less the sweep, wall (best of {REPEAT})", total["wall"]),
+            (f"the whole call less the sweep, CPU (best of {REPEAT})", total["cpu"])]
+    for name, t in rows:
+        print(f"{name:52s} {t:7.3f} s" + ("   (target < 0.5 s)" if "first step, wall" in name
+                                          else ""))
     print("of which, CPU in one process:")
     for name, t in phases().items():
         print(f"  {name:48s} {t:7.3f} s")

@@ -51,13 +51,15 @@ class Context:
         plt.close(fig)
         return name
 
-    def explorer(self, name: str, run: Run) -> str | None:
+    def explorer(self, name: str, run: Run, figure: str) -> str | None:
         """Write ``data/<name>.js``: each point's label, exponent, strobe points and
-        views, and where the last figure's axes lie; return ``name``."""
+        views, and where the axes of ``figure`` (drawn by :meth:`figure`) lie; return
+        ``name``."""
         ds = run.result
         if "view_t" not in ds:
             return None
-        last = list(self._axes)[-1]
+        if figure not in self._axes:
+            raise ValueError(f"explorer {name!r}: figure {figure!r} has not been drawn")
         regime = "y" in ds.dims
         pts = []
         labels = ds["label"].values
@@ -86,8 +88,8 @@ class Context:
             pts.append(p)
         model = run.model()
         n = model.chain.n
-        data = dict(name=name, kind="map" if regime else "orbit", axes=self._axes[last],
-                    image=f"img/{last}", points=pts,
+        data = dict(name=name, kind="map" if regime else "orbit", axes=self._axes[figure],
+                    image=f"img/{figure}", points=pts,
                     x_name=(ds["x"].attrs.get("parameter") if regime else ds.attrs["swept"]),
                     y_name=ds["y"].attrs.get("parameter") if regime else None,
                     coords=["q_0", "qdot_0", "q_1" if n > 1 else ""],

@@ -136,7 +136,7 @@ def verdict_kinds(want: set[str], found: set[str]) -> str:
 
 # -- the sections ------------------------------------------------------------------------
 
-def _orbit(name, params, param, values, mode, *, transient, record, check=True,
+def _orbit(name, params, param, values, *, transient, record, check=True,
            preset="paper", steps=None, integrator="rk4_event", seed="fixed",
            direction="up", views=2, kernel=None):
     opts = dict(param=param, values=[float(v) for v in values], transient=transient,
@@ -259,9 +259,9 @@ def _omega_runs(mode):
     named = [f for f, _ in PAPER_FREQS]
     grid_d = np.linspace(4.0, 5.7, Q(mode, 0, 8))
     grid_e = np.linspace(4.0, 5.7, Q(mode, 4, 35))
-    return [_orbit("omega_default", {}, "omega", np.union1d(grid_d, named), mode,
+    return [_orbit("omega_default", {}, "omega", np.union1d(grid_d, named),
                    transient=Q(mode, 10, 50), record=Q(mode, 6, 30)),
-            _orbit("omega_envelope", ENVELOPE, "omega", np.union1d(grid_e, named), mode,
+            _orbit("omega_envelope", ENVELOPE, "omega", np.union1d(grid_e, named),
                    transient=Q(mode, 24, 150), record=Q(mode, 16, 60))]
 
 
@@ -272,10 +272,10 @@ def _omega_build(runs, ctx):
     figs = [Figure(ctx.figure("omega_default.png", lambda p: P.orbit(od, p, coord="V2")),
                    "Orbit diagram over omega, Ft = 5e5 N, defaults (smooth blend, Cc = 2e4)",
                    "The paper's named frequencies are among the values.", [runs[0]],
-                   explore=ctx.explorer("omega_default", runs[0])),
+                   explore=ctx.explorer("omega_default", runs[0], "omega_default.png")),
             Figure(ctx.figure("omega_envelope.png", lambda p: P.orbit(oe, p, coord="V2")),
                    "Orbit diagram over omega, Ft = 5e5 N, $E", E_NOTE, [runs[1]],
-                   explore=ctx.explorer("omega_envelope", runs[1]))]
+                   explore=ctx.explorer("omega_envelope", runs[1], "omega_envelope.png"))]
     for f, want in PAPER_FREQS:
         j = int(np.argmin(np.abs(oe["omega"].values - f)))
         figs.append(Figure(ctx.figure(f"poincare_{f:g}.png",
@@ -345,10 +345,10 @@ def _omega_verdict(od, oe):
 
 def _amp_runs(mode):
     return [_orbit("ft4e5_envelope", {**ENVELOPE, "Ft": 4e5}, "omega",
-                   Q(mode, [1.5, 2.5], np.linspace(0.5, 2.5, 17)), mode,
+                   Q(mode, [1.5, 2.5], np.linspace(0.5, 2.5, 17)),
                    transient=Q(mode, 8, 40), record=Q(mode, 6, 30)),
             _orbit("ft4e6_envelope", {**ENVELOPE, "Ft": 4e6}, "omega",
-                   np.linspace(3.0, 10.0, Q(mode, 5, 29)), mode, transient=Q(mode, 20, 100),
+                   np.linspace(3.0, 10.0, Q(mode, 5, 29)), transient=Q(mode, 20, 100),
                    record=Q(mode, 12, 40))]
 
 
@@ -358,10 +358,10 @@ def _amp_build(runs, ctx):
     a, b = runs[0].result, runs[1].result
     figs = [Figure(ctx.figure("ft4e5.png", lambda p: P.orbit(a, p, coord="V2")),
                    "Orbit diagram over omega, Ft = 4e5 N, $E (Figs. 10a, 11)", E_NOTE,
-                   [runs[0]], explore=ctx.explorer("ft4e5", runs[0])),
+                   [runs[0]], explore=ctx.explorer("ft4e5", runs[0], "ft4e5.png")),
             Figure(ctx.figure("ft4e6.png", lambda p: P.orbit(b, p, coord="V2")),
                    "Orbit diagram over omega, Ft = 4e6 N, $E (Figs. 10b, 12)", E_NOTE,
-                   [runs[1]], explore=ctx.explorer("ft4e6", runs[1]))]
+                   [runs[1]], explore=ctx.explorer("ft4e6", runs[1], "ft4e6.png"))]
     j = int(np.argmax([lb != "1P" for lb in b["label"].values])) if \
         any(lb != "1P" for lb in b["label"].values) else len(b["omega"]) // 2
     figs.append(Figure(ctx.figure("ft4e6_history.png", lambda p: ctx.history(runs[1], j, p)),
@@ -422,7 +422,7 @@ def _map_build(runs, ctx):
         figs.append(Figure(ctx.figure(f"{r.name}.png",
                                       lambda p, ds=ds, mk=mk: P.regime_map(ds, p, marks=mk)),
                            "Regime map, " + titles[r.name], E_NOTE, [r],
-                           explore=ctx.explorer(r.name, r)))
+                           explore=ctx.explorer(r.name, r, f"{r.name}.png")))
         figs.append(Figure(ctx.figure(f"{r.name}_lyapunov.png",
                                       lambda p, ds=ds: P.regime_map(ds, p, field="lyapunov")),
                            "Largest Lyapunov exponent, " + titles[r.name], "", [r]))
@@ -487,7 +487,7 @@ E2 = {"gear_model": "envelope", "buffer.travel": 1.0, "omega": 4.1}
 
 def _cascade_runs(mode):
     vals = np.linspace(3740.0, 3820.0, Q(mode, 5, 9))
-    runs = [_orbit("cascade_cc", E2, "Cc", vals, mode, transient=Q(mode, 40, 150),
+    runs = [_orbit("cascade_cc", E2, "Cc", vals, transient=Q(mode, 40, 150),
                    record=Q(mode, 20, 60), seed="continue", direction="down",
                    check=mode != "quick", views=Q(mode, 0, 2))]
     if mode == "full":
@@ -504,7 +504,8 @@ def _cascade_build(runs, ctx):
     figs = [Figure(ctx.figure("cascade_cc.png", lambda p: P.orbit(od, p, coord="V2")),
                    "Orbit diagram over Cc at omega = 4.1 (the envelope gear), following the "
                    "attractor down", "seed continue, direction down", [runs[0]],
-                   explore=ctx.explorer("cascade_cc", runs[0]) if "view_t" in od else None)]
+                   explore=ctx.explorer("cascade_cc", runs[0], "cascade_cc.png") if "view_t" in od
+                   else None)]
     kinds = kinds_found(od)
     found = summary(od) + ("" if "label_changed" in od else
                            " (quick mode: no step check; the full report checks)")
@@ -539,7 +540,7 @@ def _proc_runs(mode):
         vals = [f for f in freqs for _ in steps]
         per = [s for _ in freqs for s in steps]
         runs.append(_orbit(f"procedure_{tag.split()[-1]}", {"branch_switch": "sharp", "Ft": ft},
-                           "omega", vals, mode, transient=Q(mode, 40, 150),
+                           "omega", vals, transient=Q(mode, 40, 150),
                            record=Q(mode, 24, 60), steps=per, integrator="rk4", check=False,
                            views=0, kernel="core"))  # the compiled core: no compile of its own
     return runs
