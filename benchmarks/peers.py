@@ -321,6 +321,8 @@ def scipy_runs(repeat):
     out = {}
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
+        for gear in GEARS:  # compile or load the reference's compiled pieces, untimed
+            dop853(hh.preset("paper", branch_switch=gear), 1e-3, REF_RTOL, REF_ATOL)
         for gear in GEARS:
             tot = dict(time=0.0, steps=0, nfev=0, segs=0, sim=0.0)
             for om in REF_OMEGAS:
