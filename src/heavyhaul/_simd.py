@@ -4,9 +4,9 @@ On CPUs with AVX-512, LLVM's tuning for Intel cores prefers 256-bit vectors (a
 frequency concern of early AVX-512 chips), so the lane kernels
 (:mod:`heavyhaul.integrate.lanes`), whose loops over 16 lanes vectorise, ran 4 doubles
 wide where the CPU takes 8. Measured on the development machine (Rocket Lake, 2 cores;
-``benchmarks/lanes.py steps``), one vector RK4 step of the paper chain, ns per lane:
-sharp switch 158 -> 116, smooth blend 176 -> 141, envelope gear 492 -> 288 with 512-bit
-vectors. The arithmetic of each lane is the same either way (no sums across lanes, no
+``python benchmarks/lanes.py steps``), one vector RK4 step of the paper chain at its
+x0, ns per lane, 4 wide -> 8 wide: sharp switch 156.0 -> 115.3, smooth blend
+178.9 -> 142.1, envelope gear 191.6 -> 149.0. The arithmetic of each lane is the same either way (no sums across lanes, no
 reassociation), so the results are the same bits.
 
 :func:`prefer_wide_vectors` asks for them through ``NUMBA_CPU_FEATURES`` (the host's own

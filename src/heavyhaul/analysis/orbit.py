@@ -325,7 +325,7 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     pk = model.chain.pack()
     on_lanes = (integrator != "dp5" and seed == "fixed"
                 and LN.takes(kernel, pk, K.METHODS.get(integrator, -1), len(values)))
-    key = _rate_key(model, param, integrator, on_lanes, lyapunov, kernel, steps_per_period, rtol)
+    key = _rate_key(pk, param, integrator, on_lanes, lyapunov, kernel, steps_per_period, rtol)
     old = None if recalibrate else _rates().get(key)
     if integrator == "dp5":
         if old is None:
@@ -382,12 +382,12 @@ def rates_file():
     return cache_dir().parent / "rates.json"
 
 
-def _rate_key(model, param, *how) -> str:
+def _rate_key(pk, param, *how) -> str:
+    """The key of a calibration: packed chain ``pk``, the swept parameter, ``how`` it runs."""
     import hashlib
 
     from ..integrate._cache import sources_digest
 
-    pk = model.chain.pack()
     text = repr((__version__, sources_digest(), pk.minv.tolist(), pk.kind.tolist(),
                  pk.a.tolist(), pk.b.tolist(), pk.p.tolist(), param,
                  [np.asarray(x).tolist() for x in how]))
