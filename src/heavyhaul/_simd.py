@@ -27,21 +27,27 @@ import sys
 TUNING = "-prefer-256-bit"
 
 
-def prefer_wide_vectors() -> bool:
+def prefer_wide_vectors(environ=None, features=None) -> bool:
     """Ask Numba for 512-bit vectors where the CPU has AVX-512; True if it was asked
-    (here or by a parent process)."""
-    have = os.environ.get("NUMBA_CPU_FEATURES")
+    (here or by a parent process). ``environ`` (default ``os.environ``, which numba's
+    config is then told of too) and ``features`` (default the host's, from llvmlite):
+    given, for the tests, so that a fake host's features never reach the process's
+    environment (a child process would inherit them and compile for a CPU it is not on)."""
+    real = environ is None
+    environ = os.environ if real else environ
+    have = environ.get("NUMBA_CPU_FEATURES")
     if have is not None:
         return have.endswith("," + TUNING)
-    if os.environ.get("HEAVYHAUL_VECTOR_BITS", "").strip() == "256":
+    if environ.get("HEAVYHAUL_VECTOR_BITS", "").strip() == "256":
         return False
-    from llvmlite import binding
+    if features is None:
+        from llvmlite import binding
 
-    features = binding.get_host_cpu_features()
+        features = binding.get_host_cpu_features()
     if not features.get("avx512f", False):
         return False
-    os.environ["NUMBA_CPU_FEATURES"] = features.flatten() + "," + TUNING
+    environ["NUMBA_CPU_FEATURES"] = features.flatten() + "," + TUNING
     config = sys.modules.get("numba.core.config")
-    if config is not None:  # numba came first: its config read the environment already
-        config.CPU_FEATURES = os.environ["NUMBA_CPU_FEATURES"]
+    if real and config is not None:  # numba came first: its config read the environment
+        config.CPU_FEATURES = environ["NUMBA_CPU_FEATURES"]
     return True
