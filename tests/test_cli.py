@@ -58,6 +58,21 @@ def test_orbit_diagram_cli_over_a_buffer_parameter_and_a_second_parameter(tmp_pa
     assert (tmp_path / "od3.png").exists()
 
 
+def test_orbit_diagram_cli_starts_from_x0(tmp_path):
+    x0 = [0.02, -0.03, 0.0, 0.1]
+    r = run(["orbit-diagram", "--values", "5", "--transient", "2", "--record", "3",
+             "--no-lyapunov", "--x0", ",".join(map(str, x0)), "--out", "x0.nc"], tmp_path)
+    assert r.returncode == 0, r.stderr
+    import heavyhaul as hh
+    ref = orbit_diagram(hh.preset("paper"), "omega", [5.0], transient=2, record=3,
+                        lyapunov=False, x0=x0)
+    other = orbit_diagram(hh.preset("paper"), "omega", [5.0], transient=2, record=3,
+                          lyapunov=False)
+    ds = load(tmp_path / "x0.nc")
+    assert np.array_equal(ds["strobe_X1"].values, ref["strobe_X1"].values)
+    assert not np.array_equal(ds["strobe_X1"].values, other["strobe_X1"].values)
+
+
 @pytest.mark.parametrize("args,needle", [
     (["--range", "5:5", "--n", "3"], "--range must not be empty"),
     (["--range", "4-5"], "--range must be A:B"),
@@ -67,6 +82,8 @@ def test_orbit_diagram_cli_over_a_buffer_parameter_and_a_second_parameter(tmp_pa
     (["--range", "5:4"], "--range must be A:B with A < B"),
     (["--range", "4:inf"], "--range must be A:B with finite A and B"),
     (["--values", "4,nan"], "--values must be finite numbers"),
+    (["--values", "5", "--x0", "0.1,0.2"], "--x0 must have 4 numbers"),
+    (["--values", "5", "--x0", "0.1,a,0,0"], "--x0 must be comma-separated finite numbers"),
 ])
 def test_orbit_diagram_cli_errors(args, needle, tmp_path):
     r = run(["orbit-diagram", *args], tmp_path)

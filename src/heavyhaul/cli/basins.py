@@ -9,7 +9,7 @@ import typer
 
 from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, partial_file, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, numbers, partial_file, resolve
 
 
 def _pair(text, option, cast, example):
@@ -52,9 +52,7 @@ def basins_cmd(
     nx, ny = _pair(n, "--n", int, "21,21")
     xr_, yr_ = _pair(x_range, "--x-range", float, "-0.05:0.05"), \
         _pair(y_range, "--y-range", float, "-1:1")
-    x0v = None
-    if x0:
-        x0v = [float(v) for v in x0.split(",")]
+    x0v = numbers(x0, "--x0", "0.05,-0.05,0.01,0.05") if x0 else None
     out = check_output(out, suffixes=(".nc",))
     resume = partial_file(out)
     with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -29,6 +30,18 @@ def parse_assignments(items: list[str], option: str = "--set",
         key, value = item.split("=", 1)
         out[key.strip()] = value.strip()
     return out
+
+
+def numbers(text: str, option: str, example: str) -> list[float]:
+    """Comma-separated finite numbers from an option, or a ParameterError naming it."""
+    try:
+        vals = [float(v) for v in text.split(",")]
+    except ValueError:
+        vals = None
+    if vals is None or not all(math.isfinite(v) for v in vals):
+        raise ParameterError(option, "must be comma-separated finite numbers", text,
+                             f"e.g. {option} {example}")
+    return vals
 
 
 def resolve(preset: str | None, config: str | None, sets: list[str] | None

@@ -9,7 +9,7 @@ import typer
 
 from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve
+from .common import ConfigOpt, PresetOpt, SetOpt, numbers, resolve
 
 
 def parse_values(rng: str | None, n: int | None, values: str | None, name: str = "--range"):
@@ -96,6 +96,9 @@ def orbit_cmd(
     coord: str = typer.Option("X1", "--coord", help="plotted coordinate: X1 X2 V1 V2 Y Ydot"),
     seed: str = typer.Option("fixed", "--seed", help="fixed (x0 at every point) or continue"),
     direction: str = typer.Option("up", "--direction", help="up or down"),
+    x0: str = typer.Option(None, "--x0", help="initial state, comma-separated: the state of "
+                           "every point (--seed fixed) or of the first (continue) [default: "
+                           "the preset's, see `heavyhaul params`]"),
     check_step: bool = typer.Option(False, "--check-step", help="rerun at half the step (rk4, "
                                     "rk4_event) or half the tolerance (dp5) and report the "
                                     "points whose label changed"),
@@ -140,7 +143,8 @@ def orbit_cmd(
     if param2 and not values2:
         raise ParameterError("--values2", "is required with --param2", None,
                              "e.g. --values2 1e5,2e5,3e5")
-    kw = dict(transient=transient, record=record, seed=seed, direction=direction,
+    x0v = numbers(x0, "--x0", "0.05,-0.05,0.01,0.05") if x0 else None
+    kw = dict(transient=transient, record=record, seed=seed, direction=direction, x0=x0v,
               integrator=integrator, steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap,
               tol=tol, max_period=max_period, check_step=check_step, kernel=kernel, device=device,
               rtol=rtol)

@@ -7,20 +7,11 @@ from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError
 from . import app
-from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
+from .common import ConfigOpt, PresetOpt, SetOpt, numbers, resolve, run_options
 
 RUN_KEYS = {"period", "guess", "transient", "steps_per_period", "phi0", "tol", "max_iter",
             "x0", "out"}
-
-
-def _numbers(text, option, example):
-    try:
-        return [float(v) for v in text.split(",")]
-    except ValueError:
-        raise ParameterError(option, "must be comma-separated numbers", text,
-                             f"e.g. {option} {example}") from None
 
 
 @app.command("periodic-orbit")
@@ -52,7 +43,7 @@ def periodic_cmd(
         tol=tol, max_iter=max_iter, x0=x0, out=out))
     for key, example in (("guess", "0.05,-0.05,0.01,0.05"), ("x0", "0.05,-0.05,0.01,0.05")):
         if isinstance(opts.get(key), str):
-            opts[key] = _numbers(opts[key], f"--{key.replace('_', '-')}", example)
+            opts[key] = numbers(opts[key], f"--{key.replace('_', '-')}", example)
     out_path = check_output(opts.pop("out", "orbit.nc"), suffixes=(".nc",))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")

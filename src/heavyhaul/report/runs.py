@@ -60,6 +60,7 @@ class Run:
             span = _span(vals)
             extra = " --check-step" if o.get("check_step") else ""
             extra += f" --kernel {o['kernel']}" if o.get("kernel") else ""
+            extra += f" --x0 {','.join(_num(v) for v in o['x0'])}" if o.get("x0") else ""
             extra += f" --seed {o['seed']} --direction {o.get('direction', 'up')}" \
                 if o.get("seed", "fixed") != "fixed" else ""
             return (f"heavyhaul orbit-diagram {pre}{sets} --param {o['param']} {span}"
