@@ -118,6 +118,30 @@ def test_a_label_that_changes_at_half_the_step_counts_as_not_converged():
     assert I.verdict_kinds({"nP"}, I.kinds_found(_diagram(["1P", "1P"]))) == "not reproduced"
 
 
+def test_an_inverse_doubling_is_chaos_then_periods_halving_in_the_sweep_order():
+    # omega rises 4 -> 5 over the points; "down" reads them from 5 to 4
+    down = _diagram(["1P", "2P", "4P", "chaotic", "1P"])
+    found, verdict = I.halving(down, "down")
+    assert verdict == "reproduced" and "then 4P at 4.5, then 2P at 4.25, then 1P at 4" in found
+    assert I.halving(down, "up")[1] == "not reproduced"  # read upwards: doublings into chaos
+    assert I.halving(_diagram(["chaotic", "2P", "1P"]))[1] == "partly"  # one fall only
+    assert I.halving(_diagram(["chaotic", "3P", "1P"]))[1] == "not reproduced"
+    assert I.halving(_diagram(["chaotic", "16P", "4P", "4P", "2P"]))[1] == "reproduced"
+    # a fall through a point whose label changes at half the step is not counted
+    unchecked = _diagram(["chaotic", "4P", "2P", "1P"], half=["chaotic", "4P", "8P", "1P"])
+    assert I.halving(unchecked)[1] == "not reproduced"
+
+
+def test_phase_locking_is_quasi_periodic_motion_next_to_a_periodic_orbit():
+    found, verdict = I.locking(_diagram(["quasi-periodic", "quasi-periodic", "1P", "2P"]))
+    assert verdict == "reproduced" and "4.3333 -> 4.6667 (1P)" in found
+    assert I.locking(_diagram(["1P", "1P", "2P"]))[1] == "not reproduced"
+    assert "no quasi-periodic point" in I.locking(_diagram(["1P", "1P"]))[0]
+    # the locked orbit must survive halving the step
+    assert I.locking(_diagram(["quasi-periodic", "1P"], half=["quasi-periodic", "2P"]))[1] \
+        == "not reproduced"
+
+
 def _browser():
     if not (CHROMIUM and DRIVER):
         if os.environ.get("CI"):

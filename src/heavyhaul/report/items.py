@@ -126,6 +126,72 @@ def label_at(ds, value) -> tuple[str, bool]:
     return str(ds["label"].values[j]), ok
 
 
+def _sweep_order(ds, direction="up"):
+    """(values, labels, converged) in the order the sweep visited them."""
+    param = ds.attrs["swept"]
+    x = ds[param].values
+    j = np.argsort(x, kind="stable")
+    j = j[::-1] if direction == "down" else j
+    return x[j], [str(v) for v in ds["label"].values[j]], converged(ds)[j]
+
+
+def _period(lb) -> int:
+    """n of an nP label; 0 for any other."""
+    return int(lb[:-1]) if lb.endswith("P") and lb[:-1].isdigit() else 0
+
+
+def halving(ds, direction="up") -> tuple[str, str]:
+    """(found, verdict) for an inverse period-doubling sequence: in the sweep's order,
+    converged chaos followed by converged periodic orbits whose period falls by a power
+    of two from one to the next (4P, 2P, 1P). Reproduced with two falls or more, partly
+    with one; a point that is not converged ends a sequence."""
+    x, lab, ok = _sweep_order(ds, direction)
+    best = []
+    for i in range(len(lab)):
+        if not (ok[i] and lab[i] == "chaotic"):
+            continue
+        seq = []  # (value, n) of each new period after the chaos
+        for k in range(i + 1, len(lab)):
+            n = _period(lab[k]) if ok[k] else 0
+            if n == 0:
+                break
+            if seq and n == seq[-1][1]:
+                continue
+            if seq and not (n < seq[-1][1] and seq[-1][1] % n == 0
+                            and (seq[-1][1] // n) & (seq[-1][1] // n - 1) == 0):
+                break
+            seq.append((x[k], n))
+        if len(seq) > len(best):
+            best = [(x[i], 0)] + seq
+    param = ds.attrs["swept"]
+    falls = len(best) - 2
+    if falls < 1:
+        return (f"no converged chaos followed by periods falling by powers of two over "
+                f"{param} ({direction})", "not reproduced")
+    steps = ", then ".join(f"{n}P at {v:.5g}" for v, n in best[1:])
+    return (f"chaotic at {best[0][0]:.5g}, then {steps} ({param} {direction})",
+            "reproduced" if falls >= 2 else "partly")
+
+
+def locking(ds) -> tuple[str, str]:
+    """(found, verdict) for phase locking, a quasi-periodic motion that gives way to a
+    periodic one (locked to the forcing) as the parameter rises: reproduced where a
+    converged quasi-periodic point has a converged nP next to it."""
+    x, lab, ok = _sweep_order(ds)
+    at = [(x[i], x[i + 1], lab[i + 1]) for i in range(len(lab) - 1)
+          if ok[i] and ok[i + 1] and lab[i] == "quasi-periodic" and _period(lab[i + 1])]
+    if at:
+        return ("quasi-periodic motion locks into a periodic orbit at "
+                + ", ".join(f"{a:.5g} -> {b:.5g} ({lb})" for a, b, lb in at), "reproduced")
+    qp = [v for v, lb, o in zip(x, lab, ok) if o and lb == "quasi-periodic"]
+    if not qp:
+        return ("no quasi-periodic point: the motion is periodic, locked to the forcing, at "
+                "every converged point, so there is no transition into locking",
+                "not reproduced")
+    return (f"quasi-periodic at {_list(qp)}, with no periodic orbit next to it",
+            "not reproduced")
+
+
 def verdict_kinds(want: set[str], found: set[str]) -> str:
     if want <= found:
         return "reproduced"
@@ -386,6 +452,10 @@ def _amp_build(runs, ctx):
         Finding("Sec. 3.2, Figs. 10b, 12-14: at Ft = 4e6 N a period-doubling cascade into "
                 "chaos as omega decreases.", f"$E: {summary(b)}.",
                 verdict_kinds({"nP", "chaotic"}, kinds_found(b)), "the Ft = 4e6 orbit diagram")]
+    found, verdict = locking(a)
+    finds.append(Finding("Sec. 3.2, Fig. 10a: at Ft = 4e5 N phase locking from omega = 0.98 "
+                         "(quasi-periodic motion giving way to a locked periodic one).",
+                         f"$E, over omega: {found}.", verdict, "the Ft = 4e5 orbit diagram"))
     return figs, finds, []
 
 
@@ -513,6 +583,11 @@ def _cascade_build(runs, ctx):
                      "over Cc at omega = 4.1, $E's gear: " + found,
                      "reproduced" if {"nP", "chaotic"} <= kinds else "partly" if "nP" in kinds
                      else "not reproduced", "the Cc orbit diagram")]
+    found, verdict = halving(od, runs[0].options.get("direction", "up"))
+    finds.append(Finding("Sec. 3.1: inverse period doubling (out of chaos, the period halving "
+                         "to 2P).", "over Cc at omega = 4.1, $E's gear: " + found
+                         + ("" if "label_changed" in od else " (quick mode: no step check)"),
+                         verdict, "the Cc orbit diagram"))
     if len(runs) > 1:
         br = runs[1].result
         kind = br["special_kind"].values.astype(str)
