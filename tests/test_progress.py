@@ -42,7 +42,9 @@ def test_a_log_gets_periodic_lines_with_the_time_left():
 
 def test_the_estimate_scales_with_the_work():
     vals = np.linspace(4.5, 5.5, 4)
-    kw = dict(transient=3, record=3, lyapunov=False)
+    # recalibrated: a calibration another test remembered (at another omega, in the
+    # shared cache) would be reused here, as it is meant to be
+    kw = dict(transient=3, record=3, lyapunov=False, recalibrate=True)
     e = estimate_time("paper", "omega", vals, **kw)
     import numba
     assert e["threads"] == min(4, numba.get_num_threads()) and e["per_step"] > 0

@@ -94,9 +94,12 @@ def test_ctrl_c_keeps_the_rows_computed_and_exits_130(tmp_path):
     subprocess.run([sys.executable, "-m", "heavyhaul", "simulate", "--t-end", "0.1",
                     "--integrator", "rk4", "--out", "warm.nc"], cwd=tmp_path, check=True,
                    capture_output=True)
+    # SIGINT as a terminal gives it: a suite started in the background of a script
+    # (``.ci/run &``) passes SIGINT on ignored, and Python then installs no handler
     proc = subprocess.Popen([sys.executable, "-m", "heavyhaul", "simulate", "--t-end", "5000",
                              "--integrator", "rk4", "--out", "r.nc"], cwd=tmp_path,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(8)
     assert proc.poll() is None, proc.communicate()
     proc.send_signal(signal.SIGINT)
