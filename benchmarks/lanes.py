@@ -54,7 +54,7 @@ def steps_child():
     for name, kw in GEARS:
         m = as_model(hh.preset("paper", **kw))
         pk = m.chain.pack()
-        mod = lanes.module(pk, {i: float(pk.p[i]) for i in lanes.baked_slots(pk)})
+        mod = lanes.module(pk, dict(lanes.form(pk, pk.p)))  # the form a sweep compiles
         lay = lanes.layout(codegen.structure(pk))
         NL = lanes.NL
         W = np.zeros(lay[12] * NL)

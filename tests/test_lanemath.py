@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from heavyhaul.models.lanemath import vexp, vpow, vtanh
+from heavyhaul.models.lanemath import vexp, vpow, vpowexp, vtanh
 
 
 @njit  # not cached: the laws it inlines would not invalidate the test's cache
@@ -40,6 +40,27 @@ def test_within_a_few_ulp(which, x, e, bound, where):
     e = np.zeros_like(x) if e is None else e
     ref = (np.exp(x), x**e, np.tanh(x))[which]
     assert _ulps(_apply(which, x, e), ref).max() <= bound
+
+
+@njit
+def _powexp(x, e, y):
+    out = np.empty_like(x)
+    for i in range(x.shape[0]):
+        out[i] = vpowexp(x[i], e[i], y[i])
+    return out
+
+
+@pytest.mark.parametrize("x", [RNG.uniform(0, 2, 50000), np.exp(RNG.uniform(-40, 5, 50000))],
+                         ids=["strokes", "small strokes"])
+def test_power_times_exponential_within_a_few_ulp(x):
+    # the Eq. 8 rate term (s/xmax)^p e^(-g3 |V/vmax|^r) as one exponential, against the
+    # same in 80-bit long double
+    e, y = RNG.uniform(0.5, 3, x.size), RNG.uniform(-30, 0, x.size)
+    L = np.longdouble
+    ref = np.exp(e.astype(L) * np.log(x.astype(L)) + y.astype(L)).astype(np.float64)
+    assert _ulps(_powexp(x, e, y), ref).max() <= 2
+    special = _powexp(np.array([0.0, math.inf, math.nan]), np.full(3, 1.5), np.full(3, -1.0))
+    assert special[0] == 0.0 and special[1] == math.inf and math.isnan(special[2])
 
 
 @settings(max_examples=300, deadline=None)

@@ -26,14 +26,24 @@ def both(request):
     # rounding picks one of two coexisting 1P orbits at some omega
     kw = dict(transient=150, record=60, integrator=request.param,
               steps_per_period=STEPS[request.param], x0=np.zeros(4))
+    vals = np.linspace(4, 6, lanes.MIN_POINTS)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return [hh.orbit_diagram(P, "omega", np.linspace(4, 6, lanes.MIN_POINTS), kernel=k, **kw)
-                for k in ("lanes", "scalar")]
+        a, b = (hh.orbit_diagram(P, "omega", vals, kernel=k, **kw) for k in ("lanes", "scalar"))
+        # where the scalar path's own label changes when x0 moves by 1e-12 m, rounding
+        # picks the attractor (omega = 4 under rk4_event: chaotic or 1P), and no two
+        # roundings need agree: those points are left out of the comparisons
+        robust = np.ones(len(vals), dtype=bool)
+        for eps in (1e-12, -1e-12):
+            c = hh.orbit_diagram(P, "omega", vals, kernel="scalar",
+                                 **{**kw, "x0": np.array([eps, 0.0, 0.0, 0.0])})
+            robust &= c["label"].values == b["label"].values
+    assert robust.sum() >= 12
+    return a, b, robust
 
 
 def test_lanes_ran(both):
-    a, b = both
+    a, b, _ = both
     assert len(set(a["steps_per_period"].values)) in (1, lanes.MIN_POINTS)
     # the lane path computes the last bits differently: a fallback to the scalar sweep
     # would give the same bits
@@ -41,10 +51,10 @@ def test_lanes_ran(both):
 
 
 def test_labels_equal(both):
-    a, b = both
+    a, b, robust = both
     # a long period (18P against 19P at one point of this sweep) is where the motion is
     # all but aperiodic: labels are compared where both periods are short or none
-    short = (a["period"].values <= 8) & (b["period"].values <= 8)
+    short = (a["period"].values <= 8) & (b["period"].values <= 8) & robust
     assert short.sum() >= 12
     assert list(a["label"].values[short]) == list(b["label"].values[short])
     assert "1P" in list(b["label"].values) and "chaotic" in list(b["label"].values)
@@ -58,7 +68,7 @@ def _settled(ds, j, tol=1e-11):
 
 
 def test_periodic_points_agree(both):
-    a, b = both
+    a, b, _ = both
     per = np.array([_settled(b, j) for j in range(b.sizes["omega"])])
     assert per.sum() >= 4
     d = np.abs(a["strobe"].values[per] - b["strobe"].values[per]).max(axis=(1, 2))  # m, m/s
@@ -72,8 +82,8 @@ def test_periodic_points_agree(both):
 
 
 def test_chaotic_exponents_agree(both):
-    a, b = both
-    chaos = b["label"].values == "chaotic"
+    a, b, robust = both
+    chaos = (b["label"].values == "chaotic") & robust
     lam_a, lam_b = a["lyapunov"].values[chaos], b["lyapunov"].values[chaos]
     # two chaotic trajectories parted by rounding: each point's 60-period estimate
     # scatters (by up to a factor 2 near the onset), their mean over the sweep agrees
@@ -94,6 +104,22 @@ def test_a_lane_kernel_about_to_compile_says_so(monkeypatch, caplog):
         lanes.module(pk, {})  # once per process
     said = [r.message for r in caplog.records if "SIMD lane kernel" in r.message]
     assert len(said) == 1 and "1-2 minutes" in said[0]
+
+
+def test_a_zero_rate_is_compiled_out_only_where_every_point_of_the_block_has_it():
+    from heavyhaul.models import elements as el
+    from heavyhaul.models.chain import build_chain
+
+    pk = build_chain(hh.preset("paper")).pack()
+    form = dict(lanes.form(pk, pk.p))
+    gears = [int(o) for k, o in zip(pk.kind, pk.off) if k == el.EQ8]
+    g2 = {o + q + el.B_G2 for o in gears for q in (el.Q_LOAD, el.Q_UNLOAD)}
+    assert g2 <= set(form) and all(form[i] == 0.0 for i in g2)  # both presets' g2 = 0
+    assert not any(o + q + el.B_G1 in form for o in gears for q in (el.Q_LOAD, el.Q_UNLOAD))
+    row = pk.p.copy()
+    row[min(g2)] = 0.5  # a point with a rate there reads it from its lane
+    assert min(g2) not in dict(lanes.form(pk, row))
+    assert lanes.form(pk, row) != lanes.form(pk, pk.p)  # so it is not in the zeros' block
 
 
 def gear_and_stop():

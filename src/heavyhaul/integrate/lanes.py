@@ -85,6 +85,26 @@ def baked_slots(pk) -> list[int]:
     return out
 
 
+def zero_slots(pk) -> list[int]:
+    """The parameter slots whose zero drops a term's exponential (the gears' rates g1,
+    g2: ``lanemath.fexp_rate``): a block whose points all have a zero there takes it as
+    a constant; a block with other values reads them from its lanes."""
+    out = []
+    for k, o in zip(pk.kind, pk.off):
+        if k in (el.EQ8, el.ENVELOPE):
+            out += [int(o) + q + g for q in (el.Q_LOAD, el.Q_UNLOAD) for g in (el.B_G1, el.B_G2)]
+    return out
+
+
+def form(pk, row, slots=None) -> tuple:
+    """The law form a lane kernel is compiled for at the parameter row ``row``, as
+    (slot, value) pairs: the values of the baked slots and the zero slots that are zero;
+    points of one form share a kernel (``dict(form(...))`` is its ``baked``)."""
+    baked, zeros = slots or (baked_slots(pk), zero_slots(pk))
+    return (tuple((i, float(row[i])) for i in baked)
+            + tuple((i, 0.0) for i in zeros if row[i] == 0.0))
+
+
 def _source(struct, baked: dict) -> str:
     n, elems = struct
     m = 2 * n
@@ -542,18 +562,18 @@ def on_grid(pk, PS, H, nper) -> np.ndarray:
 def sweep(pk, pts, op, ch, out) -> np.ndarray:
     """Run the points of ``pts`` (as :func:`sections.sweep`) in lane blocks where they
     can go: groups of at least ``MIN_POINTS`` on their forcing's step grid that share
-    the baked slots (``baked_slots``), in blocks of neighbours in steps per period (a
-    block runs as long as its longest lane). Returns a mask of the points it ran (the
+    a law form (:func:`form`), in blocks of neighbours in steps per period (a block
+    runs as long as its longest lane). Returns a mask of the points it ran (the
     rest are for the scalar sweep)."""
     npts = pts.PS.shape[0]
     ran = np.zeros(npts, dtype=bool)
-    slots = baked_slots(pk)
+    slots = baked_slots(pk), zero_slots(pk)
     grid = on_grid(pk, pts.PS, pts.H, pts.NPER)
     groups = {}
     for j in np.flatnonzero(grid):
-        groups.setdefault(tuple(float(pts.PS[j, i]) for i in slots), []).append(j)
+        groups.setdefault(form(pk, pts.PS[j], slots), []).append(j)
     LAY = np.array(layout(codegen.structure(pk)), dtype=np.int64)
-    for values, group in groups.items():
+    for key, group in groups.items():
         if len(group) < MIN_POINTS:
             continue
         g = np.asarray(group)
@@ -563,7 +583,7 @@ def sweep(pk, pts, op, ch, out) -> np.ndarray:
         nb = -(-len(g) // width)
         IDX = np.full(nb * width, -1, dtype=np.int64)
         IDX[:len(g)] = g
-        module(pk, dict(zip(slots, values))).sweep(IDX.reshape(nb, width), pts.Y0, pts, op, ch,
-                                                   out, harmonic_offsets(pk), LAY)
+        module(pk, dict(key)).sweep(IDX.reshape(nb, width), pts.Y0, pts, op, ch, out,
+                                    harmonic_offsets(pk), LAY)
         ran[g] = True
     return ran

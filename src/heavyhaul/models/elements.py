@@ -25,7 +25,7 @@ import re
 from typing import Callable, NamedTuple
 
 from numba import njit
-from .lanemath import fexp, fpow, ftanh
+from .lanemath import fexp, fexp_rate, fpow, fpowexp, ftanh
 
 SPRING = 0  # spring-damper, optionally cubic (Duffing): [k, c, k3]
 CONTACT = 1  # coupler slack contact, paper Eqs. 4-7
@@ -84,14 +84,15 @@ def _spow(p, x, e):
 
 
 @njit(inline="always")
-def _branch(p, q, s, dyn):
-    """The bracket of Eq. 8 on the branch starting at p[q]."""
+def _branch(p, q, s, dyn, y):
+    """The bracket of Eq. 8 on the branch starting at p[q], with the rate factor
+    ``dyn = e^y`` (the lanes take the power and ``e^y`` as one exponential)."""
     return (
         p[q + B_F0]
-        + p[q + B_F1] * fexp(p, p[q + B_G1] * s)
-        + p[q + B_F2] * fexp(p, p[q + B_G2] * s)
+        + p[q + B_F1] * fexp_rate(p, p[q + B_G1], s)
+        + p[q + B_F2] * fexp_rate(p, p[q + B_G2], s)
         + p[q + B_F3]
-        + p[q + B_F4] * _spow(p, s / p[q + B_XMAX], p[q + B_P]) * dyn
+        + fpowexp(p, p[q + B_F4], s / p[q + B_XMAX], p[q + B_P], dyn, y)
     )
 
 
@@ -137,14 +138,15 @@ def eq8_force(p, o, u, w, mode):
 def _eq8(p, o, u, w, sx, sv):
     """Eq. 8 with the signs of X and V of the branch given as +-1."""
     s = sx * u
-    dyn = fexp(p, -p[o + Q_G3] * _spow(p, sv * w / p[o + Q_VMAX], p[o + Q_R]))
+    y = -p[o + Q_G3] * _spow(p, sv * w / p[o + Q_VMAX], p[o + Q_R])
+    dyn = fexp(p, y)
     solid = _solid(p, o, s)
     if p[o + Q_SWITCH] == SWITCH_SHARP:  # each branch at a constant offset (lanes: a select)
         if sx == sv:
-            return sx * (_branch(p, o + Q_LOAD, s, dyn) + solid)
-        return sx * (_branch(p, o + Q_UNLOAD, s, dyn) + solid)
-    bl = _branch(p, o + Q_LOAD, s, dyn)
-    bu = _branch(p, o + Q_UNLOAD, s, dyn)
+            return sx * (_branch(p, o + Q_LOAD, s, dyn, y) + solid)
+        return sx * (_branch(p, o + Q_UNLOAD, s, dyn, y) + solid)
+    bl = _branch(p, o + Q_LOAD, s, dyn, y)
+    bu = _branch(p, o + Q_UNLOAD, s, dyn, y)
     wgt = 0.5 * (1.0 + ftanh(p, sx * w / p[o + Q_VEPS]))
     return sx * (bu + (bl - bu) * wgt + solid)
 
@@ -157,10 +159,11 @@ def envelope_bounds(p, o, u, w):
     its rate factor and the solid stop); mirrored for ``u < 0``.
     """
     s = abs(u)
-    dyn = fexp(p, -p[o + Q_G3] * _spow(p, abs(w) / p[o + Q_VMAX], p[o + Q_R]))
+    y = -p[o + Q_G3] * _spow(p, abs(w) / p[o + Q_VMAX], p[o + Q_R])
+    dyn = fexp(p, y)
     solid = _solid(p, o, s)
-    bl = _branch(p, o + Q_LOAD, s, dyn) + solid
-    bu = _branch(p, o + Q_UNLOAD, s, dyn) + solid
+    bl = _branch(p, o + Q_LOAD, s, dyn, y) + solid
+    bu = _branch(p, o + Q_UNLOAD, s, dyn, y) + solid
     if u >= 0.0:
         return bu, bl
     return -bl, -bu
@@ -403,7 +406,8 @@ def _eq8_partials(p, o, u, w, sx, sv, d):
     """(dF/du, dF/dw) of ``_eq8`` into d[0], d[1]."""
     s = sx * u
     z = sv * w / p[o + Q_VMAX]
-    dyn = fexp(p, -p[o + Q_G3] * _spow(p, z, p[o + Q_R]))
+    y = -p[o + Q_G3] * _spow(p, z, p[o + Q_R])
+    dyn = fexp(p, y)
     dyn_w = -p[o + Q_G3] * dyn * _dspow(z, p[o + Q_R]) * sv / p[o + Q_VMAX]
     solid_s = _solid_ds(p, o, s)
     if p[o + Q_SWITCH] == SWITCH_SHARP:
@@ -419,7 +423,7 @@ def _eq8_partials(p, o, u, w, sx, sv, d):
     bl_w, bu_w = _branch_ddyn(p, ql, s) * dyn_w, _branch_ddyn(p, qu, s) * dyn_w
     d[0] = bu_s + (bl_s - bu_s) * wgt + solid_s
     d[1] = sx * (bu_w + (bl_w - bu_w) * wgt
-                 + (_branch(p, ql, s, dyn) - _branch(p, qu, s, dyn)) * wgt_w)
+                 + (_branch(p, ql, s, dyn, y) - _branch(p, qu, s, dyn, y)) * wgt_w)
 
 
 @njit(inline="always")

@@ -18,16 +18,23 @@ ranges the model visits and beyond):
 ``vpow(x, e)`` for ``x >= 0``
     ``e^(e log x)`` with ``log x`` carried as a double-double (the argument of the
     exponential keeps its low bits): within 4 ulp wherever ``|e log x| <= 700``.
+``vpowexp(x, e, y)`` for ``x >= 0``, ``e > 0``
+    ``x^e e^y`` as one exponential ``e^(e log x + y)``, the sum kept exact by a
+    two-sum: within 1 ulp of the 80-bit product over the model's ranges (the scalar
+    ``x**e * e^y`` is within 2). It is the Eq. 8 rate term ``(s/xmax)^p e^(-g3 |V/vmax|^r)``,
+    which then costs one exponential instead of two.
 ``vtanh(x)``
     ``E / (E + 2)`` with ``E = e^(2|x|) - 1``; below ``|x| = 0.55`` ``E`` comes from
     a Taylor polynomial of ``e^(|x|/2) - 1`` doubled twice
     (``expm1(2b) = e (e + 2)``), so that small arguments keep their relative
     accuracy. Within 4 ulp.
 
-The element laws call ``fexp(p, x)``, ``ftanh(p, x)`` and ``fpow(p, x, e)``: for a
-parameter array ``p`` they are ``math.exp``, ``math.tanh`` and ``math.pow`` (in Numba
-the same code as ``x ** e``), so the scalar path computes what it always did; for a
-:class:`Lane` (one lane's column of a block of lanes) they are the functions above. One
+The element laws call ``fexp(p, x)``, ``fexp_rate(p, g, s)``, ``ftanh(p, x)``,
+``fpow(p, x, e)`` and ``fpowexp(p, f, x, e, ex, y)``: for a parameter array ``p`` they
+are ``math.exp``, ``math.exp(g * s)``, ``math.tanh``, ``math.pow`` (in Numba the same
+code as ``x ** e``) and the product ``f * spow(x, e) * ex`` in that order, so the scalar
+path computes what it always did, to the bit;
+for a :class:`Lane` (one lane's column of a block of lanes) they are the functions above. One
 source of the laws serves both paths, and the CUDA kernels too
 (:mod:`heavyhaul.integrate.gpu`, where they are libdevice's).
 """
@@ -234,6 +241,22 @@ def vpow(x, e):
 
 
 @njit(inline="always")
+def vpowexp(x, e, y):
+    """x^e e^y for x >= 0, e > 0, as one exponential ``e^(e log x + y)``, branch-free:
+    ``log x`` a double-double as in :func:`vpow`, ``y`` added by an exact two-sum."""
+    hi, lo = _log_dd(x)
+    yh = e * hi
+    yl = _fma(e, hi, -yh) + e * lo
+    sh = yh + y
+    bb = sh - yh
+    sl = (yh - (sh - bb)) + (y - bb)  # sh + sl = yh + y exactly
+    res = _exp_dd(sh, sl + yl)
+    res = res if x > 0.0 else 0.0
+    res = res if x < math.inf else math.inf
+    return res if x == x else x
+
+
+@njit(inline="always")
 def _expm1_small(b):
     """e^b - 1 for |b| <= 0.275: Taylor polynomial of degree 14."""
     q = 1.0 / 87178291200.0
@@ -284,10 +307,26 @@ def fpow(p, x, e):
     return x**e
 
 
+def fexp_rate(p, g, s):
+    """``e^(g s)``: ``math.exp(g * s)`` for an array; for a :class:`Lane` 1 where
+    ``g = 0`` (the same value), so that a lane kernel that takes a zero ``g`` as a
+    constant compiles the exponential out (``lanes.zero_slots``: both gear presets'
+    g2 is 0)."""
+    return math.exp(g * s)
+
+
+def fpowexp(p, f, x, e, ex, y):
+    """``f sgn(x) |x|^e e^y`` with ``ex = e^y`` given: for an array the scalar path's own
+    product ``f * spow(x, e) * ex`` (``e = 1`` skips the power), for a :class:`Lane` one
+    exponential (:func:`vpowexp`) instead of the power's and ``e^y``'s."""
+    a = x if e == 1.0 else math.pow(abs(x), e)
+    return f * (a if x >= 0.0 or e == 1.0 else -a) * ex
+
+
 # Numba's pedantic SSA check warns about the inlined lane overloads below ("variable
 # ... is not in scope"): an internal note, not about the user's code.
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning,
-                        message=r".*_f(exp|tanh|pow)__locals__lane")
+                        message=r".*_f(exp|tanh|pow|powexp|exp_rate)__locals__lane")
 
 
 def _is_lane(t):
@@ -335,6 +374,40 @@ def _fpow(p, x, e):
         # is not numba.core's), math.pow it lowers to libdevice's pow
         return math.pow(x, e)
     return scalar
+
+
+@overload(fexp_rate, inline="always")
+def _fexp_rate(p, g, s):
+    if _is_lane(p):
+        def lane(p, g, s):
+            return 1.0 if g == 0.0 else vexp(g * s)
+        return lane
+
+    def scalar(p, g, s):
+        return math.exp(g * s)
+    return scalar
+
+
+@overload(fpowexp, inline="always")
+def _fpowexp(p, f, x, e, ex, y):
+    if _is_lane(p):
+        def lane(p, f, x, e, ex, y):
+            a = vpowexp(abs(x), e, y)
+            return f * (a if x >= 0.0 else -a)
+        return lane
+
+    def scalar(p, f, x, e, ex, y):
+        return f * _spow_scalar(x, e) * ex
+    return scalar
+
+
+@njit(inline="always")
+def _spow_scalar(x, e):
+    """``elements._spow`` on the scalar path, as it reads there."""
+    if e == 1.0:
+        return x
+    a = math.pow(abs(x), e)
+    return a if x >= 0.0 else -a
 
 
 @overload(operator.getitem)
