@@ -107,3 +107,27 @@ def test_help_and_params_start_without_the_numerical_stack(args):
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     assert r.stdout.splitlines()[-1] == "LOADED []"
+
+
+def test_numbas_notes_on_its_own_ir_stay_out_of_recorded_warnings():
+    # the commands and the report record every warning ("always") to show it; Numba's
+    # pedantic SSA check on the inlined law overloads (a cold compile of simulate printed
+    # 50 of them, each asking for a Numba bug report) must not be among them
+    import warnings
+
+    from numba.core.errors import NumbaIRAssumptionWarning
+
+    from heavyhaul.errors import quiet_numba_notes
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        quiet_numba_notes()
+        warnings.warn("variable 'x' is not in scope.", NumbaIRAssumptionWarning)
+        warnings.warn("a coarse step", hh.CoarseStepWarning)
+    assert [str(w.message) for w in caught] == ["a coarse step"]
+    # and every block that records everything turns them off
+    src = Path(hh.__file__).parent
+    for f in sorted(src.rglob("*.py")):
+        text = f.read_text()
+        n = text.count('warnings.simplefilter("always")')
+        assert text.count("quiet_numba_notes()") >= n, f

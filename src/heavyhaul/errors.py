@@ -42,3 +42,15 @@ class ModelWarning(UserWarning):
 class FitWarning(UserWarning):
     """A gear fit that failed (not converged, parameters not determined) or describes its
     record poorly (residuals far above the record's own noise)."""
+
+
+def quiet_numba_notes() -> None:
+    """Inside a ``warnings.catch_warnings`` block that records everything ("always"),
+    leave out Numba's notes about its own IR (its pedantic SSA check on the inlined law
+    overloads of ``models.lanemath``, which asks for a bug report): they are not about
+    the user's run."""
+    import warnings
+
+    from numba.core.errors import NumbaIRAssumptionWarning
+
+    warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)

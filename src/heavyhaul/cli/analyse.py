@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from ..errors import quiet_numba_notes
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
@@ -31,6 +32,7 @@ def analyse_cmd(
     T = 2 * 3.141592653589793 / P["omega"]
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         run = simulate(P, t_end=(transient + record) * T, t_save_from=transient * T,
                        integrator=integrator)
         sec = orbit_diagram(P, "omega", [P["omega"]], transient=transient, record=record,

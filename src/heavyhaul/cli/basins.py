@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError
+from ..errors import ParameterError, quiet_numba_notes
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, numbers, partial_file, resolve
 
@@ -58,6 +58,7 @@ def basins_cmd(
     with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \
             Reporter("starts", nx * ny) as rep:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         try:
             ds = basins(P_, x, y, x_range=xr_, y_range=yr_, n=(nx, ny), x0=x0v,
                         transient=transient, record=record, steps_per_period=steps,

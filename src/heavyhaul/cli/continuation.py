@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError
+from ..errors import ParameterError, quiet_numba_notes
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, parse_assignments, resolve, run_options
 
@@ -79,6 +79,7 @@ def continue_cmd(
     with warnings.catch_warnings(record=True) as caught, \
             Reporter(f"continuing in {name}", abs(to - start_value), unit="") as rep:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         br = continue_orbit(P_, name, start_value, to, progress=lambda p, n: rep.update(
             min(abs(p - start_value), abs(to - start_value))), **opts)
     for w in caught:

@@ -6,6 +6,7 @@ import warnings
 
 import typer
 
+from ..errors import quiet_numba_notes
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
 
@@ -32,6 +33,7 @@ def lyapunov_cmd(
     with warnings.catch_warnings(record=True) as caught, \
             Reporter("recorded periods", opts.get("record", 300), unit="periods") as rep:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         r = lyapunov_exponents(P_, progress=lambda k, n: rep.update(k), **opts)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)

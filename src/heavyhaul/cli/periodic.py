@@ -7,6 +7,7 @@ from pathlib import Path
 
 import typer
 
+from ..errors import quiet_numba_notes
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, numbers, resolve, run_options
 
@@ -47,6 +48,7 @@ def periodic_cmd(
     out_path = check_output(opts.pop("out", "orbit.nc"), suffixes=(".nc",))
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         ds = periodic_orbit(P_, **opts)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError
+from ..errors import ParameterError, quiet_numba_notes
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, partial_file, resolve
 from .orbit import Common
@@ -69,6 +69,7 @@ def regime_cmd(
     with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \
             Reporter("points", len(xs) * len(ys)) as rep:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         try:
             ds = regime_map(P_, xname, xs, yname, ys, transient=transient, record=record,
                             integrator=integrator, steps_per_period=steps,

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError
+from ..errors import ParameterError, quiet_numba_notes
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
 
@@ -47,6 +47,7 @@ def simulate_cmd(
     with warnings.catch_warnings(record=True) as caught, \
             Reporter("integrating", 1.0, unit="") as rep:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         ds = simulate(P_, progress=rep.update, **opts)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)

@@ -323,10 +323,12 @@ def fpowexp(p, f, x, e, ex, y):
     return f * (a if x >= 0.0 or e == 1.0 else -a) * ex
 
 
-# Numba's pedantic SSA check warns about the inlined lane overloads below ("variable
-# ... is not in scope"): an internal note, not about the user's code.
+# Numba's pedantic SSA check warns about the inlined overloads below ("variable ... is
+# not in scope", on their branches' merged values): an internal note, not about the
+# user's code. (A block that records every warning turns it off again with
+# heavyhaul.errors.quiet_numba_notes.)
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning,
-                        message=r".*_f(exp|tanh|pow|powexp|exp_rate)__locals__lane")
+                        message=r".*_f(exp|tanh|pow|powexp|exp_rate)__locals__(lane|scalar)")
 
 
 def _is_lane(t):
@@ -403,7 +405,8 @@ def _fpowexp(p, f, x, e, ex, y):
 
 @njit(inline="always")
 def _spow_scalar(x, e):
-    """``elements._spow`` on the scalar path, as it reads there."""
+    """``elements._spow`` on the scalar path, as it reads there (so that the product,
+    and the multiply-adds LLVM contracts around it, are the same bits as before)."""
     if e == 1.0:
         return x
     a = math.pow(abs(x), e)

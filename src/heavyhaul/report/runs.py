@@ -22,6 +22,8 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
+from ..errors import quiet_numba_notes
+
 # The settings the report calls $E in the docs: the envelope gear with the printed
 # brackets as envelopes, no solid stop, contact damping lowered to about 0.5 % of
 # critical (docs/phenomena.md).
@@ -154,6 +156,7 @@ def execute(run: Run, folder: Path, progress=None) -> Run:
     part = path.with_suffix(".part.nc")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
+        quiet_numba_notes()
         ds = _compute(run, part, progress)
     said = list(dict.fromkeys(str(w.message) for w in caught))
     ds.attrs["run_warnings"] = "\n".join(said)
