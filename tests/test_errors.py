@@ -117,17 +117,15 @@ def test_numbas_notes_on_its_own_ir_stay_out_of_recorded_warnings():
 
     from numba.core.errors import NumbaIRAssumptionWarning
 
-    from heavyhaul.errors import quiet_numba_notes
+    from heavyhaul.errors import recorded_warnings
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
+    with recorded_warnings() as caught:
         warnings.warn("variable 'x' is not in scope.", NumbaIRAssumptionWarning)
-        warnings.warn("a coarse step", hh.CoarseStepWarning)
-    assert [str(w.message) for w in caught] == ["a coarse step"]
-    # and every block that records everything turns them off
+        for _ in range(2):  # "always": both, though from one line
+            warnings.warn("a coarse step", hh.CoarseStepWarning)
+    assert [str(w.message) for w in caught] == ["a coarse step"] * 2
+    # and no block records everything by itself: each goes through recorded_warnings
     src = Path(hh.__file__).parent
     for f in sorted(src.rglob("*.py")):
-        text = f.read_text()
-        n = text.count('warnings.simplefilter("always")')
-        assert text.count("quiet_numba_notes()") >= n, f
+        if f.name != "errors.py":
+            assert 'simplefilter("always")' not in f.read_text(), f

@@ -1,5 +1,8 @@
 """Errors and warnings that heavyhaul raises, each with a one-line message."""
 
+import contextlib
+import warnings
+
 
 class HeavyhaulError(Exception):
     """Base class: an error whose message is fit to show a user as it is."""
@@ -44,13 +47,15 @@ class FitWarning(UserWarning):
     record poorly (residuals far above the record's own noise)."""
 
 
-def quiet_numba_notes() -> None:
-    """Inside a ``warnings.catch_warnings`` block that records everything ("always"),
-    leave out Numba's notes about its own IR (its pedantic SSA check on the inlined law
+@contextlib.contextmanager
+def recorded_warnings():
+    """Record every warning the block raises (``simplefilter("always")``), to show the
+    user, less Numba's notes about its own IR (its pedantic SSA check on the inlined law
     overloads of ``models.lanemath``, which asks for a bug report): they are not about
-    the user's run."""
-    import warnings
-
+    the user's run. Yields the list of caught warnings."""
     from numba.core.errors import NumbaIRAssumptionWarning
 
-    warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning)
+        yield caught

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import typer
 
-from ..errors import quiet_numba_notes
+from ..errors import recorded_warnings
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve
 
@@ -30,9 +29,7 @@ def analyse_cmd(
     P, _ = resolve(preset, config, set_)
     out_dir.mkdir(parents=True, exist_ok=True)
     T = 2 * 3.141592653589793 / P["omega"]
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
+    with recorded_warnings() as caught:
         run = simulate(P, t_end=(transient + record) * T, t_save_from=transient * T,
                        integrator=integrator)
         sec = orbit_diagram(P, "omega", [P["omega"]], transient=transient, record=record,

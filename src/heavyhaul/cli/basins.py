@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError, quiet_numba_notes
+from ..errors import ParameterError, recorded_warnings
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, numbers, partial_file, resolve
 
@@ -55,10 +54,8 @@ def basins_cmd(
     x0v = numbers(x0, "--x0", "0.05,-0.05,0.01,0.05") if x0 else None
     out = check_output(out, suffixes=(".nc",))
     resume = partial_file(out)
-    with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \
+    with recorded_warnings() as caught, dask_client(dask) as client, \
             Reporter("starts", nx * ny) as rep:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
         try:
             ds = basins(P_, x, y, x_range=xr_, y_range=yr_, n=(nx, ny), x0=x0v,
                         transient=transient, record=record, steps_per_period=steps,

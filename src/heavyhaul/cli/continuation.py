@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError, quiet_numba_notes
+from ..errors import ParameterError, recorded_warnings
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, parse_assignments, resolve, run_options
 
@@ -76,10 +76,8 @@ def continue_cmd(
         raise ParameterError("--diagram", "must be an existing orbit diagram file", str(diagram),
                              "give a file heavyhaul orbit-diagram wrote, or leave it out")
     P_ = P_.replace(**{name: start_value}) if name in P_ else P_
-    with warnings.catch_warnings(record=True) as caught, \
+    with recorded_warnings() as caught, \
             Reporter(f"continuing in {name}", abs(to - start_value), unit="") as rep:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
         br = continue_orbit(P_, name, start_value, to, progress=lambda p, n: rep.update(
             min(abs(p - start_value), abs(to - start_value))), **opts)
     for w in caught:

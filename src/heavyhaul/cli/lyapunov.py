@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-import warnings
 
 import typer
 
-from ..errors import quiet_numba_notes
+from ..errors import recorded_warnings
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
 
@@ -30,10 +29,8 @@ def lyapunov_cmd(
     P_, run = resolve(preset, config, set_)
     opts = run_options(run, RUN_KEYS, dict(
         transient=transient, record=record, steps_per_period=steps, phi0=phi0))
-    with warnings.catch_warnings(record=True) as caught, \
+    with recorded_warnings() as caught, \
             Reporter("recorded periods", opts.get("record", 300), unit="periods") as rep:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
         r = lyapunov_exponents(P_, progress=lambda k, n: rep.update(k), **opts)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import typer
 
-from ..errors import quiet_numba_notes
+from ..errors import recorded_warnings
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, numbers, resolve, run_options
 
@@ -46,9 +45,7 @@ def periodic_cmd(
         if isinstance(opts.get(key), str):
             opts[key] = numbers(opts[key], f"--{key.replace('_', '-')}", example)
     out_path = check_output(opts.pop("out", "orbit.nc"), suffixes=(".nc",))
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
+    with recorded_warnings() as caught:
         ds = periodic_orbit(P_, **opts)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError, quiet_numba_notes
+from ..errors import ParameterError, recorded_warnings
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, partial_file, resolve
 from .orbit import Common
@@ -66,10 +65,8 @@ def regime_cmd(
     yname, ys = parse_axis(y, "--y")
     out = check_output(out, suffixes=(".nc",))
     resume = partial_file(out)
-    with warnings.catch_warnings(record=True) as caught, dask_client(dask) as client, \
+    with recorded_warnings() as caught, dask_client(dask) as client, \
             Reporter("points", len(xs) * len(ys)) as rep:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
         try:
             ds = regime_map(P_, xname, xs, yname, ys, transient=transient, record=record,
                             integrator=integrator, steps_per_period=steps,

@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import warnings
 from pathlib import Path
 
 import typer
 
-from ..errors import ParameterError, quiet_numba_notes
+from ..errors import ParameterError, recorded_warnings
 from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, resolve, run_options
 
@@ -44,10 +43,8 @@ def simulate_cmd(
             raise ParameterError("--x0", "must be comma-separated numbers", opts["x0"],
                                  "e.g. --x0 0.05,-0.05,0.01,0.05") from None
     out_path = check_output(opts.pop("out", "run.nc"))  # before any work
-    with warnings.catch_warnings(record=True) as caught, \
+    with recorded_warnings() as caught, \
             Reporter("integrating", 1.0, unit="") as rep:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
         ds = simulate(P_, progress=rep.update, **opts)
     for w in caught:
         typer.echo(f"warning: {w.message}", err=True)

@@ -325,8 +325,8 @@ def fpowexp(p, f, x, e, ex, y):
 
 # Numba's pedantic SSA check warns about the inlined overloads below ("variable ... is
 # not in scope", on their branches' merged values): an internal note, not about the
-# user's code. (A block that records every warning turns it off again with
-# heavyhaul.errors.quiet_numba_notes.)
+# user's code. (A block that records every warning would show them again:
+# heavyhaul.errors.recorded_warnings keeps them out.)
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning,
                         message=r".*_f(exp|tanh|pow|powexp|exp_rate)__locals__(lane|scalar)")
 

@@ -14,7 +14,6 @@ import hashlib
 import json
 import math
 import time
-import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,7 +21,7 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from ..errors import quiet_numba_notes
+from ..errors import recorded_warnings
 
 # The settings the report calls $E in the docs: the envelope gear with the printed
 # brackets as envelopes, no solid stop, contact damping lowered to about 0.5 % of
@@ -154,9 +153,7 @@ def execute(run: Run, folder: Path, progress=None) -> Run:
     t0 = time.perf_counter()
     # checkpoints of a sweep go beside it: only a finished run has the run's own name
     part = path.with_suffix(".part.nc")
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        quiet_numba_notes()
+    with recorded_warnings() as caught:
         ds = _compute(run, part, progress)
     said = list(dict.fromkeys(str(w.message) for w in caught))
     ds.attrs["run_warnings"] = "\n".join(said)
