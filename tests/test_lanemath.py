@@ -8,7 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from numba import njit
 
-from heavyhaul.models.lanemath import vexp, vpow, vpowexp, vtanh
+import heavyhaul as hh
+from heavyhaul.models import elements as el
+from heavyhaul.models.chain import eq8_block
+from heavyhaul.models.lanemath import LANE_STRIDE, Lane, vexp, vpow, vpowexp, vtanh
 
 
 @njit  # not cached: the laws it inlines would not invalidate the test's cache
@@ -80,3 +83,28 @@ def test_special_values():
     assert list(_apply(0, np.array([1000.0, -1000.0]), np.zeros(2))) == [inf, 0.0]
     assert list(_apply(2, np.array([inf, -inf, 0.0]), np.zeros(3))) == [1.0, -1.0, 0.0]
     assert math.isnan(_apply(2, np.array([nan]), np.zeros(1))[0])
+
+
+@njit  # the gear law read through a lane of a block, and through a plain array
+def _gear_both_ways(A, P, X, V, sx, sv):
+    lane, scalar = np.empty_like(X), np.empty_like(X)
+    for l in range(X.shape[0]):
+        lane[l] = el._eq8(Lane(A, l), 0, X[l], V[l], sx[l], sv[l])
+        scalar[l] = el._eq8(P[l], 0, X[l], V[l], sx[l], sv[l])
+    return lane, scalar
+
+
+@pytest.mark.parametrize("switch", ["sharp", "smooth"])
+def test_the_gear_law_on_a_lane_is_the_scalar_law_within_a_few_ulp(switch):
+    # every branch (buff/draft x loading/unloading) at strokes and rates the model
+    # visits, in the 16 lanes of one block, each lane with a gear of its own (F4 of
+    # both branches scaled) that it reads from its own column
+    P = np.tile(np.array(eq8_block(hh.preset("paper", branch_switch=switch))), (LANE_STRIDE, 1))
+    for q in (el.Q_LOAD, el.Q_UNLOAD):
+        P[:, q + el.B_F4] *= 1.0 + 0.05 * np.arange(LANE_STRIDE)
+    A = np.ascontiguousarray(P.T).ravel()  # row i of the block: quantity i of every lane
+    X = np.array([0.003, 0.05, 0.12, 0.2] * 4) * np.repeat([1, -1, 1, -1], 4)
+    V = np.array([0.01, 0.5, 1.5, 0.2] * 4) * np.repeat([1, -1, -1, 1], 4)
+    lane, scalar = _gear_both_ways(A, P, X, V, np.sign(X), np.sign(V))
+    assert len(set(np.sign(X * V))) == 2 and np.all(scalar != 0)
+    np.testing.assert_allclose(lane, scalar, rtol=1e-13, atol=0)

@@ -97,6 +97,25 @@ def _branch(p, q, s, dyn, y):
 
 
 @njit(inline="always")
+def _branch_either(p, c, ql, qu, s, dyn, y):
+    """``_branch`` at ``ql`` where ``c``, else at ``qu``, with the coefficients chosen
+    before the bracket is evaluated: a lane kernel selects them per lane (both offsets
+    are constants) and evaluates one bracket, where a choice between two brackets' values
+    would have it evaluate both. The scalar path's values and operations are the same."""
+    f0 = p[ql + B_F0] if c else p[qu + B_F0]
+    f1 = p[ql + B_F1] if c else p[qu + B_F1]
+    f2 = p[ql + B_F2] if c else p[qu + B_F2]
+    f3 = p[ql + B_F3] if c else p[qu + B_F3]
+    f4 = p[ql + B_F4] if c else p[qu + B_F4]
+    g1 = p[ql + B_G1] if c else p[qu + B_G1]
+    g2 = p[ql + B_G2] if c else p[qu + B_G2]
+    xmax = p[ql + B_XMAX] if c else p[qu + B_XMAX]
+    e = p[ql + B_P] if c else p[qu + B_P]
+    return (f0 + f1 * fexp_rate(p, g1, s) + f2 * fexp_rate(p, g2, s) + f3
+            + fpowexp(p, f4, s / xmax, e, dyn, y))
+
+
+@njit(inline="always")
 def _solid(p, o, s):
     """The solid gear beyond its travel: ``K_solid (s - travel)`` (0 before it)."""
     over = s - p[o + Q_TRAVEL]
@@ -141,10 +160,8 @@ def _eq8(p, o, u, w, sx, sv):
     y = -p[o + Q_G3] * _spow(p, sv * w / p[o + Q_VMAX], p[o + Q_R])
     dyn = fexp(p, y)
     solid = _solid(p, o, s)
-    if p[o + Q_SWITCH] == SWITCH_SHARP:  # each branch at a constant offset (lanes: a select)
-        if sx == sv:
-            return sx * (_branch(p, o + Q_LOAD, s, dyn, y) + solid)
-        return sx * (_branch(p, o + Q_UNLOAD, s, dyn, y) + solid)
+    if p[o + Q_SWITCH] == SWITCH_SHARP:
+        return sx * (_branch_either(p, sx == sv, o + Q_LOAD, o + Q_UNLOAD, s, dyn, y) + solid)
     bl = _branch(p, o + Q_LOAD, s, dyn, y)
     bu = _branch(p, o + Q_UNLOAD, s, dyn, y)
     wgt = 0.5 * (1.0 + ftanh(p, sx * w / p[o + Q_VEPS]))
