@@ -9,9 +9,9 @@ import typer
 
 from . import app
 
-# what each mode costs on the 2-core development machine, said before it starts
-EXPECTED = {"quick": "about 3 minutes (first run; cached runs are loaded)",
-            "full": "about 25 minutes on 2 cores (first run; cached runs are loaded)"}
+# what each mode cost on two 2-core machines (docs/report.md), said before it starts
+EXPECTED = {"quick": "about 2-3 minutes on 2 cores (first run; cached runs are loaded)",
+            "full": "25-50 minutes on 2 cores (first run; cached runs are loaded)"}
 
 
 @app.command("reproduce")
