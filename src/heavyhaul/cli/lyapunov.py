@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-
 import typer
 
 from ..errors import recorded_warnings
