@@ -60,6 +60,7 @@ def run(preset_kw=None, param="omega", values=(), preset="paper", quiet=True, **
 # ----------------------------------------------------------------------------------------
 # Quick claims (seconds): part of `make test`.
 
+@pytest.mark.slow  # 47-63 s of a 2-core CI run: the claim is checked by make test-slow
 def test_readme_default_model_is_1P_over_4_to_6():
     # README "Analysis": `heavyhaul orbit-diagram --range 4:6 --n 8 --transient 30 --record 30`
     ds = run(values=np.linspace(4, 6, 8), transient=30, record=30)

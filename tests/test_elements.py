@@ -121,7 +121,7 @@ def test_contact_coulomb_opposes_sliding(force_of):
 
 @ROUTES
 def test_harmonic_and_spring(force_of):
-    assert force_of(el.HARMONIC, np.array([5e5, 5.0, 0.3]), 0, 0, 0.7) == pytest.approx(
+    assert force_of(el.HARMONIC, np.array([5e5, 5.0, 0.3]), 0.0, 0.0, 0.7) == pytest.approx(
         5e5 * math.sin(5.0 * 0.7 + 0.3))
     assert force_of(el.SPRING, np.array([2.0, 3.0, 0.0]), 0.5, -1.0, 0.0) == pytest.approx(-2.0)
     # cubic (Duffing) term: k u + k3 u^3 + c w

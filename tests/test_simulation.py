@@ -20,10 +20,15 @@ def test_divergence_is_reported_not_written(quiet):
     assert ds.sizes["t"] >= 1 and np.isfinite(ds["q"].values).all()
 
 
-def test_run_checks_the_reached_stroke_against_the_step():
+def test_run_checks_the_reached_stroke_against_the_step(monkeypatch):
     # drive = both pushes the gears to 0.22 m, deeper than the stroke the default step
     # assumes (docs/phenomena.md): at that step the run says so, with the time; by default
     # the step is refined instead; the default drive stays within RK4's stability.
+    # The checks are simulate's, whatever runs the steps: here the core, since the
+    # plain-RK4 accelerator of this chain (tests/test_codegen.py, slow) costs a minute of
+    # compiling on 2 cores
+    import heavyhaul.simulation as S
+    monkeypatch.setattr(S.codegen, "usable", lambda pk, method: False)
     P = hh.preset("paper", drive="both", omega=5.9)
     dt = hh.simulate(P, t_end=0.01, integrator="rk4").attrs["dt_default"]
     with pytest.warns(hh.CoarseStepWarning, match=r"reaches a stroke of 0\.2\d* m at t = ") as rec:

@@ -720,6 +720,11 @@ MUTATIONS = [
       "    if not features.get(\"avx512f\", False):", "    if False:",
       ("test_simd.py::test_wide_vectors_are_asked_for_only_where_the_cpu_has_them",),
       "512-bit vectors are asked for on a CPU without AVX-512"),
+    M("stroke-check-silent", "simulation.py",
+      "    if rate * dt > RK4_STABILITY and status == \"ok\":  # a divergence is reported already",
+      "    if False:",
+      ("test_simulation.py::test_run_checks_the_reached_stroke_against_the_step",),
+      "a run whose gears go deeper than its step allows says nothing"),
 
 ]
 
