@@ -1,9 +1,11 @@
-"""The SIMD lane path of orbit sweeps against the scalar sweep (heavyhaul.integrate.lanes).
+"""The SIMD lane path of orbit sweeps (heavyhaul.integrate.lanes) against the core's scalar
+sweep.
 
 The lanes use their own exp/pow/tanh (a few ulp from libm's) and a tabled forcing,
 so chaotic trajectories part after some periods: periodic points must agree to
-1e-9, labels must be equal, the mean chaotic exponent within 5 %. One sweep, compiled once
-(about 1.5 minutes the first time)."""
+1e-9, labels must be equal, the mean chaotic exponent within 5 %. One lane kernel for the
+paper chain, compiled once (1.5 minutes the first time on the development machine, 4 on a
+2-core AMD EPYC), and one for the envelope gear."""
 
 import warnings
 
@@ -27,31 +29,47 @@ def both(request):
     kw = dict(transient=150, record=60, integrator=request.param,
               steps_per_period=STEPS[request.param], x0=np.zeros(4))
     vals = np.linspace(4, 6, lanes.MIN_POINTS)
-    with warnings.catch_warnings():
+    # the reference is the core's scalar sweep, the readable one (on plain RK4 the scalar
+    # path would be the accelerator, whose sweep of this chain costs 2.5 minutes of
+    # compiling on 2 cores)
+    ran = []
+    sweep = lanes.sweep
+
+    def counted(*args):
+        done = sweep(*args)
+        ran.append(int(np.sum(done)))
+        return done
+
+    with warnings.catch_warnings(), pytest.MonkeyPatch.context() as mp:
         warnings.simplefilter("ignore")
-        a, b = (hh.orbit_diagram(P, "omega", vals, kernel=k, **kw) for k in ("lanes", "scalar"))
-        # where the scalar path's own label changes when x0 moves by 1e-12 m, rounding
+        mp.setattr(lanes, "sweep", counted)
+        a = hh.orbit_diagram(P, "omega", vals, kernel="lanes", **kw)
+        on_lanes = sum(ran)
+        b = hh.orbit_diagram(P, "omega", vals, kernel="core", **kw)
+        # where the core's own label changes when x0 moves by 1e-12 m, rounding
         # picks the attractor (omega = 4 under rk4_event: chaotic or 1P), and no two
         # roundings need agree: those points are left out of the comparisons
         robust = np.ones(len(vals), dtype=bool)
         for eps in (1e-12, -1e-12):
-            c = hh.orbit_diagram(P, "omega", vals, kernel="scalar",
+            c = hh.orbit_diagram(P, "omega", vals, kernel="core",
                                  **{**kw, "x0": np.array([eps, 0.0, 0.0, 0.0])})
             robust &= c["label"].values == b["label"].values
     assert robust.sum() >= 12
-    return a, b, robust
+    return a, b, robust, on_lanes, sum(ran) - on_lanes
 
 
 def test_lanes_ran(both):
-    a, b, _ = both
+    a, b, _, on_lanes, on_lanes_later = both
     assert len(set(a["steps_per_period"].values)) in (1, lanes.MIN_POINTS)
-    # the lane path computes the last bits differently: a fallback to the scalar sweep
-    # would give the same bits
+    # every point of the lane sweep ran to its end on the lanes (none fell back to the
+    # scalar sweep), and the core's runs never went there
+    assert on_lanes == lanes.MIN_POINTS and on_lanes_later == 0
+    # the lane path computes the last bits differently
     assert not np.array_equal(a["strobe"].values, b["strobe"].values)
 
 
 def test_labels_equal(both):
-    a, b, robust = both
+    a, b, robust, *_ = both
     # a long period (18P against 19P at one point of this sweep) is where the motion is
     # all but aperiodic: labels are compared where both periods are short or none
     short = (a["period"].values <= 8) & (b["period"].values <= 8) & robust
@@ -68,7 +86,7 @@ def _settled(ds, j, tol=1e-11):
 
 
 def test_periodic_points_agree(both):
-    a, b, _ = both
+    a, b, *_ = both
     per = np.array([_settled(b, j) for j in range(b.sizes["omega"])])
     assert per.sum() >= 4
     d = np.abs(a["strobe"].values[per] - b["strobe"].values[per]).max(axis=(1, 2))  # m, m/s
@@ -82,7 +100,7 @@ def test_periodic_points_agree(both):
 
 
 def test_chaotic_exponents_agree(both):
-    a, b, robust = both
+    a, b, robust, *_ = both
     chaos = (b["label"].values == "chaotic") & robust
     lam_a, lam_b = a["lyapunov"].values[chaos], b["lyapunov"].values[chaos]
     # two chaotic trajectories parted by rounding: each point's 60-period estimate
