@@ -4,7 +4,7 @@ sweep.
 The lanes use their own exp/pow/tanh (a few ulp from libm's) and a tabled forcing,
 so chaotic trajectories part after some periods: periodic points must agree to
 1e-9, labels must be equal, the mean chaotic exponent within 5 %. One lane kernel for the
-paper chain, compiled once (1.5 minutes the first time on the development machine, 4 on a
+paper chain, compiled once (1.5 minutes the first time on the development machine, 3.5 on a
 2-core AMD EPYC), and one for the envelope gear."""
 
 import warnings
