@@ -20,13 +20,10 @@ def run(args, cwd):
 
 def test_orbit_diagram_cli_with_check_step_and_plot(tmp_path):
     # the chattering sharp switch at a coarse step: a label that changes at half the step
-    # (in the core: the plain-RK4 accelerator's sweep of the paper chain costs 2.5 minutes
-    # of compiling on 2 cores; tests/test_sections.py holds that sweep to the core on small
-    # chains)
     r = run(["orbit-diagram", "--param", "omega", "--range", "4.5:5.5", "--n", "3",
              "--set", "branch_switch=sharp", "--integrator", "rk4", "--steps-per-period", "4000",
-             "--transient", "3", "--record", "4", "--check-step", "--kernel", "core",
-             "--out", "od.nc", "--plot", "od.png"], tmp_path)
+             "--transient", "3", "--record", "4", "--check-step", "--out", "od.nc",
+             "--plot", "od.png"], tmp_path)
     assert r.returncode == 0, r.stderr
     ds = load(tmp_path / "od.nc")
     assert ds.sizes["omega"] == 3 and ds.attrs["check_step"] == 1
@@ -37,7 +34,7 @@ def test_orbit_diagram_cli_with_check_step_and_plot(tmp_path):
         warnings.simplefilter("ignore", hh.ModelWarning)
         fine = orbit_diagram(hh.preset("paper", branch_switch="sharp"), "omega",
                              ds["omega"].values, transient=3, record=4, integrator="rk4",
-                             steps_per_period=2 * ds["steps_per_period"].values, kernel="core")
+                             steps_per_period=2 * ds["steps_per_period"].values)
     assert (fine["period"].values == ds["period_half_step"].values).all()
     changed = ds["omega"].values[ds["period"].values != fine["period"].values]
     line = next(ln for ln in r.stdout.splitlines() if "label changed at half the step" in ln)

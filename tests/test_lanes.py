@@ -30,8 +30,7 @@ def both(request):
               steps_per_period=STEPS[request.param], x0=np.zeros(4))
     vals = np.linspace(4, 6, lanes.MIN_POINTS)
     # the reference is the core's scalar sweep, the readable one (on plain RK4 the scalar
-    # path would be the accelerator, whose sweep of this chain costs 2.5 minutes of
-    # compiling on 2 cores)
+    # path would be the accelerator, itself held to the core in tests/test_sections.py)
     ran = []
     sweep = lanes.sweep
 

@@ -116,11 +116,8 @@ def test_lyapunov_of_two_dof_linear_chain_is_its_slowest_rate(path):
 @pytest.mark.parametrize("method", ["rk4", "rk4_event"])
 def test_impact_points_lie_on_their_surface(method):
     P = hh.preset("paper", omega=5.0)
-    # the core (on rk4 the default would be the accelerator's sweep of the paper chain:
-    # 2.5 minutes of compiling on 2 cores; its impacts are tested on a small chain in
-    # test_crossings_are_located_inside_the_step_at_fourth_order)
     ds = orbit_diagram(P, "omega", [5.0], transient=2, record=3, integrator=method,
-                       lyapunov=False, kernel="core")
+                       lyapunov=False)
     side = ds["impact_side"].values[0]
     Y = ds["impact_Y"].values[0]
     Yd = ds["impact_Ydot"].values[0]
