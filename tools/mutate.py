@@ -730,6 +730,21 @@ MUTATIONS = [
       "    if False:",
       ("test_simulation.py::test_run_checks_the_reached_stroke_against_the_step",),
       "a run whose gears go deeper than its step allows says nothing"),
+    M("laws-inlined-again", "integrate/laws.py",
+      "    return njit(**FLAGS)(law.py_func)",
+      "    return law",
+      ("test_laws.py::test_the_kernels_call_the_laws_compiled_once_not_copies_of_them",),
+      "the core kernels copy every law into every call site again (compile time)"),
+    M("accelerator-inlines-laws", "integrate/codegen.py",
+      '"from heavyhaul.integrate.laws import " + ", ".join(laws.ONE_PASS),',
+      '"from heavyhaul.models.elements import " + ", ".join(laws.ONE_PASS),',
+      ("test_laws.py::test_the_kernels_call_the_laws_compiled_once_not_copies_of_them",),
+      "every generated accelerator copies the laws again (compile time)"),
+    M("twins-reassociate", "integrate/laws.py",
+      'FLAGS = dict(cache=True, error_model="numpy", fastmath={"contract"})',
+      'FLAGS = dict(cache=True, error_model="numpy", fastmath=True)',
+      ("test_laws.py::test_a_twin_is_its_law_bit_for_bit",),
+      "the twins are compiled with other flags than the kernels: other bits"),
 
 ]
 

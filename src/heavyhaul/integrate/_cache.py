@@ -3,7 +3,8 @@
 Numba invalidates a cached function only when its own source file changes,
 not when a callee in another module does (its code is linked into the
 caller's cache entry). The kernels inline the force laws of
-:mod:`heavyhaul.models.elements`, and the section kernels call the steps of
+:mod:`heavyhaul.models.elements` (the lanes) or link their compiled twins
+(:mod:`heavyhaul.integrate.laws`), and the section kernels call the steps of
 :mod:`heavyhaul.integrate.kernels`, so their cache entries are tied here to a
 hash of both files: a changed force law or step drops the stale entries
 before anything is loaded.
@@ -19,7 +20,8 @@ from ..models import elements
 
 SOURCES = (Path(elements.__file__), Path(elements.__file__).with_name("_dispatch.py"),
            Path(elements.__file__).with_name("lanemath.py"), Path(__file__).with_name("kernels.py"),
-           Path(__file__).with_name("sections.py"), Path(__file__).with_name("lanes.py"))
+           Path(__file__).with_name("sections.py"), Path(__file__).with_name("lanes.py"),
+           Path(__file__).with_name("laws.py"))
 
 
 def sources_digest() -> str:

@@ -34,6 +34,7 @@ from pathlib import Path
 
 from ..models import elements as el
 from . import kernels as K
+from . import laws
 from . import sections as S
 from ._cache import sources_digest
 from .sections import MERGED
@@ -284,9 +285,7 @@ def _source(struct) -> str:
         "",
         "import numpy as np",
         "from numba import njit, prange",
-        "from heavyhaul.models.elements import "
-        + ", ".join(sorted({el.one_pass_law(k.code).split("(")[0] for k in el.KINDS
-                            if el.one_pass_law(k.code)})),
+        "from heavyhaul.integrate.laws import " + ", ".join(laws.ONE_PASS),
         "from heavyhaul.integrate.kernels import Chain",
         "from heavyhaul.integrate.sections import Orbit, Sections",
         "",

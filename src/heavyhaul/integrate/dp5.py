@@ -57,8 +57,9 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from ..models.elements import FREE, MAX_SWITCHES, switching, transition
-from ..models.elements import inside as _inside
+from ..models.elements import FREE, MAX_SWITCHES
+from .laws import inside as _inside
+from .laws import switching, transition
 from ._cache import guard
 from .kernels import (FLAGS, HOT, R_COUNT, R_E, R_LOST, R_ON, STAT_SIZE, Chain, Recorder, _uw,
                       check, commit_states, init_states, new_work, no_recorder, rec_add, rhs,

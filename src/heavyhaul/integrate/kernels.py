@@ -50,10 +50,10 @@ from numba import njit
 
 from ._cache import guard
 from ..models import elements as el
-from ..models.elements import (C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, _uw, commit_state,
-                               element_forces, force, force_natural, init_state, natural_mode,
-                               switching, transition)
-from ..models.elements import inside as _inside
+from ..models.elements import C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, _uw
+from .laws import (commit_state, element_forces, force, force_natural, init_state, natural_mode,
+                   switching, transition)
+from .laws import inside as _inside
 
 guard(__file__)
 

@@ -38,7 +38,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit, prange
 
-from ..models.elements import state_scale
+from .laws import state_scale
 from ._cache import guard
 from .kernels import (FLAGS, HOT, R_COUNT, R_E, R_LOST, R_ON, S_CHATTER, STAT_SIZE, STATE_SIZE,
                       Chain, Recorder, _uw, check, commit_states, init_states, new_work, no_recorder,

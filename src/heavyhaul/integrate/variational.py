@@ -38,9 +38,9 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from ..models.elements import (E_KLOCK, ENVELOPE, ES_F, ES_U, MAX_STATE, MAX_SWITCHES,
-                               envelope_bounds, partials, switching, transition)
-from ..models.elements import inside as _inside
+from ..models.elements import E_KLOCK, ENVELOPE, ES_F, ES_U, MAX_STATE, MAX_SWITCHES
+from .laws import envelope_bounds, partials, switching, transition
+from .laws import inside as _inside
 from ._cache import guard
 from .kernels import (FLAGS, HOT, MAX_EVENTS, NONFINITE, OK, S_CHATTER, S_EVENTS, S_STATUS,
                       S_STEP, STATE_SIZE, _uw, check, commit_states, first_crossing, init_states,
