@@ -378,7 +378,7 @@ def _fpow(p, x, e):
     return scalar
 
 
-@overload(fexp_rate, inline="always")
+@overload(fexp_rate, inline="always", target="cpu")
 def _fexp_rate(p, g, s):
     if _is_lane(p):
         def lane(p, g, s):
@@ -390,7 +390,7 @@ def _fexp_rate(p, g, s):
     return scalar
 
 
-@overload(fpowexp, inline="always")
+@overload(fpowexp, inline="always", target="cpu")
 def _fpowexp(p, f, x, e, ex, y):
     if _is_lane(p):
         def lane(p, f, x, e, ex, y):
@@ -398,6 +398,22 @@ def _fpowexp(p, f, x, e, ex, y):
             return f * (a if x >= 0.0 else -a)
         return lane
 
+    def scalar(p, f, x, e, ex, y):
+        return f * _spow_scalar(x, e) * ex
+    return scalar
+
+
+# On a CUDA device the same scalar products, not inlined: numba-cuda 0.30 cannot lower a
+# binary operator on an inlined overload's arguments (see ``_fpow``).
+@overload(fexp_rate, target="cuda")
+def _fexp_rate_cuda(p, g, s):
+    def scalar(p, g, s):
+        return math.exp(g * s)
+    return scalar
+
+
+@overload(fpowexp, target="cuda")
+def _fpowexp_cuda(p, f, x, e, ex, y):
     def scalar(p, f, x, e, ex, y):
         return f * _spow_scalar(x, e) * ex
     return scalar
