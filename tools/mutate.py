@@ -745,6 +745,21 @@ MUTATIONS = [
       'FLAGS = dict(cache=True, error_model="numpy", fastmath=True)',
       ("test_laws.py::test_a_twin_is_its_law_bit_for_bit",),
       "the twins are compiled with other flags than the kernels: other bits"),
+    M("check-beside-unused", "analysis/orbit.py",
+      "            fine = beside.result(tuple(int(n) for n in nper)) if beside is not None else None",
+      "            fine = None",
+      ("test_beside.py::test_the_check_beside_gives_the_numbers_of_the_check_after",),
+      "a continued sweep's half-step check runs after it again, not beside it"),
+    M("beside-any-key", "sweep/beside.py",
+      "        if key != self.key:",
+      "        if False:",
+      ("test_beside.py::test_a_pass_beside_hands_over_only_what_it_was_started_for",),
+      "a check started for other steps (the first pass refined one) is taken"),
+    M("beside-warnings-lost", "sweep/beside.py",
+      "            warnings.warn(message, category, stacklevel=3)",
+      "            pass",
+      ("test_beside.py::test_the_check_beside_gives_the_numbers_of_the_check_after",),
+      "the check's warnings (a coarse step) are lost in the other process"),
 
 ]
 

@@ -238,6 +238,14 @@ class Params(Mapping[str, Any]):
                                          if k in explicit})
         self._specs = specs
 
+    def __getstate__(self):  # picklable (a sweep's other process): the views as dicts
+        return {k: dict(v) if isinstance(v, MappingProxyType) else v
+                for k, v in vars(self).items()}
+
+    def __setstate__(self, state):
+        vars(self).update({k: MappingProxyType(v) if k in ("_values", "_explicit", "_origin")
+                           else v for k, v in state.items()})
+
     def __getitem__(self, key):
         return self._values[key]
 

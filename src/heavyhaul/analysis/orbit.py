@@ -172,6 +172,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         ``period_half_step`` and ``label_changed``: fixed-step RK4 on the stiff contact
         can manufacture periodicity at a coarse step; this says where. With dp5 the
         rerun is at half the tolerance (``rtol / 2``; ``attrs["check"]`` says which).
+        With ``seed = "continue"`` (one core busy) and a second Numba thread, the rerun
+        runs beside the first pass in another process, with the same numbers.
 
     Returns
     -------
@@ -207,15 +209,25 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
               max_period=max_period, lyap_tol=lyap_tol,
               max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel,
               device=device, rtol=float(rtol) if dp else None)
-    ds = _orbit(model, param, values, steps_per_period, progress, checkpoint=checkpoint,
-                resume=resume, client=client, **kw)
+    beside = (_check_beside(model, param, values, steps_per_period, resume, kw)
+              if check_step and seed == "continue" and not dp and client is None else None)
+    try:
+        ds = _orbit(model, param, values, steps_per_period, progress, checkpoint=checkpoint,
+                    resume=resume, client=client, **kw)
+    except BaseException:
+        if beside is not None:
+            beside.cancel()
+        raise
     if check_step and ds.attrs["complete"]:
         if dp:  # the error control's own check: half the tolerance
             fine = _orbit(model, param, values, None, progress, client=client,
                           **{**kw, "rtol": kw["rtol"] / 2})
         else:
-            fine = _orbit(model, param, values, 2 * ds["steps_per_period"].values, progress,
-                          client=client, **kw)
+            nper = 2 * ds["steps_per_period"].values
+            # run beside the first pass, unless that pass refined a step since it started
+            fine = beside.result(tuple(int(n) for n in nper)) if beside is not None else None
+            if fine is None:
+                fine = _orbit(model, param, values, nper, progress, client=client, **kw)
         what = "half the tolerance" if dp else "half the step"
         ds["label_half_step"] = fine["label"]
         ds["period_half_step"] = fine["period"]
@@ -223,7 +235,44 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                                {"long_name": f"label differs at {what}"})
         ds.attrs["check_step"] = 1
         ds.attrs["check"] = "half tolerance" if dp else "half step"
+    elif beside is not None:
+        beside.cancel()
     return ds
+
+
+BESIDE_MIN_STEPS = 5e6  # fewer half-step steps (about 10 s): not worth a process start (~3 s)
+
+
+def _check_beside(model, param, values, steps_per_period, resume, kw):
+    """The half-step pass of a continued sweep, started in another process (its points
+    run one after another on one core, so a second one is free), or None: one Numba
+    thread, a short sweep, values that ``_orbit`` will refuse."""
+    import numba
+
+    from ..sweep.beside import Beside
+
+    if numba.get_num_threads() < 2 or kw["device"] == "cuda":
+        return None
+    try:
+        pts = [model.at(param, float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
+        nper = 2 * _steps_per_period(pts, steps_per_period, resume, param)
+    except (ParameterError, ValueError, TypeError):
+        return None  # the first pass says what is wrong
+    if float(nper.sum()) * (kw["transient"] + kw["record"]) < BESIDE_MIN_STEPS:
+        return None
+    return Beside(_orbit, (model, param, values, nper, None), kw, tuple(int(n) for n in nper))
+
+
+def _steps_per_period(pts, steps_per_period, resume, param) -> np.ndarray:
+    """Each point's steps per forcing period before a pass: ``steps_per_period``, or the
+    default step's (at least those of a resumed sweep's refined points)."""
+    if steps_per_period is not None:
+        return np.broadcast_to(np.asarray(steps_per_period, dtype=np.int64), (len(pts),)).copy()
+    nper = np.array([round(2 * math.pi / P.omega / default_step(P.chain, P.drive)) for P in pts])
+    if resume is not None and "steps_per_period" in resume \
+            and resume.sizes.get(param) == len(pts):  # its refined points stay so
+        nper = np.maximum(nper, resume["steps_per_period"].values)
+    return nper
 
 
 def _dp5_allowed(model, steps_per_period, rtol, client, device):
@@ -289,7 +338,8 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     steps per period that loads the compiled kernels, which the sweep would do anyway),
     and its time per point and RK4 step is scaled by every point's steps, the periods,
     the Numba threads the points share (``seed = "fixed"``; one after another with
-    ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps). Returns
+    ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps; with
+    ``"continue"`` it runs beside the first pass, in another process). Returns
     ``seconds``, ``per_step`` (s per point and step), ``threads``, ``calibrated_at``
     (the value), ``calibration_s``, ``lanes`` (whether the lanes were calibrated) and
     ``remembered`` (the date of an earlier calibration, or None).
@@ -364,7 +414,11 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
                         calibration_s=elapsed, h=_period(model, param, v) / n_cal)
     if steps is None:  # every point at the calibrated step (s), for its own period
         steps = np.array([_period(model, param, float(x)) for x in values]) / old["h"]
-    work = float(np.sum(steps)) * (transient + record) * (3 if check_step else 1)
+    work = float(np.sum(steps)) * (transient + record)
+    # the half-step rerun: twice the steps, beside the first pass where that runs on one core
+    beside = (seed == "continue" and integrator != "dp5" and numba.get_num_threads() > 1
+              and 2 * work >= BESIDE_MIN_STEPS)
+    work *= (2 if beside else 3) if check_step else 1
     return dict(seconds=old["per_step"] * work / used, per_step=old["per_step"], threads=used,
                 calibrated_at=old["at"], calibration_s=old["calibration_s"], lanes=on_lanes,
                 remembered=old.get("date"))
@@ -479,13 +533,8 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
                           lyap_tol=lyap_tol, max_impacts_per_period=max_impacts_per_period,
                           u_bound=u_bound, kernel=kernel, device=device,
                           checkpoint=checkpoint, resume=resume, client=client, rtol=rtol)
-    if steps_per_period is None:
-        nper = np.array([round(t / default_step(P.chain, P.drive)) for t, P in zip(T, pts)])
-        if resume is not None and "steps_per_period" in resume \
-                and resume.sizes.get(param) == len(values):  # its refined points stay so
-            nper = np.maximum(nper, resume["steps_per_period"].values)
-    else:
-        nper = np.broadcast_to(np.asarray(steps_per_period, dtype=np.int64), (len(pts),)).copy()
+    nper = _steps_per_period(pts, steps_per_period, resume, param)
+    if steps_per_period is not None:
         j = int(np.argmax(T / nper))  # the coarsest step of the sweep warns, once
         step_check(T[j] / nper[j], chains[j], pts[j].drive)
     check_count(int(nper.max()) * (transient + record), float((T / nper).min()),

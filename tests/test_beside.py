@@ -1,0 +1,51 @@
+"""The half-step check of a continued sweep, run beside it (heavyhaul.sweep.beside)."""
+
+import operator
+import warnings
+
+import numpy as np
+
+import heavyhaul as hh
+from heavyhaul.analysis import orbit as O
+from heavyhaul.errors import CoarseStepWarning
+from heavyhaul.sweep.beside import Beside
+
+
+def test_a_pass_beside_hands_over_only_what_it_was_started_for():
+    assert Beside(operator.add, (1, 2), {}, (10, 20)).result((10, 20)) == 3
+    # the first pass refined a step since: that result is not the check's
+    assert Beside(operator.add, (1, 2), {}, (10, 20)).result((10, 40)) is None
+    assert Beside(operator.truediv, (1, 0), {}, ()).result(()) is None  # failed: rerun here
+
+
+def test_the_check_beside_gives_the_numbers_of_the_check_after(monkeypatch):
+    # a continued sweep runs on one core; its half-step pass runs in another process at
+    # the same time, with the same kernels: the same bits as the pass after it
+    kw = dict(transient=4, record=6, seed="continue", direction="down", check_step=True,
+              steps_per_period=400, kernel="core")
+    vals = [4.1, 4.4, 4.7]
+    P = hh.preset("paper", gear_model="envelope")
+    handed = []
+    result = Beside.result
+
+    def counted(self, key):
+        out = result(self, key)
+        handed.append(out is not None)
+        return out
+
+    monkeypatch.setattr(O, "BESIDE_MIN_STEPS", 0)
+    monkeypatch.setattr(Beside, "result", counted)
+    with warnings.catch_warnings(record=True) as said:
+        warnings.simplefilter("always")
+        a = hh.orbit_diagram(P, "omega", vals, **kw)
+    assert handed == [True]
+    # the other process's warnings are said here too: both passes' coarse steps
+    coarse = [str(w.message) for w in said if issubclass(w.category, CoarseStepWarning)]
+    assert len(coarse) == 2 and coarse[0] != coarse[1]
+    monkeypatch.setattr(O, "_check_beside", lambda *a, **k: None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        b = hh.orbit_diagram(P, "omega", vals, **kw)
+    for v in ("strobe", "lyapunov", "period", "period_half_step", "label_changed"):
+        np.testing.assert_array_equal(a[v].values, b[v].values)
+    assert list(a["label_half_step"].values) == list(b["label_half_step"].values)
