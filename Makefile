@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 
 setup: $(STAMP)
 
-demo: $(STAMP)  # the paper preset's run, then the quick report (2-3 minutes on 2 cores)
+demo: $(STAMP)  # the paper preset's run, then the quick report (2-5 minutes on 2 cores)
 	$(BIN)/heavyhaul simulate --preset paper --out demo/paper.nc --plot
 	$(BIN)/heavyhaul reproduce --out demo/report
 	@echo "demo: data in demo/paper.nc, figures in demo/paper_time.png and demo/paper_phase.png;"

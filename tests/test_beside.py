@@ -1,6 +1,5 @@
 """The half-step check of a continued sweep, run beside it (heavyhaul.sweep.beside)."""
 
-import operator
 import warnings
 
 import numpy as np
@@ -11,11 +10,23 @@ from heavyhaul.errors import CoarseStepWarning
 from heavyhaul.sweep.beside import Beside
 
 
+def _count_to(n, progress):
+    for k in range(1, n + 1):
+        progress(k, n)
+    return n
+
+
+def _fails(progress):
+    raise RuntimeError("a pass that fails")
+
+
 def test_a_pass_beside_hands_over_only_what_it_was_started_for():
-    assert Beside(operator.add, (1, 2), {}, (10, 20)).result((10, 20)) == 3
+    said = []
+    assert Beside(_count_to, (3,), {}, (10, 20)).result((10, 20), lambda *a: said.append(a)) == 3
+    assert said == [(1, 3), (2, 3), (3, 3)]  # its progress, for the caller's bar
     # the first pass refined a step since: that result is not the check's
-    assert Beside(operator.add, (1, 2), {}, (10, 20)).result((10, 40)) is None
-    assert Beside(operator.truediv, (1, 0), {}, ()).result(()) is None  # failed: rerun here
+    assert Beside(_count_to, (3,), {}, (10, 20)).result((10, 40)) is None
+    assert Beside(_fails, (), {}, ()).result(()) is None  # failed: the caller reruns it
 
 
 def test_the_check_beside_gives_the_numbers_of_the_check_after(monkeypatch):
@@ -28,8 +39,8 @@ def test_the_check_beside_gives_the_numbers_of_the_check_after(monkeypatch):
     handed = []
     result = Beside.result
 
-    def counted(self, key):
-        out = result(self, key)
+    def counted(self, key, progress=None):
+        out = result(self, key, progress)
         handed.append(out is not None)
         return out
 
@@ -37,8 +48,10 @@ def test_the_check_beside_gives_the_numbers_of_the_check_after(monkeypatch):
     monkeypatch.setattr(Beside, "result", counted)
     with warnings.catch_warnings(record=True) as said:
         warnings.simplefilter("always")
-        a = hh.orbit_diagram(P, "omega", vals, **kw)
+        bar = []
+        a = hh.orbit_diagram(P, "omega", vals, progress=lambda *d: bar.append(d), **kw)
     assert handed == [True]
+    assert bar.count((3, 3)) == 2  # the bar counts the check's points too
     # the other process's warnings are said here too: both passes' coarse steps
     coarse = [str(w.message) for w in said if issubclass(w.category, CoarseStepWarning)]
     assert len(coarse) == 2 and coarse[0] != coarse[1]

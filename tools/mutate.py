@@ -746,8 +746,8 @@ MUTATIONS = [
       ("test_laws.py::test_a_twin_is_its_law_bit_for_bit",),
       "the twins are compiled with other flags than the kernels: other bits"),
     M("check-beside-unused", "analysis/orbit.py",
-      "            fine = beside.result(tuple(int(n) for n in nper)) if beside is not None else None",
-      "            fine = None",
+      "                    if beside is not None else None)",
+      "                    if False else None)",
       ("test_beside.py::test_the_check_beside_gives_the_numbers_of_the_check_after",),
       "a continued sweep's half-step check runs after it again, not beside it"),
     M("beside-any-key", "sweep/beside.py",
@@ -760,6 +760,11 @@ MUTATIONS = [
       "            pass",
       ("test_beside.py::test_the_check_beside_gives_the_numbers_of_the_check_after",),
       "the check's warnings (a coarse step) are lost in the other process"),
+    M("beside-progress-lost", "sweep/beside.py",
+      "                    progress(msg[1], msg[2])",
+      "                    pass",
+      ("test_beside.py",),
+      "the progress bar stops while the check runs beside the sweep"),
 
 ]
 

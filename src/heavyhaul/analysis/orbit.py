@@ -225,7 +225,8 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         else:
             nper = 2 * ds["steps_per_period"].values
             # run beside the first pass, unless that pass refined a step since it started
-            fine = beside.result(tuple(int(n) for n in nper)) if beside is not None else None
+            fine = (beside.result(tuple(int(n) for n in nper), progress)
+                    if beside is not None else None)
             if fine is None:
                 fine = _orbit(model, param, values, nper, progress, client=client, **kw)
         what = "half the tolerance" if dp else "half the step"
@@ -260,7 +261,7 @@ def _check_beside(model, param, values, steps_per_period, resume, kw):
         return None  # the first pass says what is wrong
     if float(nper.sum()) * (kw["transient"] + kw["record"]) < BESIDE_MIN_STEPS:
         return None
-    return Beside(_orbit, (model, param, values, nper, None), kw, tuple(int(n) for n in nper))
+    return Beside(_orbit, (model, param, values, nper), kw, tuple(int(n) for n in nper))
 
 
 def _steps_per_period(pts, steps_per_period, resume, param) -> np.ndarray:

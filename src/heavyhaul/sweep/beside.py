@@ -19,7 +19,8 @@ def _child(conn, fn, args, kwargs):
     try:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
-            out = fn(*args, **kwargs)
+            out = fn(*args, progress=lambda done, n: conn.send(("progress", done, n)),
+                     **kwargs)
         conn.send(("ok", out, [(w.category, str(w.message)) for w in caught]))
     except BaseException as exc:  # noqa: BLE001 - reported, the caller reruns here
         conn.send(("error", repr(exc), []))
@@ -28,8 +29,9 @@ def _child(conn, fn, args, kwargs):
 
 
 class Beside:
-    """``fn(*args, **kwargs)`` started in another process; ``key`` names what it was
-    started for (the steps it runs), which :meth:`result` is asked for again."""
+    """``fn(*args, progress=..., **kwargs)`` started in another process (its progress
+    calls come back); ``key`` names what it was started for (the steps it runs), which
+    :meth:`result` is asked for again."""
 
     def __init__(self, fn, args, kwargs, key):
         ctx = multiprocessing.get_context("spawn")
@@ -39,14 +41,18 @@ class Beside:
         child.close()
         self.key = key
 
-    def result(self, key):
-        """Its result if it ran for ``key`` (its warnings warned here), else None (it
-        is stopped; so too when it failed: the caller runs the pass itself)."""
+    def result(self, key, progress=None):
+        """Its result if it ran for ``key`` (its warnings warned here, its progress so far
+        and to its end given to ``progress(done, total)``), else None (it is stopped; so
+        too when it failed: the caller runs the pass itself)."""
         if key != self.key:
             self.cancel()
             return None
         try:
-            status, out, said = self._conn.recv()
+            while (msg := self._conn.recv())[0] == "progress":
+                if progress is not None:
+                    progress(msg[1], msg[2])
+            status, out, said = msg
         except (EOFError, OSError):
             status, out, said = "error", "the process ended without a result", []
         self._proc.join()
