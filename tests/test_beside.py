@@ -62,3 +62,13 @@ def test_the_check_beside_gives_the_numbers_of_the_check_after(monkeypatch):
     for v in ("strobe", "lyapunov", "period", "period_half_step", "label_changed"):
         np.testing.assert_array_equal(a[v].values, b[v].values)
     assert list(a["label_half_step"].values) == list(b["label_half_step"].values)
+
+
+def test_bad_input_to_a_checked_continued_sweep_is_refused_by_name():
+    # the check beside is planned before the sweep validates its input: it must not be
+    # the one to fail on it
+    import pytest
+    from heavyhaul.errors import ParameterError
+    with pytest.raises(ParameterError, match="transient"):
+        hh.orbit_diagram("paper", "omega", [4.0, 4.5], transient="x", seed="continue",
+                         check_step=True)

@@ -765,6 +765,11 @@ MUTATIONS = [
       "                    pass",
       ("test_beside.py",),
       "the progress bar stops while the check runs beside the sweep"),
+    M("beside-plans-on-bad-input", "analysis/orbit.py",
+      "    except (ParameterError, ValueError, TypeError):\n        return None  # the first pass",
+      "    except ParameterError:\n        return None  # the first pass",
+      ("test_beside.py::test_bad_input_to_a_checked_continued_sweep_is_refused_by_name",),
+      "a bad transient reaches a traceback from the check's planning, not the named error"),
 
 ]
 

@@ -257,10 +257,10 @@ def _check_beside(model, param, values, steps_per_period, resume, kw):
     try:
         pts = [model.at(param, float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
         nper = 2 * _steps_per_period(pts, steps_per_period, resume, param)
+        if float(nper.sum()) * (int(kw["transient"]) + int(kw["record"])) < BESIDE_MIN_STEPS:
+            return None
     except (ParameterError, ValueError, TypeError):
         return None  # the first pass says what is wrong
-    if float(nper.sum()) * (kw["transient"] + kw["record"]) < BESIDE_MIN_STEPS:
-        return None
     return Beside(_orbit, (model, param, values, nper), kw, tuple(int(n) for n in nper))
 
 
