@@ -98,3 +98,20 @@ def test_a_calibration_is_remembered_and_reused_without_running(tmp_path, monkey
         estimate_time("paper", "omega", vals, recalibrate=True, **kw)
     with pytest.raises(AssertionError, match="ran the model"):  # another model: calibrates
         estimate_time(__import__("heavyhaul").preset("paper", Ft=4e5), "omega", vals, **kw)
+
+
+def test_the_estimate_counts_the_check_beside_a_continued_sweep(monkeypatch):
+    # a continued sweep's half-step pass runs beside it (twice its steps, at the same
+    # time) where a second thread and enough work make it worth a process
+    import numba
+
+    from heavyhaul.analysis import orbit as O
+    vals = np.linspace(4.5, 5.5, 4)
+    kw = dict(transient=3, record=3, lyapunov=False, seed="continue")
+    plain = estimate_time("paper", "omega", vals, **kw)["seconds"]
+    monkeypatch.setattr(O, "BESIDE_MIN_STEPS", 0)
+    beside = estimate_time("paper", "omega", vals, check_step=True, **kw)["seconds"]
+    assert beside == pytest.approx((2 if numba.get_num_threads() > 1 else 3) * plain)
+    monkeypatch.setattr(O, "BESIDE_MIN_STEPS", 1e30)  # too short: the check after it
+    assert estimate_time("paper", "omega", vals, check_step=True, **kw)["seconds"] == \
+        pytest.approx(3 * plain)

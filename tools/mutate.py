@@ -770,6 +770,11 @@ MUTATIONS = [
       "    except ParameterError:\n        return None  # the first pass",
       ("test_beside.py::test_bad_input_to_a_checked_continued_sweep_is_refused_by_name",),
       "a bad transient reaches a traceback from the check's planning, not the named error"),
+    M("estimate-ignores-beside", "analysis/orbit.py",
+      "    work *= (2 if beside else 3) if check_step else 1",
+      "    work *= 3 if check_step else 1",
+      ("test_progress.py::test_the_estimate_counts_the_check_beside_a_continued_sweep",),
+      "the estimate counts a check that runs beside the sweep as if it ran after it"),
 
 ]
 

@@ -16,9 +16,10 @@ import warnings
 
 def _child(conn, fn, args, kwargs):
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the first pass's to handle
+    from ..errors import recorded_warnings
+
     try:
-        with warnings.catch_warnings(record=True) as caught:
-            warnings.simplefilter("always")
+        with recorded_warnings() as caught:
             out = fn(*args, progress=lambda done, n: conn.send(("progress", done, n)),
                      **kwargs)
         conn.send(("ok", out, [(w.category, str(w.message)) for w in caught]))
