@@ -72,3 +72,21 @@ def test_bad_input_to_a_checked_continued_sweep_is_refused_by_name():
     with pytest.raises(ParameterError, match="transient"):
         hh.orbit_diagram("paper", "omega", [4.0, 4.5], transient="x", seed="continue",
                          check_step=True)
+
+
+
+def _checked_continued_sweep():
+    O.BESIDE_MIN_STEPS = 0  # in the worker: a check beside even for this short sweep
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        od = hh.orbit_diagram(hh.preset("paper"), "omega", [4.5, 5.0], transient=1, record=3,
+                              seed="continue", check_step=True, steps_per_period=2000,
+                              kernel="core", lyapunov=False)
+    return [str(v) for v in od["label_half_step"].values]
+
+
+def test_a_pool_worker_runs_the_check_after_the_sweep():
+    # a multiprocessing pool's worker is daemonic and may not start a process of its own
+    import multiprocessing
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        assert len(pool.apply(_checked_continued_sweep)) == 2

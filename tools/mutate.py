@@ -775,6 +775,11 @@ MUTATIONS = [
       "    work *= 3 if check_step else 1",
       ("test_progress.py::test_the_estimate_counts_the_check_beside_a_continued_sweep",),
       "the estimate counts a check that runs beside the sweep as if it ran after it"),
+    M("beside-from-a-daemon", "analysis/orbit.py",
+      "            or multiprocessing.current_process().daemon):",
+      "            or False):",
+      ("test_beside.py::test_a_pool_worker_runs_the_check_after_the_sweep",),
+      "a checked continued sweep in a pool's worker fails to start its check's process"),
 
 ]
 

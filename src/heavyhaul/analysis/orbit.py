@@ -247,12 +247,16 @@ BESIDE_MIN_STEPS = 5e6  # fewer half-step steps (about 10 s): not worth a proces
 def _check_beside(model, param, values, steps_per_period, resume, kw):
     """The half-step pass of a continued sweep, started in another process (its points
     run one after another on one core, so a second one is free), or None: one Numba
-    thread, a short sweep, values that ``_orbit`` will refuse."""
+    thread, a short sweep, values that ``_orbit`` will refuse, a daemonic process (a
+    pool's worker, which may not start one)."""
+    import multiprocessing
+
     import numba
 
     from ..sweep.beside import Beside
 
-    if numba.get_num_threads() < 2 or kw["device"] == "cuda":
+    if (numba.get_num_threads() < 2 or kw["device"] == "cuda"
+            or multiprocessing.current_process().daemon):
         return None
     try:
         pts = [model.at(param, float(v)) for v in np.asarray(values, dtype=np.float64).ravel()]
