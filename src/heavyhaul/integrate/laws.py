@@ -8,8 +8,9 @@ accelerator copied the laws again for its own chain. Copying is where Numba's co
 time goes (``benchmarks/results/suite_compile.md``). So the core kernels and the
 accelerators call these twins instead: the same Python functions compiled on their
 own, with the kernels' flags and the helpers they call inlined into them, cached
-once per signature and shared by every kernel and every chain. LLVM still inlines a
-small twin where it pays.
+once per signature and shared by every kernel and every chain. LLVM may inline a twin
+or call it (the paper accelerator calls its Eq. 8 law: 15 % per step with the sharp
+switch, ``benchmarks/first_call.py``).
 """
 
 from __future__ import annotations
