@@ -120,7 +120,7 @@ def test_a_lane_kernel_about_to_compile_says_so(monkeypatch, caplog):
         lanes.module(pk, {})
         lanes.module(pk, {})  # once per process
     said = [r.message for r in caplog.records if "SIMD lane kernel" in r.message]
-    assert len(said) == 1 and "1-2 minutes" in said[0]
+    assert len(said) == 1 and "1-3 minutes" in said[0]
 
 
 def test_a_zero_rate_is_compiled_out_only_where_every_point_of_the_block_has_it():

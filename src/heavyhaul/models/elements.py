@@ -684,3 +684,20 @@ def one_pass_law(kind: int) -> str:
     laws = KINDS[kind].laws
     call = laws.get("force_natural", laws["force"])
     return "" if re.search(r"\b(s|so|mode)\b", call) else call
+
+
+def law_call(name: str, kind: int, **args: str) -> str:
+    """The kind's own call of protocol function ``name`` (its declared law, else the
+    protocol's default), its arguments written as ``args`` (every argument of the
+    dispatcher but ``kind``: its name -> the text to put there), for generated code that
+    knows the kind. Inlined, it copies that kind's law alone, where the dispatcher
+    ``name(kind, ...)`` would copy every kind's before the others are pruned."""
+    from ._generate import PROTOCOL, _law
+
+    (params, default), = [(a, d) for n, a, d, _ in PROTOCOL if n == name]
+    wanted = set(params.split(", ")) - {"kind"}
+    if set(args) != wanted:
+        raise TypeError(f"law_call({name!r}) takes {sorted(wanted)}, not {sorted(args)}")
+    call = _law(KINDS[kind], name) or default or ""
+    names = {**args, "kind": str(kind)}
+    return re.sub(r"\b([A-Za-z_]\w*)\b(?!\s*\()", lambda m: names.get(m[1], m[1]), call)
