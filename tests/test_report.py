@@ -265,3 +265,72 @@ def test_a_trend_counts_only_converged_chaos_and_must_hold_row_after_row():
     # the top row's chaos changes at half the step: without it there is no trend
     unchecked = [[False, False], [False, False], [True, True]]
     assert I._trend(rmap(up, unchecked), "c", +1).verdict == "not reproduced"
+
+
+class _Proc:
+    """A stand-in for the warming process: what was done to it, in order."""
+
+    def __init__(self, log):
+        self.log = log
+
+    def wait(self, timeout=None):
+        self.log.append("wait")
+
+    def kill(self):
+        self.log.append("kill")
+
+
+def test_the_sweep_kernels_compile_beside_the_impact_test_where_that_saves_time(
+        monkeypatch, tmp_path):
+    from heavyhaul.integrate import _cache
+    from heavyhaul.report import runs as R
+
+    started = []
+    monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: started.append(cmd) or "proc")
+    impact, sweep = Run("i", "impact", {}, {"v0": 1.0}), Run("o", "orbit", {}, {"values": [1]})
+    monkeypatch.setattr(_cache, "cold", lambda f: True)
+    assert R.warm_sweeps([impact, sweep], tmp_path) == "proc"
+    assert started[-1][1:] == ["-c", R.WARM]
+    assert R.warm_sweeps([sweep, impact], tmp_path) is None  # nothing to run beside
+    assert R.warm_sweeps([impact], tmp_path) is None  # no sweep to warm
+    (tmp_path / f"i-{impact.key()}.nc").touch()
+    assert R.warm_sweeps([impact, sweep], tmp_path) is None  # the impact test is cached
+    (tmp_path / f"i-{impact.key()}.nc").unlink()
+    monkeypatch.setattr(_cache, "cold", lambda f: False)
+    assert R.warm_sweeps([impact, sweep], tmp_path) is None  # the kernels are cached
+    assert len(started) == 1
+
+
+def test_reproduce_waits_for_the_warmed_kernels_before_its_first_sweep(monkeypatch, tmp_path):
+    import heavyhaul.report as rep
+
+    log = []
+    monkeypatch.setattr(rep, "warm_sweeps", lambda runs, folder: _Proc(log))
+
+    def execute(run, folder, progress=None):
+        log.append(run.kind)
+        if run.kind != "impact":
+            raise RuntimeError("stop")
+
+    monkeypatch.setattr(rep, "execute", execute)
+    with pytest.raises(RuntimeError, match="stop"):
+        rep.reproduce(tmp_path, "quick", only=["gears", "omega"])
+    assert log == ["impact", "impact", "wait", "orbit"]
+    log.clear()
+
+    def fail(run, folder, progress=None):
+        raise RuntimeError("impact failed")
+
+    monkeypatch.setattr(rep, "execute", fail)
+    with pytest.raises(RuntimeError, match="impact failed"):
+        rep.reproduce(tmp_path, "quick", only=["gears"])
+    assert log == ["kill", "wait"]  # not left running
+
+
+def test_the_warming_process_runs(report):
+    # after the quick report the kernels are cached: this is its code, run as it is run
+    from heavyhaul.report.runs import WARM
+
+    r = subprocess.run([sys.executable, "-c", WARM], capture_output=True, text=True,
+                       timeout=600)
+    assert r.returncode == 0, r.stderr

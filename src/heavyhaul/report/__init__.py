@@ -21,7 +21,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from .items import Figure, sections
-from .runs import Run, execute
+from .runs import Run, await_warm, execute, warm_sweeps
 
 MODES = ("quick", "full")
 
@@ -154,15 +154,23 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     out.mkdir(parents=True, exist_ok=True)
     ctx = Context(out)
     t0 = time.perf_counter()
-    runs_of = {}
-    for s in secs:
-        runs_of[s.key] = []
-        for r in s.runs(mode):
+    plan = [(s, r) for s in secs for r in s.runs(mode)]
+    runs_of = {s.key: [] for s in secs}
+    warm = warm_sweeps([r for _, r in plan], out / "runs")
+    try:
+        for s, r in plan:
+            if warm is not None and r.kind != "impact":
+                await_warm(warm)
+                warm = None
             execute(r, out / "runs",
                     (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
             runs_of[s.key].append(r)
             if on_run:
                 on_run(r)
+    finally:
+        if warm is not None:
+            warm.kill()
+            warm.wait()
     # the cascade's continuation marks the omega x Cc map: build it first
     order = sorted(secs, key=lambda s: s.key != "cascade")
     for s in order:

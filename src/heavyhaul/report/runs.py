@@ -138,6 +138,58 @@ def _package_digest() -> str:
     return _DIGEST[0]
 
 
+# What the second process runs: one tiny orbit sweep, which compiles the sweep kernels
+# (``sections.sweep``, ``kernels.element_outputs``) into Numba's cache and nothing else.
+WARM = """
+import warnings
+warnings.simplefilter("ignore")
+import heavyhaul as hh
+hh.orbit_diagram("paper", "omega", [5.0], transient=0, record=2, steps_per_period=400,
+                 integrator="rk4_event", kernel="core")
+"""
+WARM_WAIT_S = 600.0  # the longest a run waits for it (then it is stopped)
+
+
+def _done(run: Run, folder: Path) -> bool:
+    return (folder / f"{run.name}-{run.key()}.nc").exists()
+
+
+def warm_sweeps(runs: list[Run], folder: Path):
+    """Start compiling the orbit sweeps' kernels in a second process, into Numba's disk
+    cache, where it saves time: ``runs`` (in their order) compute an impact test before
+    their first sweep, the sweep kernels are not cached yet and there is a second core.
+    From empty caches each of the two compiles takes about a minute of one core, so
+    the impact test's (the simulation's kernels) and the sweeps' run side by side.
+    Returns the process, or None where none was started; :func:`await_warm` before the
+    first run that is not an impact test."""
+    import os
+    import subprocess
+    import sys
+
+    from ..integrate import sections
+    from ..integrate._cache import cold
+
+    todo = [r for r in runs if not _done(r, folder)]
+    first = next((i for i, r in enumerate(todo) if r.kind != "impact"), None)
+    if (first is None or not any(r.kind == "impact" for r in todo[:first])
+            or (os.cpu_count() or 1) < 2 or not cold(sections.__file__)):
+        return None
+    return subprocess.Popen([sys.executable, "-c", WARM], stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL)
+
+
+def await_warm(proc) -> None:
+    """Wait for the process of :func:`warm_sweeps` (at most ``WARM_WAIT_S``; then it is
+    stopped, and the sweep compiles its kernels itself)."""
+    import subprocess
+
+    try:
+        proc.wait(timeout=WARM_WAIT_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
 def execute(run: Run, folder: Path, progress=None) -> Run:
     """Load ``run`` from ``folder`` if it was computed with the same inputs, else compute
     and keep it (a regime map keeps its finished rows as it goes)."""
