@@ -3,9 +3,9 @@ sweep.
 
 The lanes use their own exp/pow/tanh (a few ulp from libm's) and a tabled forcing,
 so chaotic trajectories part after some periods: periodic points must agree to
-1e-9, labels must be equal, the mean chaotic exponent within 5 %. One lane kernel for the
-paper chain, compiled once (1.5 minutes the first time on the development machine, 3.5 on a
-2-core AMD EPYC), and one for the envelope gear."""
+1e-9, labels must be equal, the mean chaotic exponent within 5 %. A lane module is compiled
+per chain and method (about 2 minutes the first time on a 2-core AMD EPYC for the paper
+chain, 1 for the envelope test chain)."""
 
 import warnings
 
@@ -21,7 +21,11 @@ from heavyhaul.integrate import lanes
 STEPS = {"rk4": 1000, "rk4_event": 1000 + 9 * np.arange(lanes.MIN_POINTS)}
 
 
-@pytest.fixture(scope="module", params=["rk4", "rk4_event"])
+# The main suite runs the analyses' form (rk4_event, a step per lane) on the paper chain and
+# plain RK4 on the envelope test chain below, so that each method's lane module is compiled
+# and checked once; make test-slow runs the other two (each a lane module of its own: about
+# 110 s of compiling on a 2-core AMD EPYC, 55-65 s for the small chain).
+@pytest.fixture(scope="module", params=[pytest.param("rk4", marks=pytest.mark.slow), "rk4_event"])
 def both(request):
     P = hh.preset("paper", Ft=1e5)  # periodic and chaotic points along omega
     # from rest: the preset's x0 starts in a violent chaotic transient, after which
@@ -156,7 +160,7 @@ def gear_and_stop():
         x0=[0.0, 0.3])
 
 
-@pytest.mark.parametrize("integrator", ["rk4", "rk4_event"])
+@pytest.mark.parametrize("integrator", ["rk4", pytest.param("rk4_event", marks=pytest.mark.slow)])
 def test_envelope_gear_lanes_equal_the_scalar_path(integrator):
     """The envelope gear carries a force state committed after every step. The lanes
     once lost it two ways: Numba's dead-code elimination dropped the stores through a
