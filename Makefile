@@ -38,7 +38,7 @@ browser:
 	else echo "browser: no chromium/chromedriver and not root: the browser test will be skipped"; fi
 
 test: $(STAMP) browser
-	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile --durations=20
+	$(BIN)/python -m pytest -q -n $(JOBS) --dist loadfile --no-loadscope-reorder --durations=20
 
 test-slow: $(STAMP)  # the cases marked slow (pytest's "no tests" exit 5 is fine)
 	$(BIN)/python -m pytest -q -m slow; s=$$?; [ $$s -eq 0 ] || [ $$s -eq 5 ]

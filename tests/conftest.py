@@ -7,6 +7,21 @@ import heavyhaul as hh
 from heavyhaul.integrate import kernels as K
 from heavyhaul.integrate import codegen
 
+# The longest files first (seconds of a fresh 2-core run, most of it compiling or the
+# quick report), so that make test's workers (pytest-xdist --dist loadfile with
+# --no-loadscope-reorder: whole files, in this order) start them at once and the short
+# files fill in beside them. xdist's own order, the most tests first, started the quick
+# report's file among the last, and one worker ran it alone at the end.
+LONGEST_FIRST = ("test_report.py", "test_cli.py", "test_periodic.py", "test_lanes.py",
+                 "test_examples.py", "test_dp5.py", "test_sections.py", "test_fit.py",
+                 "test_element_protocol.py")
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(LONGEST_FIRST)))  # stable
+
+
 PATHS = ["generic", "generated"]  # the core (kernels.py/sections.py), and codegen's plain RK4
 
 
