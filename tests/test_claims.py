@@ -167,6 +167,19 @@ CLAIMS = {
     "envelope-Ft4e6": dict(
         call=dict(preset_kw={**E, "Ft": 4e6}, values=grid(3, 10, 36), transient=100, record=60),
         labels={5.4: "2P"}, default="1P"),
+    # "Amplitude at omega = 4.1 and 6": Ft from 3e5 up, the map's settings
+    "envelope-Ft-omega4.1": dict(
+        call=dict(preset_kw={**E, "omega": 4.1}, param="Ft", values=grid(3e5, 5e5, 21),
+                  seed="continue", transient=100, record=60),
+        labels={3.7e5: "chaotic", 3.9e5: "3P", 4.1e5: "chaotic", 4.2e5: "3P",
+                4.4e5: "chaotic", 4.6e5: "12P", 4.7e5: "chaotic", 5e5: "chaotic"},
+        default="1P"),
+    "envelope-Ft-omega6": dict(
+        call=dict(preset_kw={**E, "omega": 6.0}, param="Ft", values=grid(3e5, 7e5, 21),
+                  transient=100, record=60),
+        labels={3e5: "chaotic", 3.4e5: "2P", 4e5: "chaotic", 4.2e5: "5P", 4.4e5: "2P",
+                4.6e5: "unresolved"},
+        default="1P"),
     # "Reference stroke: xmax from 0.20 to 0.35 m at omega = 9"
     "envelope-xmax": dict(
         call=dict(preset_kw={**E, "omega": 9.0}, param="buffer.loading.xmax",
