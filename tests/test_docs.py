@@ -109,3 +109,15 @@ def test_the_readme_starts_with_the_two_commands():
 def test_the_readme_states_the_mutation_count():
     # updated with tools/mutate.py's list; the wording is what one greps for
     assert re.search(r"\(\d+ mutations, about \d+ minutes on 2 cores\)", README.read_text())
+
+
+def test_make_test_starts_the_longest_files_first():
+    """make test hands whole files to its workers in conftest's order (pytest-xdist would
+    reorder them by their number of tests): every name there is a test file, and the
+    Makefile keeps the order."""
+    from conftest import LONGEST_FIRST
+    here = Path(__file__).parent
+    assert [f for f in LONGEST_FIRST if not (here / f).is_file()] == []
+    make = (here.parent / "Makefile").read_text().splitlines()
+    line = next(x for x in make if "-m pytest" in x and "-n $(JOBS)" in x)
+    assert "--dist loadfile" in line and "--no-loadscope-reorder" in line
