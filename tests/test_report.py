@@ -56,6 +56,25 @@ def test_the_quick_report_has_every_figure_and_data_file_it_names(report):
     assert md.count("| **") == len(verdicts)
 
 
+def test_each_explorer_knows_where_its_axes_lie_in_the_saved_image(report):
+    """A click maps to a point through the axes' place the report records: it must be the
+    place of the axes in the image as saved (constrained layout moves them again at every
+    draw). The four spines (black, about a pixel wide) lie within a pixel of it."""
+    import matplotlib.image as mi
+
+    out, _, _ = report
+    for f in sorted((out / "data").glob("*.js")):
+        data = json.loads(f.read_text().split("] = ", 1)[1].rstrip().rstrip(";"))
+        a = data["axes"]
+        black = mi.imread(out / data["image"])[..., :3].max(axis=2) < 0.2
+        h, w = black.shape
+        cols = np.flatnonzero(black.sum(axis=0) > 0.25 * h) + 0.5  # pixel centres
+        rows = np.flatnonzero(black.sum(axis=1) > 0.4 * w) + 0.5
+        off = [np.abs(cols - a["left"] * w).min(), np.abs(cols - a["right"] * w).min(),
+               np.abs(rows - a["top"] * h).min(), np.abs(rows - a["bottom"] * h).min()]
+        assert max(off) < 1.0, (f.name, off)
+
+
 def test_every_figure_names_its_command_periods_and_run_time(report):
     out, _, _ = report
     md = (out / "index.md").read_text()

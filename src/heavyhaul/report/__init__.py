@@ -42,12 +42,11 @@ class Context:
 
         (self.out / "img").mkdir(parents=True, exist_ok=True)
         fig = draw(None)
-        fig.canvas.draw()
+        fig.savefig(self.out / "img" / name, dpi=110)  # lays the figure out, then draws it
         ax = fig.axes[0]
-        b = ax.get_position()
+        b = ax.get_position()  # where the layout put the axes in the saved image
         self._axes[name] = dict(left=b.x0, right=b.x1, top=1 - b.y1, bottom=1 - b.y0,
                                 xlim=list(ax.get_xlim()), ylim=list(ax.get_ylim()))
-        fig.savefig(self.out / "img" / name, dpi=110)
         plt.close(fig)
         return name
 
