@@ -178,3 +178,47 @@ def test_a_stop_the_model_refuses_is_named_before_any_work():
     with pytest.raises(hh.ParameterError) as e:
         continue_orbit(P, "mu", 0.05, -1.0, transient=20)
     assert e.value.name == "mu" and e.value.value == -1.0
+
+
+def test_a_sign_change_the_arc_does_not_show_again_is_not_located():
+    """Where the orbit found again at the far point's arclength is another one (a branch
+    that jumps), the test function has one sign across the bracket: that is no
+    bifurcation to report at a made-up place, but a note that it was not located."""
+    from heavyhaul.analysis import continuation as C
+
+    def pt(p, mu):
+        mu = np.asarray(mu, dtype=complex)
+        return C.Point(p, np.zeros(4), mu, np.diag(mu), 10, 0, 0.1, 1, 0, np.zeros((1, 4)),
+                       np.zeros((3, 1, 8, 2)))
+
+    run = C._Run(None, 0.0, 1.0, 0.01, 0.5, 10, 1e-9, 1e-6, False, 4, None)
+    a, b = pt(0.0, [-0.5, 0.1]), pt(1.0, [-1.5, 0.1])  # det(M + I) changes sign a -> b
+    run._on_arc = lambda prob, x, ps, t, sigma, branch: pt(1.0, [-1e-4, 0.1])
+    prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(4), 1.0)
+    assert np.sign(run.tests(a)[0]) != np.sign(run.tests(b)[0])
+    assert run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,
+                       np.ones(5), 1.0) is None
+    assert not run.special and "not located" in run.unlocated[0]
+
+
+def test_a_bracket_no_orbit_narrows_is_not_called_located():
+    """Where no orbit is found on the arc between the bracket's ends (the branch jumps or
+    grazes there), the bracket cannot be narrowed to the tolerance: not located."""
+    from heavyhaul.analysis import continuation as C
+
+    def pt(p, mu):
+        mu = np.asarray(mu, dtype=complex)
+        return C.Point(p, np.zeros(4), mu, np.diag(mu), 10, 0, 0.1, 1, 0, np.zeros((1, 4)),
+                       np.zeros((3, 1, 8, 2)))
+
+    run = C._Run(None, 0.0, 1.0, 0.01, 0.5, 10, 1e-9, 1e-3, False, 4, None)
+    a, far = pt(0.0, [-0.5, 0.1]), pt(1.0, [-5.0, 0.1])
+    run._on_arc = lambda prob, x, ps, t, sigma, branch: far if sigma == 1.0 else None
+    prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(4), 1.0)
+    assert run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,
+                       np.ones(5), 1.0) is None
+    assert not run.special and "not located to 0.001" in run.unlocated[0]
+    run._on_arc = lambda prob, x, ps, t, sigma, branch: pt(sigma, [-0.5 - sigma, 0.1])
+    sp = run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,
+                     np.ones(5), 1.0)  # a multiplier through -1 at 0.5: located there
+    assert sp is not None and abs(sp.p - 0.5) < 1e-3 and len(run.unlocated) == 1

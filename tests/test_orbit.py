@@ -121,3 +121,25 @@ def test_without_lyapunov_aperiodic_points_are_not_called_quasi_periodic(quiet):
                            lyapunov=False)
     assert ds["period"].values[0] == 0 or ds["label"].values[0] == "aperiodic"
     assert ds["label"].values[0] == "aperiodic"
+
+
+def test_ctrl_c_in_the_step_check_leaves_the_sweep_unfinished(quiet):
+    """A sweep interrupted in its half-step pass is not finished: it must not come back
+    complete with half-step labels the check never computed (a cached report run would
+    then say 'not converged' where nothing was checked)."""
+    seen = {"first pass done": False}
+
+    def progress(done, n):
+        if seen["first pass done"]:
+            raise KeyboardInterrupt  # the first call of the half-step pass
+        seen["first pass done"] = done == n
+
+    ds = hh.orbit_diagram("paper", "omega", [4.5, 5.0], transient=1, record=3,
+                          steps_per_period=2000, kernel="core", lyapunov=False,
+                          check_step=True, progress=progress)
+    assert seen["first pass done"]
+    assert ds.attrs["complete"] == 0 and "label_changed" not in ds
+    again = hh.orbit_diagram("paper", "omega", [4.5, 5.0], transient=1, record=3,
+                             steps_per_period=2000, kernel="core", lyapunov=False,
+                             check_step=True, resume=ds)
+    assert again.attrs["complete"] == 1 and "label_changed" in again

@@ -286,64 +286,78 @@ def test_a_trend_counts_only_converged_chaos_and_must_hold_row_after_row():
     assert I._trend(rmap(up, unchecked), "c", +1).verdict == "not reproduced"
 
 
-class _Proc:
-    """A stand-in for the warming process: what was done to it, in order."""
-
-    def __init__(self, log):
-        self.log = log
-
-    def wait(self, timeout=None):
-        self.log.append("wait")
-
-    def kill(self):
-        self.log.append("kill")
-
-
-def test_the_sweep_kernels_compile_beside_the_impact_test_where_that_saves_time(
+def test_a_second_process_takes_the_serial_runs_and_the_sweep_after_an_impact_test(
         monkeypatch, tmp_path):
-    from heavyhaul.integrate import _cache
     from heavyhaul.report import runs as R
 
-    started = []
-    monkeypatch.setattr(subprocess, "Popen", lambda cmd, **kw: started.append(cmd) or "proc")
     impact, sweep = Run("i", "impact", {}, {"v0": 1.0}), Run("o", "orbit", {}, {"values": [1]})
-    monkeypatch.setattr(_cache, "cold", lambda f: True)
-    assert R.warm_sweeps([impact, sweep], tmp_path) == "proc"
-    assert started[-1][1:] == ["-c", R.WARM]
-    assert R.warm_sweeps([sweep, impact], tmp_path) is None  # nothing to run beside
-    assert R.warm_sweeps([impact], tmp_path) is None  # no sweep to warm
-    (tmp_path / f"i-{impact.key()}.nc").touch()
-    assert R.warm_sweeps([impact, sweep], tmp_path) is None  # the impact test is cached
-    (tmp_path / f"i-{impact.key()}.nc").unlink()
-    monkeypatch.setattr(_cache, "cold", lambda f: False)
-    assert R.warm_sweeps([impact, sweep], tmp_path) is None  # the kernels are cached
-    assert len(started) == 1
+    other = Run("p", "orbit", {}, {"values": [2]})
+    follow = Run("c", "orbit", {}, {"values": [3], "seed": "continue"})
+    branch = Run("b", "continuation", {}, {"param": "Cc"})
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    assert R.plan_beside([impact, sweep, other, follow, branch], tmp_path) == [sweep, follow,
+                                                                               branch]
+    assert R.plan_beside([sweep, impact, other, follow], tmp_path) == [follow]
+    assert R.plan_beside([impact, sweep, other], tmp_path) == [sweep]
+    assert R.plan_beside([impact, sweep], tmp_path) == [sweep]  # beside the impact test
+    assert R.plan_beside([follow, branch], tmp_path) == []  # nothing left to run beside them
+    assert R.plan_beside([impact], tmp_path) == []
+    checked = Run("k", "orbit", {}, {"values": [4], "seed": "continue", "check_step": True})
+    assert R.plan_beside([sweep, checked, follow], tmp_path) == [follow]  # two cores already
+    (tmp_path / f"c-{follow.key()}.nc").touch()
+    assert R.plan_beside([sweep, other, follow], tmp_path) == []  # cached: loaded here
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    assert R.plan_beside([impact, sweep, other, follow, branch], tmp_path) == []
 
 
-def test_reproduce_waits_for_the_warmed_kernels_before_its_first_sweep(monkeypatch, tmp_path):
+class _Proc:
+    """A stand-in for the second process: done at once."""
+
+    def poll(self):
+        return 0
+
+
+def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, tmp_path):
     import heavyhaul.report as rep
 
     log = []
-    monkeypatch.setattr(rep, "warm_sweeps", lambda runs, folder: _Proc(log))
+    monkeypatch.setattr(rep, "start_beside", lambda mode, runs, folder: (
+        log.append("start " + ",".join(r.name for r in runs)) or (_Proc(), None)))
+    monkeypatch.setattr(rep, "await_ready", lambda second: log.append("ready"))
+    monkeypatch.setattr(rep, "stop_beside",
+                        lambda second, interrupted: log.append(f"stop {interrupted}"))
+    monkeypatch.setattr(rep, "_await", lambda proc, runs, folder, progress: log.append("wait"))
 
     def execute(run, folder, progress=None):
-        log.append(run.kind)
-        if run.kind != "impact":
+        log.append(run.name)
+        if run.name == "cascade_cc":
             raise RuntimeError("stop")
 
     monkeypatch.setattr(rep, "execute", execute)
     with pytest.raises(RuntimeError, match="stop"):
-        rep.reproduce(tmp_path, "quick", only=["gears", "omega"])
-    assert log == ["impact", "impact", "wait", "orbit"]
+        rep.reproduce(tmp_path, "quick", only=["gears", "omega", "cascade"])
+    assert log == ["start omega_default,cascade_cc", "impact_printed", "impact_mt2", "ready",
+                   "omega_envelope", "wait", "omega_default", "cascade_cc", "stop False"]
     log.clear()
 
-    def fail(run, folder, progress=None):
-        raise RuntimeError("impact failed")
+    def interrupted(run, folder, progress=None):
+        log.append(run.name)
+        raise KeyboardInterrupt
 
-    monkeypatch.setattr(rep, "execute", fail)
-    with pytest.raises(RuntimeError, match="impact failed"):
-        rep.reproduce(tmp_path, "quick", only=["gears"])
-    assert log == ["kill", "wait"]  # not left running
+    monkeypatch.setattr(rep, "execute", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        rep.reproduce(tmp_path, "quick", only=["gears", "omega"])
+    assert log == ["start omega_default", "impact_printed", "stop True"]  # it keeps its part
+
+
+def test_the_second_process_computed_its_runs_without_an_error(report):
+    out, _, _ = report
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: no second process")
+    log = (out / "runs" / "beside.log").read_text()
+    assert "Error" not in log and "Traceback" not in log, log
+    assert list((out / "runs").glob("cascade_cc-*.nc"))  # one of its runs, kept there
+    assert not list((out / "runs").glob(".beside-ready-*"))  # its signal cleaned up
 
 
 def test_the_warming_process_runs(report):

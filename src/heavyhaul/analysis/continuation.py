@@ -176,7 +176,10 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
     first switch ...), ``events`` per orbit, ``slowest_crossing``; and over ``special``
     the located bifurcations: ``special_kind`` (period-doubling, fold, branch-point,
     neimark-sacker, grazing), ``special_param``, ``special_period``,
-    ``special_detail``. attrs: ``stopped`` (why the continuation ended).
+    ``special_detail``. attrs: ``stopped`` (why the continuation ended), ``unlocated``
+    (one per line: a test function's sign change that the orbit found again between
+    the two branch points does not show, or a bracket no orbit narrowed to
+    ``locate_tol``: the branch jumps or grazes there).
 
     Examples
     --------
@@ -237,6 +240,7 @@ class _Run:
         self.max_period, self.progress = max_period, progress
         self.points: list[Point] = []
         self.special: list[Special] = []
+        self.unlocated: list[str] = []  # a test's sign change not found again on the arc
         self.stopped = ""
         self.direction = 1.0 if stop > start else -1.0
 
@@ -429,6 +433,12 @@ class _Run:
         if phi is None:
             return None
         flo, fhi = value(plo), value(phi)
+        if np.sign(flo) == np.sign(fhi):  # the orbit found again at b's place is another
+            self.unlocated.append(
+                f"{kind} between {prob.param} = {a.p:.8g} and {phi.p:.8g}: the test function"
+                f" changed sign from one branch point to the next but not between {a.p:.8g}"
+                " and the orbit found again on the arc there (the branch jumps): not located")
+            return None
         side = 0
         for _ in range(60):
             if abs(hi - lo) * prob.pscale <= self.locate_tol \
@@ -453,6 +463,14 @@ class _Run:
                 if side == -1:
                     fhi *= 0.5
                 side = -1
+        if abs(phi.p - plo.p) > self.locate_tol:  # no orbit found on the arc nearer phi
+            self.unlocated.append(
+                f"{kind} between {prob.param} = {min(plo.p, phi.p):.8g} and "
+                f"{max(plo.p, phi.p):.8g}: no orbit found on the arc between them nearer "
+                f"the second (the branch jumps or grazes there; "
+                f"{_describe(kind, plo, phi) if not detail else detail(plo, phi)}): not "
+                f"located to {self.locate_tol:g}")
+            return None
         vlo, vhi = value(plo), value(phi)
         best = plo if abs(vlo) <= abs(vhi) else phi
         w = vlo / (vlo - vhi) if vlo != vhi else 0.5
@@ -582,6 +600,7 @@ class _Run:
         ds.attrs.update(param=prob.param, start=self.start, stop=self.stop,
                         steps_per_period=prob.nper, phi0=prob.phi0, locate_tol=self.locate_tol,
                         tol=self.tol, stopped=self.stopped, preset=prob.model.name,
+                        unlocated="\n".join(self.unlocated),
                         heavyhaul_version=__version__, **prob.model.attrs())
         return ds
 

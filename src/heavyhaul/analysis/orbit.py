@@ -229,6 +229,9 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                     if beside is not None else None)
             if fine is None:
                 fine = _orbit(model, param, values, nper, progress, client=client, **kw)
+        if not fine.attrs["complete"]:  # Ctrl-C in the check: the sweep is not finished
+            ds.attrs["complete"] = 0
+            return ds
         what = "half the tolerance" if dp else "half the step"
         ds["label_half_step"] = fine["label"]
         ds["period_half_step"] = fine["period"]

@@ -88,6 +88,8 @@ def continue_cmd(
     for kind, p, n, detail in zip(br["special_kind"].values, br["special_param"].values,
                                   br["special_period"].values, br["special_detail"].values):
         typer.echo(f"  {kind} of the {n}P orbit at {name} = {p:.8g}: {detail}")
+    for text in filter(None, br.attrs.get("unlocated", "").split("\n")):
+        typer.echo(f"  {text}")
     if not br.sizes["special"]:
         typer.echo("  no bifurcation on the branch")
     if plot:

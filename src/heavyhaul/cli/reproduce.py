@@ -26,7 +26,7 @@ def reproduce_cmd(
     """Run the paper's analyses and write the report: each of the paper's statements
     beside what the model gives, with the figures and commands behind it. Runs are
     cached by their inputs under --out/runs: a second call recomputes only what changed."""
-    from ..report import reproduce
+    from ..report import SECOND, reproduce
 
     mode = "full" if full else "quick"
     typer.echo(f"reproduce ({mode}): {EXPECTED[mode]}; report in {out}/", err=True)
@@ -37,7 +37,8 @@ def reproduce_cmd(
         now = time.perf_counter()
         if now - last[0] > 10:
             last[0] = now
-            typer.echo(f"  {name}: {done}/{total} points, {now - t0:.0f} s", err=True)
+            unit = "runs" if name.startswith(SECOND) else "points"
+            typer.echo(f"  {name}: {done}/{total} {unit}, {now - t0:.0f} s", err=True)
 
     def finished(run):
         typer.echo(f"  {run.name}: {'loaded' if run.cached else 'computed'} "

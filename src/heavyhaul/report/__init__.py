@@ -21,9 +21,10 @@ import numpy as np
 
 from ..errors import ParameterError
 from .items import Figure, sections
-from .runs import Run, await_warm, execute, warm_sweeps
+from .runs import Run, computed, await_ready, execute, plan_beside, start_beside, stop_beside
 
 MODES = ("quick", "full")
+SECOND = "runs in a second process"  # the progress name of its runs
 
 
 class Context:
@@ -128,6 +129,15 @@ def _f(v) -> float | None:
     return round(v, 7) if math.isfinite(v) else None
 
 
+def _await(proc, beside: list[Run], folder: Path, progress) -> None:
+    """Wait for the second process, saying how many of its runs are done."""
+    name = SECOND + " (" + ", ".join(r.name for r in beside) + ")"
+    while proc.poll() is None:
+        if progress:
+            progress(name, sum(computed(r, folder) for r in beside), len(beside))
+        time.sleep(1.0)
+
+
 def reproduce(out: str | Path = "report", mode: str = "quick",
               progress: Callable[[str, int, int], None] | None = None,
               only: list[str] | None = None,
@@ -154,22 +164,36 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     ctx = Context(out)
     t0 = time.perf_counter()
     plan = [(s, r) for s in secs for r in s.runs(mode)]
-    runs_of = {s.key: [] for s in secs}
-    warm = warm_sweeps([r for _, r in plan], out / "runs")
+    # where a core would idle (serial runs, an impact test), a second process computes
+    # some runs beside this one; those are loaded here once it is done
+    beside = plan_beside([r for _, r in plan], out / "runs")
+    second = start_beside(mode, beside, out / "runs")
+    here = [r for _, r in plan if all(r is not b for b in beside)]
     try:
-        for s, r in plan:
-            if warm is not None and r.kind != "impact":
-                await_warm(warm)
-                warm = None
+        waited = second is None
+        for r in here:
+            if not waited and r.kind != "impact":
+                await_ready(second)  # its sweep kernels compiled: none compiled twice
+                waited = True
             execute(r, out / "runs",
                     (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
-            runs_of[s.key].append(r)
             if on_run:
                 on_run(r)
-    finally:
-        if warm is not None:
-            warm.kill()
-            warm.wait()
+        if second is not None:
+            _await(second[0], beside, out / "runs", progress)
+        for r in beside:  # loaded; computed here if the second process did not finish it
+            execute(r, out / "runs",
+                    (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
+            r.cached = False
+            if on_run:
+                on_run(r)
+    except BaseException as e:
+        if second is not None:
+            stop_beside(second, interrupted=isinstance(e, KeyboardInterrupt))
+        raise
+    if second is not None:
+        stop_beside(second, interrupted=False)
+    runs_of = {s.key: [r for s2, r in plan if s2 is s] for s in secs}
     # the cascade's continuation marks the omega x Cc map: build it first
     order = sorted(secs, key=lambda s: s.key != "cascade")
     for s in order:

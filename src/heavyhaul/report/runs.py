@@ -138,8 +138,9 @@ def _package_digest() -> str:
     return _DIGEST[0]
 
 
-# What the second process runs: one tiny orbit sweep, which compiles the sweep kernels
-# (``sections.sweep``, ``kernels.element_outputs``) into Numba's cache and nothing else.
+# The second process (:func:`start_beside`) first compiles the orbit sweeps' kernels
+# (``sections.sweep``, ``kernels.element_outputs``) into Numba's cache where they are not
+# there yet, with one tiny sweep: this code.
 WARM = """
 import warnings
 warnings.simplefilter("ignore")
@@ -147,47 +148,122 @@ import heavyhaul as hh
 hh.orbit_diagram("paper", "omega", [5.0], transient=0, record=2, steps_per_period=400,
                  integrator="rk4_event", kernel="core")
 """
-WARM_WAIT_S = 600.0  # the longest a run waits for it (then it is stopped)
+READY_WAIT_S = 600.0  # the longest this process waits for those kernels (then stops it)
+BESIDE = """
+import sys
+from heavyhaul.report.runs import beside_main
+beside_main(sys.argv[1:])
+"""
 
 
-def _done(run: Run, folder: Path) -> bool:
+def computed(run: Run, folder: Path) -> bool:
     return (folder / f"{run.name}-{run.key()}.nc").exists()
 
 
-def warm_sweeps(runs: list[Run], folder: Path):
-    """Start compiling the orbit sweeps' kernels in a second process, into Numba's disk
-    cache, where it saves time: ``runs`` (in their order) compute an impact test before
-    their first sweep, the sweep kernels are not cached yet and there is a second core.
-    From empty caches each of the two compiles takes about a minute of one core, so
-    the impact test's (the simulation's kernels) and the sweeps' run side by side.
-    Returns the process, or None where none was started; :func:`await_warm` before the
-    first run that is not an impact test."""
+def serial(run: Run) -> bool:
+    """A run that keeps one core busy whatever the machine has: a continuation, a sweep
+    that follows its attractor (seed ``continue``) without the step check (with it, the
+    check runs in a process of its own: ``heavyhaul.sweep.beside``)."""
+    return run.kind == "continuation" or (run.kind == "orbit"
+                                          and run.options.get("seed") == "continue"
+                                          and not run.options.get("check_step"))
+
+
+def plan_beside(runs: list[Run], folder: Path) -> list[Run]:
+    """The runs (of ``runs``, in their order) that a second process computes while this
+    one computes the others, where a core would otherwise idle: every serial run, and the
+    first sweep where an impact test (one core) comes before it. None with one CPU, and
+    none where nothing would be left here to run beside them; cached runs stay here."""
+    import os
+
+    todo = [r for r in runs if not computed(r, folder)]
+    if (os.cpu_count() or 1) < 2:
+        return []
+    beside = [r for r in todo if serial(r)]
+    first = next((i for i, r in enumerate(todo) if r.kind != "impact"), None)
+    if (first is not None and any(r.kind == "impact" for r in todo[:first])
+            and not serial(todo[first])):
+        beside.insert(0, todo[first])
+    if len(beside) == len(todo):
+        return []
+    return beside
+
+
+def start_beside(mode: str, beside: list[Run], folder: Path):
+    """Start the second process on ``beside`` (runs of the report in ``mode``): it compiles
+    the sweep kernels where they are cold, says so (a file), then computes and keeps each
+    run under ``folder`` as :func:`execute` does. Returns ``(process, ready file)``, or
+    None for no runs. Its errors go to ``folder/beside.log``; a run it did not finish is
+    computed here afterwards."""
     import os
     import subprocess
     import sys
 
-    from ..integrate import sections
-    from ..integrate._cache import cold
-
-    todo = [r for r in runs if not _done(r, folder)]
-    first = next((i for i, r in enumerate(todo) if r.kind != "impact"), None)
-    if (first is None or not any(r.kind == "impact" for r in todo[:first])
-            or (os.cpu_count() or 1) < 2 or not cold(sections.__file__)):
+    if not beside:
         return None
-    return subprocess.Popen([sys.executable, "-c", WARM], stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL)
+    folder.mkdir(parents=True, exist_ok=True)
+    ready = folder / f".beside-ready-{os.getpid()}"
+    ready.unlink(missing_ok=True)
+    with open(folder / "beside.log", "w") as log:
+        proc = subprocess.Popen([sys.executable, "-c", BESIDE, mode, str(folder), str(ready),
+                                 *[r.name for r in beside]],
+                                stdout=subprocess.DEVNULL, stderr=log)
+    return proc, ready
 
 
-def await_warm(proc) -> None:
-    """Wait for the process of :func:`warm_sweeps` (at most ``WARM_WAIT_S``; then it is
-    stopped, and the sweep compiles its kernels itself)."""
+def beside_main(argv: list[str]) -> None:
+    """The second process: ``mode folder ready name ...``."""
+    import warnings
+
+    from ..integrate import sections as S
+    from ..integrate._cache import cold
+    from .items import sections
+
+    mode, folder, ready, *names = argv
+    if cold(S.__file__):
+        with warnings.catch_warnings():
+            exec(WARM, {})
+    Path(ready).touch()
+    runs = {r.name: r for s in sections() for r in s.runs(mode)}
+    for name in names:
+        execute(runs[name], Path(folder))
+
+
+def await_ready(beside) -> None:
+    """Wait until the second process has the sweep kernels compiled (or has ended; at
+    most ``READY_WAIT_S``, then it is stopped and this process computes its runs)."""
+    proc, ready = beside
+    t0 = time.perf_counter()
+    while not ready.exists() and proc.poll() is None:
+        if time.perf_counter() - t0 > READY_WAIT_S:
+            stop_beside(beside, interrupted=False)
+            return
+        time.sleep(0.1)
+
+
+def stop_beside(beside, interrupted: bool) -> None:
+    """End the second process: after Ctrl-C let it keep what it has (it was interrupted
+    too, or is now), else stop it at once."""
+    import signal
     import subprocess
 
+    proc, ready = beside
     try:
-        proc.wait(timeout=WARM_WAIT_S)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+        if proc.poll() is None:
+            if interrupted:
+                try:
+                    proc.wait(timeout=20)
+                except subprocess.TimeoutExpired:
+                    proc.send_signal(signal.SIGINT)
+                    try:
+                        proc.wait(timeout=60)
+                    except subprocess.TimeoutExpired:
+                        pass
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+    finally:
+        ready.unlink(missing_ok=True)
 
 
 def execute(run: Run, folder: Path, progress=None) -> Run:
