@@ -367,3 +367,31 @@ def test_the_warming_process_runs(report):
     r = subprocess.run([sys.executable, "-c", WARM], capture_output=True, text=True,
                        timeout=600)
     assert r.returncode == 0, r.stderr
+
+
+def test_this_process_leaves_a_core_to_the_second_while_it_runs():
+    import numba
+
+    import heavyhaul.report as rep
+
+    n = numba.get_num_threads()
+    if n < 2:
+        pytest.skip("one Numba thread: nothing to leave")
+
+    class Alive:
+        code = None
+
+        def poll(self):
+            return self.code
+
+    proc = Alive()
+    share = rep._Share((proc, None))
+    try:
+        share()
+        assert numba.get_num_threads() == n - 1  # the second process has one
+        proc.code = 0
+        share()
+        assert numba.get_num_threads() == n  # it has ended: all again
+    finally:
+        share.restore()
+    assert numba.get_num_threads() == n

@@ -129,6 +129,30 @@ def _f(v) -> float | None:
     return round(v, 7) if math.isfinite(v) else None
 
 
+class _Share:
+    """This process's Numba threads while the second process runs (on one thread): one
+    fewer than all, so that no core runs two threads; all again once it has ended.
+    Called before each run and between a sweep's batches."""
+
+    def __init__(self, second):
+        import numba
+
+        self.proc = second[0] if second is not None else None
+        self.all = numba.get_num_threads()
+
+    def __call__(self):
+        import numba
+
+        if self.proc is not None:
+            alive = self.proc.poll() is None
+            numba.set_num_threads(max(1, self.all - 1) if alive else self.all)
+
+    def restore(self):
+        import numba
+
+        numba.set_num_threads(self.all)
+
+
 def _await(proc, beside: list[Run], folder: Path, progress) -> None:
     """Wait for the second process, saying how many of its runs are done."""
     name = SECOND + " (" + ", ".join(r.name for r in beside) + ")"
@@ -169,16 +193,19 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     beside = plan_beside([r for _, r in plan], out / "runs")
     second = start_beside(mode, beside, out / "runs")
     here = [r for _, r in plan if all(r is not b for b in beside)]
+    share = _Share(second)
     try:
         waited = second is None
         for r in here:
             if not waited and r.kind != "impact":
                 await_ready(second)  # its sweep kernels compiled: none compiled twice
                 waited = True
-            execute(r, out / "runs",
-                    (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
+            share()
+            execute(r, out / "runs", lambda d, n, r=r: share() or (
+                progress(r.name, d, n) if progress else None))
             if on_run:
                 on_run(r)
+        share.restore()
         if second is not None:
             _await(second[0], beside, out / "runs", progress)
         for r in beside:  # loaded; computed here if the second process did not finish it
@@ -188,6 +215,7 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
             if on_run:
                 on_run(r)
     except BaseException as e:
+        share.restore()
         if second is not None:
             stop_beside(second, interrupted=isinstance(e, KeyboardInterrupt))
         raise

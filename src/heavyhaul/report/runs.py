@@ -190,9 +190,9 @@ def plan_beside(runs: list[Run], folder: Path) -> list[Run]:
 
 
 def start_beside(mode: str, beside: list[Run], folder: Path):
-    """Start the second process on ``beside`` (runs of the report in ``mode``): it compiles
-    the sweep kernels where they are cold, says so (a file), then computes and keeps each
-    run under ``folder`` as :func:`execute` does. Returns ``(process, ready file)``, or
+    """Start the second process on ``beside`` (runs of the report in ``mode``), on one
+    Numba thread: it compiles the sweep kernels where they are cold, says so (a file),
+    then computes and keeps each run under ``folder`` as :func:`execute` does. Returns ``(process, ready file)``, or
     None for no runs. Its errors go to ``folder/beside.log``; a run it did not finish is
     computed here afterwards."""
     import os
@@ -204,10 +204,11 @@ def start_beside(mode: str, beside: list[Run], folder: Path):
     folder.mkdir(parents=True, exist_ok=True)
     ready = folder / f".beside-ready-{os.getpid()}"
     ready.unlink(missing_ok=True)
+    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}  # this process keeps the other cores
     with open(folder / "beside.log", "w") as log:
         proc = subprocess.Popen([sys.executable, "-c", BESIDE, mode, str(folder), str(ready),
                                  *[r.name for r in beside]],
-                                stdout=subprocess.DEVNULL, stderr=log)
+                                stdout=subprocess.DEVNULL, stderr=log, env=env)
     return proc, ready
 
 
