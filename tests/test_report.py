@@ -321,8 +321,10 @@ def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, 
     import heavyhaul.report as rep
 
     log = []
-    monkeypatch.setattr(rep, "start_beside", lambda mode, runs, folder: (
-        log.append("start " + ",".join(r.name for r in runs)) or (_Proc(), None)))
+    claims = tmp_path / "claims"
+    claims.mkdir()
+    monkeypatch.setattr(rep, "start_beside", lambda mode, runs, folder, then: (
+        log.append("start " + ",".join(r.name for r in runs)) or (_Proc(), None, claims)))
     monkeypatch.setattr(rep, "await_ready", lambda second: log.append("ready"))
     monkeypatch.setattr(rep, "stop_beside",
                         lambda second, interrupted: log.append(f"stop {interrupted}"))
@@ -330,6 +332,7 @@ def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, 
 
     def execute(run, folder, progress=None):
         log.append(run.name)
+        run.result = "done"
         if run.name == "cascade_cc":
             raise RuntimeError("stop")
 
@@ -339,6 +342,16 @@ def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, 
     assert log == ["start omega_default,cascade_cc", "impact_printed", "impact_mt2", "ready",
                    "omega_envelope", "wait", "omega_default", "cascade_cc", "stop False"]
     log.clear()
+    for f in claims.iterdir():
+        f.unlink()
+    (claims / "omega_envelope").touch()  # the second process has taken it, from the end
+    with pytest.raises(Exception):  # the report's build has no real runs: stop there
+        rep.reproduce(tmp_path, "quick", only=["gears", "omega"])
+    assert log == ["start omega_default", "impact_printed", "impact_mt2", "ready", "wait",
+                   "omega_default", "omega_envelope", "stop False"]
+    log.clear()
+    for f in claims.iterdir():
+        f.unlink()
 
     def interrupted(run, folder, progress=None):
         log.append(run.name)
@@ -350,6 +363,16 @@ def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, 
     assert log == ["start omega_default", "impact_printed", "stop True"]  # it keeps its part
 
 
+def test_the_second_process_takes_runs_from_the_end_until_one_is_claimed(tmp_path):
+    from heavyhaul.report import runs as R
+
+    assert R.claim(tmp_path, "map_ft") and not R.claim(tmp_path, "map_ft")  # once only
+    R.claim(tmp_path, "b")  # this process has gone forward to b
+    done = []
+    R.take_from_end(["a", "b", "c", "d"], tmp_path, done.append)
+    assert done == ["d", "c"]
+
+
 def test_the_second_process_computed_its_runs_without_an_error(report):
     out, _, _ = report
     if (os.cpu_count() or 1) < 2:
@@ -358,6 +381,7 @@ def test_the_second_process_computed_its_runs_without_an_error(report):
     assert "Error" not in log and "Traceback" not in log, log
     assert list((out / "runs").glob("cascade_cc-*.nc"))  # one of its runs, kept there
     assert not list((out / "runs").glob(".beside-ready-*"))  # its signal cleaned up
+    assert not list((out / "runs").glob(".claims-*"))  # and its claims
 
 
 def test_the_warming_process_runs(report):

@@ -21,7 +21,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from .items import Figure, sections
-from .runs import Run, computed, await_ready, execute, plan_beside, start_beside, stop_beside
+from .runs import (Run, await_ready, claim, computed, execute, plan_beside, start_beside,
+                   stop_beside)
 
 MODES = ("quick", "full")
 SECOND = "runs in a second process"  # the progress name of its runs
@@ -189,10 +190,11 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     t0 = time.perf_counter()
     plan = [(s, r) for s in secs for r in s.runs(mode)]
     # where a core would idle (serial runs, an impact test), a second process computes
-    # some runs beside this one; those are loaded here once it is done
+    # some runs beside this one, then takes this one's from the end; they are loaded
+    # here once it is done
     beside = plan_beside([r for _, r in plan], out / "runs")
-    second = start_beside(mode, beside, out / "runs")
     here = [r for _, r in plan if all(r is not b for b in beside)]
+    second = start_beside(mode, beside, out / "runs", then=here)
     share = _Share(second)
     try:
         waited = second is None
@@ -200,15 +202,18 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
             if not waited and r.kind != "impact":
                 await_ready(second)  # its sweep kernels compiled: none compiled twice
                 waited = True
+            if second is not None and not claim(second[2], r.name):
+                break  # the second process has taken the rest, from the end
             share()
             execute(r, out / "runs", lambda d, n, r=r: share() or (
                 progress(r.name, d, n) if progress else None))
             if on_run:
                 on_run(r)
         share.restore()
+        left = [r for _, r in plan if r.result is None]  # the second process's runs
         if second is not None:
-            _await(second[0], beside, out / "runs", progress)
-        for r in beside:  # loaded; computed here if the second process did not finish it
+            _await(second[0], left, out / "runs", progress)
+        for r in left:  # loaded; computed here where the second process did not finish one
             execute(r, out / "runs",
                     (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
             r.cached = False

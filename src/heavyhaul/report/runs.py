@@ -189,12 +189,15 @@ def plan_beside(runs: list[Run], folder: Path) -> list[Run]:
     return beside
 
 
-def start_beside(mode: str, beside: list[Run], folder: Path):
+def start_beside(mode: str, beside: list[Run], folder: Path, then: list[Run] = ()):
     """Start the second process on ``beside`` (runs of the report in ``mode``), on one
     Numba thread: it compiles the sweep kernels where they are cold, says so (a file),
-    then computes and keeps each run under ``folder`` as :func:`execute` does. Returns ``(process, ready file)``, or
-    None for no runs. Its errors go to ``folder/beside.log``; a run it did not finish is
-    computed here afterwards."""
+    then computes and keeps each run under ``folder`` as :func:`execute` does; after
+    them it takes runs of ``then`` (this process's, in its order) from the end, each
+    one that this process has not claimed yet (:func:`claim`), so that both end
+    together. Returns ``(process, ready file, claims folder)``, or None for no runs. Its
+    errors go to ``folder/beside.log``; a run it did not finish is computed here
+    afterwards."""
     import os
     import subprocess
     import sys
@@ -204,36 +207,62 @@ def start_beside(mode: str, beside: list[Run], folder: Path):
     folder.mkdir(parents=True, exist_ok=True)
     ready = folder / f".beside-ready-{os.getpid()}"
     ready.unlink(missing_ok=True)
+    claims = folder / f".claims-{os.getpid()}"
+    claims.mkdir(exist_ok=True)
     env = {**os.environ, "NUMBA_NUM_THREADS": "1"}  # this process keeps the other cores
     with open(folder / "beside.log", "w") as log:
         proc = subprocess.Popen([sys.executable, "-c", BESIDE, mode, str(folder), str(ready),
-                                 *[r.name for r in beside]],
+                                 str(claims), *[r.name for r in beside], "--",
+                                 *[r.name for r in then]],
                                 stdout=subprocess.DEVNULL, stderr=log, env=env)
-    return proc, ready
+    return proc, ready, claims
+
+
+def claim(claims: Path, name: str) -> bool:
+    """Claim run ``name`` for this process: True once, for the first process to ask."""
+    import os
+
+    try:
+        os.close(os.open(claims / name, os.O_CREAT | os.O_EXCL))
+    except FileExistsError:
+        return False
+    return True
+
+
+def take_from_end(names: list[str], claims: Path, compute) -> None:
+    """``compute`` each of ``names`` from the last back, while this process is first to
+    claim it: the first one the other has claimed ends it (the other goes forward)."""
+    for name in reversed(names):
+        if not claim(claims, name):
+            return
+        compute(name)
 
 
 def beside_main(argv: list[str]) -> None:
-    """The second process: ``mode folder ready name ...``."""
+    """The second process: ``mode folder ready claims name ... -- name ...``."""
     import warnings
 
     from ..integrate import sections as S
     from ..integrate._cache import cold
     from .items import sections
 
-    mode, folder, ready, *names = argv
+    mode, folder, ready, claims, *names = argv
+    k = names.index("--")
+    own, then = names[:k], names[k + 1:]
     if cold(S.__file__):
         with warnings.catch_warnings():
             exec(WARM, {})
     Path(ready).touch()
     runs = {r.name: r for s in sections() for r in s.runs(mode)}
-    for name in names:
+    for name in own:
         execute(runs[name], Path(folder))
+    take_from_end(then, Path(claims), lambda name: execute(runs[name], Path(folder)))
 
 
 def await_ready(beside) -> None:
     """Wait until the second process has the sweep kernels compiled (or has ended; at
     most ``READY_WAIT_S``, then it is stopped and this process computes its runs)."""
-    proc, ready = beside
+    proc, ready, _ = beside
     t0 = time.perf_counter()
     while not ready.exists() and proc.poll() is None:
         if time.perf_counter() - t0 > READY_WAIT_S:
@@ -248,7 +277,9 @@ def stop_beside(beside, interrupted: bool) -> None:
     import signal
     import subprocess
 
-    proc, ready = beside
+    import shutil
+
+    proc, ready, claims = beside
     try:
         if proc.poll() is None:
             if interrupted:
@@ -265,6 +296,7 @@ def stop_beside(beside, interrupted: bool) -> None:
             proc.wait()
     finally:
         ready.unlink(missing_ok=True)
+        shutil.rmtree(claims, ignore_errors=True)
 
 
 def execute(run: Run, folder: Path, progress=None) -> Run:
