@@ -345,10 +345,17 @@ def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, 
     for f in claims.iterdir():
         f.unlink()
     (claims / "omega_envelope").touch()  # the second process has taken it, from the end
+    env = next(r for s in I.sections() if s.key == "omega" for r in s.runs("quick")
+               if r.name == "omega_envelope")
+    (tmp_path / "runs").mkdir(exist_ok=True)
+    (tmp_path / "runs" / f"omega_envelope-{env.key()}.nc").touch()  # it had it cached
+    said = []
     with pytest.raises(Exception):  # the report's build has no real runs: stop there
-        rep.reproduce(tmp_path, "quick", only=["gears", "omega"])
+        rep.reproduce(tmp_path, "quick", only=["gears", "omega"],
+                      on_run=lambda r: said.append((r.name, r.cached)))
     assert log == ["start omega_default", "impact_printed", "impact_mt2", "ready", "wait",
                    "omega_default", "omega_envelope", "stop False"]
+    assert said[-2:] == [("omega_default", False), ("omega_envelope", True)]
     log.clear()
     for f in claims.iterdir():
         f.unlink()

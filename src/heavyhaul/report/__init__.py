@@ -193,6 +193,7 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     # some runs beside this one, then takes this one's from the end; they are loaded
     # here once it is done
     beside = plan_beside([r for _, r in plan], out / "runs")
+    cached = {r.name for _, r in plan if computed(r, out / "runs")}
     here = [r for _, r in plan if all(r is not b for b in beside)]
     second = start_beside(mode, beside, out / "runs", then=here)
     share = _Share(second)
@@ -216,7 +217,7 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
         for r in left:  # loaded; computed here where the second process did not finish one
             execute(r, out / "runs",
                     (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
-            r.cached = False
+            r.cached = r.name in cached  # the second process only loaded it, or computed it
             if on_run:
                 on_run(r)
     except BaseException as e:
