@@ -193,7 +193,7 @@ def test_a_sign_change_the_arc_does_not_show_again_is_not_located():
 
     run = C._Run(None, 0.0, 1.0, 0.01, 0.5, 10, 1e-9, 1e-6, False, 4, None)
     a, b = pt(0.0, [-0.5, 0.1]), pt(1.0, [-1.5, 0.1])  # det(M + I) changes sign a -> b
-    run._on_arc = lambda prob, x, ps, t, sigma, branch: pt(1.0, [-1e-4, 0.1])
+    run._on_arc = lambda prob, x, ps, t, sigma, branch: pt(sigma, [-1e-4, 0.1])  # another
     prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(4), 1.0)
     assert np.sign(run.tests(a)[0]) != np.sign(run.tests(b)[0])
     assert run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,

@@ -393,9 +393,8 @@ def test_the_second_process_computed_its_runs_without_an_error(report):
 
 def test_the_warming_process_runs(report):
     # after the quick report the kernels are cached: this is its code, run as it is run
-    from heavyhaul.report.runs import WARM
-
-    r = subprocess.run([sys.executable, "-c", WARM], capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-c", "from heavyhaul.report.runs import "
+                        "warm_kernels; warm_kernels()"], capture_output=True, text=True,
                        timeout=600)
     assert r.returncode == 0, r.stderr
 

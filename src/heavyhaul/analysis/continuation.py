@@ -463,20 +463,19 @@ class _Run:
                 if side == -1:
                     fhi *= 0.5
                 side = -1
+        what = detail(plo, phi) if detail else _describe(kind, plo, phi)
         if abs(phi.p - plo.p) > self.locate_tol:  # no orbit found on the arc nearer phi
             self.unlocated.append(
                 f"{kind} between {prob.param} = {min(plo.p, phi.p):.8g} and "
                 f"{max(plo.p, phi.p):.8g}: no orbit found on the arc between them nearer "
-                f"the second (the branch jumps or grazes there; "
-                f"{_describe(kind, plo, phi) if not detail else detail(plo, phi)}): not "
-                f"located to {self.locate_tol:g}")
+                f"the second (the branch jumps or grazes there; {what}): not located to "
+                f"{self.locate_tol:g}")
             return None
         vlo, vhi = value(plo), value(phi)
         best = plo if abs(vlo) <= abs(vhi) else phi
         w = vlo / (vlo - vhi) if vlo != vhi else 0.5
         p_at = plo.p + (phi.p - plo.p) * min(max(w, 0.0), 1.0)
-        text = (detail(plo, phi) if detail else _describe(kind, plo, phi)) + \
-            f"; bracket {min(plo.p, phi.p):.10g} .. {max(plo.p, phi.p):.10g}"
+        text = what + f"; bracket {min(plo.p, phi.p):.10g} .. {max(plo.p, phi.p):.10g}"
         sp = Special(kind, p_at, prob.period, a.branch, len(self.points) - 2, text,
                      best.z, best.mu)
         self.special.append(sp)

@@ -138,16 +138,20 @@ def _package_digest() -> str:
     return _DIGEST[0]
 
 
-# The second process (:func:`start_beside`) first compiles the orbit sweeps' kernels
-# (``sections.sweep``, ``kernels.element_outputs``) into Numba's cache where they are not
-# there yet, with one tiny sweep: this code.
-WARM = """
-import warnings
-warnings.simplefilter("ignore")
-import heavyhaul as hh
-hh.orbit_diagram("paper", "omega", [5.0], transient=0, record=2, steps_per_period=400,
-                 integrator="rk4_event", kernel="core")
-"""
+def warm_kernels() -> None:
+    """Compile the orbit sweeps' kernels (``sections.sweep``, ``kernels.element_outputs``)
+    into Numba's cache with one tiny sweep: what the second process (:func:`start_beside`)
+    does first where they are not cached yet."""
+    import warnings
+
+    from ..analysis.orbit import orbit_diagram
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        orbit_diagram("paper", "omega", [5.0], transient=0, record=2, steps_per_period=400,
+                      integrator="rk4_event", kernel="core")
+
+
 READY_WAIT_S = 600.0  # the longest this process waits for those kernels (then stops it)
 BESIDE = """
 import sys
@@ -240,8 +244,6 @@ def take_from_end(names: list[str], claims: Path, compute) -> None:
 
 def beside_main(argv: list[str]) -> None:
     """The second process: ``mode folder ready claims name ... -- name ...``."""
-    import warnings
-
     from ..integrate import sections as S
     from ..integrate._cache import cold
     from .items import sections
@@ -250,8 +252,7 @@ def beside_main(argv: list[str]) -> None:
     k = names.index("--")
     own, then = names[:k], names[k + 1:]
     if cold(S.__file__):
-        with warnings.catch_warnings():
-            exec(WARM, {})
+        warm_kernels()
     Path(ready).touch()
     runs = {r.name: r for s in sections() for r in s.runs(mode)}
     for name in own:
