@@ -179,3 +179,35 @@ def test_envelope_gear_lanes_equal_the_scalar_path(integrator):
     scale = np.abs(b["strobe"].values).max(axis=(0, 1))  # m and m/s, per coordinate
     d = np.abs(a["strobe"].values - b["strobe"].values).max(axis=(0, 1)) / scale
     assert d.max() < 1e-7, d
+
+
+def test_a_remainder_too_small_for_the_lanes_runs_on_them_with_the_batch_before_it():
+    import numba
+
+    from heavyhaul.sweep.local import next_batch
+
+    n = lanes.MIN_POINTS
+    assert next_batch("lanes", 1, 41, 41) == n and next_batch("lanes", 1, 41, 25) == 25
+    assert next_batch("lanes", 2, 41, 41) == 41  # 32, then 9 for the scalar path: joined
+    assert next_batch("scalar", 1, 41, 41) == 5 and next_batch("scalar", 1, 41, 3) == 3
+    # one thread: batches of 16 lanes, and the 17th point with them, not on its own
+    ran = []
+    sweep = lanes.sweep
+
+    def counted(*args):
+        done = sweep(*args)
+        ran.append(int(np.sum(done)))
+        return done
+
+    threads = numba.get_num_threads()
+    with warnings.catch_warnings(), pytest.MonkeyPatch.context() as mp:
+        warnings.simplefilter("ignore")
+        mp.setattr(lanes, "sweep", counted)
+        numba.set_num_threads(1)
+        try:
+            ds = hh.orbit_diagram(hh.preset("paper", Ft=1e5), "omega", np.linspace(4, 6, n + 1),
+                                  kernel="lanes", integrator="rk4_event", steps_per_period=1000,
+                                  transient=2, record=2, x0=np.zeros(4))
+        finally:
+            numba.set_num_threads(threads)
+    assert ran == [n + 1] and ds.sizes["omega"] == n + 1

@@ -15,6 +15,7 @@ import pytest
 import xarray as xr
 
 from heavyhaul.report import items as I
+from heavyhaul.report import runs as R
 from heavyhaul.report.runs import Run
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -328,7 +329,8 @@ def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, 
     monkeypatch.setattr(rep, "await_ready", lambda second: log.append("ready"))
     monkeypatch.setattr(rep, "stop_beside",
                         lambda second, interrupted: log.append(f"stop {interrupted}"))
-    monkeypatch.setattr(rep, "_await", lambda proc, runs, folder, progress: log.append("wait"))
+    monkeypatch.setattr(rep, "_await", lambda proc, runs, folder, progress: log.append(
+        "wait" if (claims / R.DONE).exists() else "wait, not said"))  # it may take all cores
 
     def execute(run, folder, progress=None):
         log.append(run.name)
@@ -368,6 +370,25 @@ def test_reproduce_waits_for_the_second_process_and_loads_its_runs(monkeypatch, 
     with pytest.raises(KeyboardInterrupt):
         rep.reproduce(tmp_path, "quick", only=["gears", "omega"])
     assert log == ["start omega_default", "impact_printed", "stop True"]  # it keeps its part
+
+
+def test_the_second_process_takes_every_thread_once_this_one_has_no_runs_left(tmp_path):
+    import numba
+
+    from heavyhaul.report import runs as R
+
+    n, was = numba.config.NUMBA_NUM_THREADS, numba.get_num_threads()
+    if n < 2:
+        pytest.skip("one Numba thread")
+    try:
+        numba.set_num_threads(1)
+        R.widen(tmp_path)
+        assert numba.get_num_threads() == 1  # this process still runs: one core each
+        R.done_here(tmp_path)
+        R.widen(tmp_path)
+        assert numba.get_num_threads() == n
+    finally:
+        numba.set_num_threads(was)
 
 
 def test_the_second_process_takes_runs_from_the_end_until_one_is_claimed(tmp_path):

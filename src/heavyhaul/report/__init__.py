@@ -21,8 +21,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from .items import Figure, sections
-from .runs import (Run, await_ready, claim, computed, execute, plan_beside, start_beside,
-                   stop_beside)
+from .runs import (Run, await_ready, claim, computed, done_here, execute, plan_beside,
+                   start_beside, stop_beside)
 
 MODES = ("quick", "full")
 SECOND = "runs in a second process"  # the progress name of its runs
@@ -213,6 +213,7 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
         share.restore()
         left = [r for _, r in plan if r.result is None]  # the second process's runs
         if second is not None:
+            done_here(second[2])  # nothing left here: it may take every core
             _await(second[0], left, out / "runs", progress)
         for r in left:  # loaded; computed here where the second process did not finish one
             execute(r, out / "runs",

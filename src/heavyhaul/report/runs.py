@@ -195,7 +195,8 @@ def plan_beside(runs: list[Run], folder: Path) -> list[Run]:
 
 def start_beside(mode: str, beside: list[Run], folder: Path, then: list[Run] = ()):
     """Start the second process on ``beside`` (runs of the report in ``mode``), on one
-    Numba thread: it compiles the sweep kernels where they are cold, says so (a file),
+    Numba thread until this process has no runs left (then on all, :func:`widen`): it
+    compiles the sweep kernels where they are cold, says so (a file),
     then computes and keeps each run under ``folder`` as :func:`execute` does; after
     them it takes runs of ``then`` (this process's, in its order) from the end, each
     one that this process has not claimed yet (:func:`claim`), so that both end
@@ -213,13 +214,29 @@ def start_beside(mode: str, beside: list[Run], folder: Path, then: list[Run] = (
     ready.unlink(missing_ok=True)
     claims = folder / f".claims-{os.getpid()}"
     claims.mkdir(exist_ok=True)
-    env = {**os.environ, "NUMBA_NUM_THREADS": "1"}  # this process keeps the other cores
     with open(folder / "beside.log", "w") as log:
         proc = subprocess.Popen([sys.executable, "-c", BESIDE, mode, str(folder), str(ready),
                                  str(claims), *[r.name for r in beside], "--",
                                  *[r.name for r in then]],
-                                stdout=subprocess.DEVNULL, stderr=log, env=env)
+                                stdout=subprocess.DEVNULL, stderr=log)
     return proc, ready, claims
+
+
+DONE = ".done-here"  # in the claims folder: this process has no runs left
+
+
+def done_here(claims: Path) -> None:
+    """Say that this process has no runs left: the second may use every Numba thread."""
+    (claims / DONE).touch()
+
+
+def widen(claims: Path) -> None:
+    """In the second process, before each run and between a sweep's batches: every
+    Numba thread once this process has no runs left (:func:`done_here`), one before."""
+    import numba
+
+    if numba.get_num_threads() == 1 and (claims / DONE).exists():
+        numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
 
 
 def claim(claims: Path, name: str) -> bool:
@@ -243,21 +260,32 @@ def take_from_end(names: list[str], claims: Path, compute) -> None:
 
 
 def beside_main(argv: list[str]) -> None:
-    """The second process: ``mode folder ready claims name ... -- name ...``."""
+    """The second process: ``mode folder ready claims name ... -- name ...``. It runs on
+    one Numba thread (this process keeps the other cores) until this process has no runs
+    left."""
+    import numba
+
     from ..integrate import sections as S
     from ..integrate._cache import cold
     from .items import sections
 
+    numba.set_num_threads(1)
     mode, folder, ready, claims, *names = argv
     k = names.index("--")
     own, then = names[:k], names[k + 1:]
+    claims = Path(claims)
     if cold(S.__file__):
         warm_kernels()
     Path(ready).touch()
     runs = {r.name: r for s in sections() for r in s.runs(mode)}
+
+    def run(name):
+        widen(claims)
+        execute(runs[name], Path(folder), lambda d, n: widen(claims))
+
     for name in own:
-        execute(runs[name], Path(folder))
-    take_from_end(then, Path(claims), lambda name: execute(runs[name], Path(folder)))
+        run(name)
+    take_from_end(then, claims, run)
 
 
 def await_ready(beside) -> None:

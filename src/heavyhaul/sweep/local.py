@@ -78,6 +78,18 @@ def batch_size(kernel: str, threads: int, nv: int) -> int:
     return unit * max(1 if kernel == "lanes" else 2, math.ceil(nv / (10 * unit)))
 
 
+def next_batch(kernel: str, threads: int, nv: int, left: int) -> int:
+    """Points in the next batch of a sweep of ``nv`` with ``left`` still to run: as
+    :func:`batch_size`, except that on the lane path a remainder too small for the lanes
+    (fewer than ``lanes.MIN_POINTS``, which would run on the scalar path, about 4.5x
+    slower per point) joins this batch. So whether a point runs on the lanes does not
+    depend on the number of threads."""
+    b = batch_size(kernel, threads, nv)
+    if kernel == "lanes" and left - b < lanes.MIN_POINTS:
+        return left
+    return min(b, left)
+
+
 def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndarray,
                y0: np.ndarray, *, seed: str = "fixed", client=None, checkpoint=None,
                partial=None, progress=None) -> bool:
@@ -118,10 +130,14 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
         elif seed == "fixed":
             kernel = ("lanes" if lanes.takes(job["kernel"], job["ref"], job["method"], nv)
                       else "scalar")
-            batch = batch_size(kernel, max(1, numba.get_num_threads()), nv)
             todo = order[~done[order]]
-            for i in range(0, len(todo), batch):
+            i = 0
+            while i < len(todo):
+                # sized again for each batch: the threads may change between batches
+                # (the report's two processes, heavyhaul.report)
+                batch = next_batch(kernel, max(1, numba.get_num_threads()), nv, len(todo) - i)
                 idx = todo[i:i + batch]
+                i += batch
                 run(idx, y0[idx] if y0.ndim == 2 else np.repeat(y0[None], len(idx), axis=0))
                 if checkpoint:
                     checkpoint(partial())
