@@ -211,3 +211,21 @@ def test_a_remainder_too_small_for_the_lanes_runs_on_them_with_the_batch_before_
         finally:
             numba.set_num_threads(threads)
     assert ran == [n + 1] and ds.sizes["omega"] == n + 1
+
+
+def test_lane_blocks_hold_neighbours_in_cost_the_costliest_first():
+    # the partly empty last block holds the cheapest points, not the costliest alone
+    IDX = lanes.blocks([10, 11, 12, 13, 14], [1, 5, 3, 4, 2], 2)
+    assert IDX.tolist() == [[11, 13], [12, 14], [10, -1]]
+
+
+def test_a_sweeps_threads_take_its_points_one_at_a_time(monkeypatch):
+    import numba
+
+    from heavyhaul.sweep import local
+
+    seen = []
+    monkeypatch.setattr(local, "_batch", lambda job, part, starts: seen.append(
+        numba.get_parallel_chunksize()))
+    local.sweep_batch({}, {}, None)
+    assert seen == [1] and numba.get_parallel_chunksize() == 0  # and only there

@@ -576,7 +576,7 @@ def sweep(pk, pts, op, ch, out) -> np.ndarray:
     can go: groups of at least ``MIN_POINTS`` on their forcing's step grid that share
     a law form (:func:`form`), in blocks of neighbours in steps per period (a block
     runs as long as its longest lane). Returns a mask of the points it ran (the
-    rest are for the scalar sweep)."""
+    rest are for the scalar sweep). Each block runs as long as its longest lane."""
     npts = pts.PS.shape[0]
     ran = np.zeros(npts, dtype=bool)
     slots = baked_slots(pk), zero_slots(pk)
@@ -590,12 +590,21 @@ def sweep(pk, pts, op, ch, out) -> np.ndarray:
             continue
         g = np.asarray(group)
         work = pts.NPRE[g] + (op.n_trans + op.n_rec) * pts.NPER[g]
-        g = g[np.argsort(work, kind="stable")]
         width = NL // 2 if op.d0 > 0 else NL  # points per block
-        nb = -(-len(g) // width)
-        IDX = np.full(nb * width, -1, dtype=np.int64)
-        IDX[:len(g)] = g
-        module(pk, dict(key), op.method).sweep(IDX.reshape(nb, width), pts.Y0, pts, op, ch, out,
-                                    harmonic_offsets(pk), LAY)
+        module(pk, dict(key), op.method).sweep(blocks(g, work, width), pts.Y0, pts, op, ch,
+                                               out, harmonic_offsets(pk), LAY)
         ran[g] = True
     return ran
+
+
+def blocks(g, work, width) -> np.ndarray:
+    """The points ``g`` as rows of ``width`` (-1: an empty lane), neighbours in ``work``
+    (steps), the costliest first: a block runs as long as its longest lane, and the last
+    one, which may be partly empty, then holds the cheapest points (in rising order it
+    held the costliest point alone: a 17-point sweep over omega in [0.5, 2.5] on one
+    thread took 8.2-8.8 s against 6.1-6.2 s, ``benchmarks/uneven.py``)."""
+    g = np.asarray(g)[np.argsort(-np.asarray(work), kind="stable")]
+    nb = -(-len(g) // width)
+    IDX = np.full(nb * width, -1, dtype=np.int64)
+    IDX[:len(g)] = g
+    return IDX.reshape(nb, width)

@@ -21,6 +21,14 @@ def sweep_batch(job: dict, part: dict, starts: np.ndarray, threads: int | None =
     """
     if threads is not None:
         numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    # the threads take the points (or lane blocks) one at a time: their costs differ
+    # (steps per period, events), and a static split in halves can give one thread the
+    # costly half (docs/speed.md)
+    with numba.parallel_chunksize(1):
+        return _batch(job, part, starts)
+
+
+def _batch(job, part, starts):
     ref, b = job["ref"], part["bufs"]
     if job["method"] == K.DP5:
         _dp5(job, part, starts)
