@@ -576,7 +576,7 @@ def sweep(pk, pts, op, ch, out) -> np.ndarray:
     can go: groups of at least ``MIN_POINTS`` on their forcing's step grid that share
     a law form (:func:`form`), in blocks of neighbours in steps per period (a block
     runs as long as its longest lane). Returns a mask of the points it ran (the
-    rest are for the scalar sweep). Each block runs as long as its longest lane."""
+    rest are for the scalar sweep)."""
     npts = pts.PS.shape[0]
     ran = np.zeros(npts, dtype=bool)
     slots = baked_slots(pk), zero_slots(pk)

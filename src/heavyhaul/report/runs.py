@@ -232,7 +232,7 @@ def done_here(claims: Path) -> None:
 
 def widen(claims: Path) -> None:
     """In the second process, before each run and between a sweep's batches: every
-    Numba thread once this process has no runs left (:func:`done_here`), one before."""
+    Numba thread once this process has no runs left (:func:`done_here`), one until then."""
     import numba
 
     if numba.get_num_threads() == 1 and (claims / DONE).exists():
