@@ -25,15 +25,14 @@ import numpy as np
 
 import heavyhaul as hh
 from heavyhaul.integrate import lanes
-from heavyhaul.sweep import local
 
 MODEL = hh.preset("paper", gear_model="envelope", Cc=2e3, Ft=4e5, **{"buffer.travel": 1.0})
 FALLING = lanes.blocks
 
 
 def rising(g, work, width):
-    order = np.argsort(np.asarray(work), kind="stable")
-    return FALLING(np.asarray(g)[order][::-1], np.arange(len(g)), width)
+    """The layout before: blocks in rising cost."""
+    return FALLING(g, -np.asarray(work), width)
 
 
 def run(n, layout):
@@ -74,7 +73,6 @@ def main():
             assert np.array_equal(ds["strobe"].values, ref["strobe"].values, equal_nan=True)
             print(f"{f'{n}, {t}':<18}{layout:<26}{s:>9.2f}s{base / s:>9.2f}x")
         numba.set_num_threads(threads)
-    assert local.sweep_batch  # the module whose schedule this measures
 
 
 if __name__ == "__main__":

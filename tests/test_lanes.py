@@ -21,6 +21,20 @@ from heavyhaul.integrate import lanes
 STEPS = {"rk4": 1000, "rk4_event": 1000 + 9 * np.arange(lanes.MIN_POINTS)}
 
 
+def counting_lanes(mp) -> list[int]:
+    """Count the points each call of the lane sweep ran (``mp``: a MonkeyPatch)."""
+    ran = []
+    sweep = lanes.sweep
+
+    def counted(*args):
+        done = sweep(*args)
+        ran.append(int(np.sum(done)))
+        return done
+
+    mp.setattr(lanes, "sweep", counted)
+    return ran
+
+
 # The main suite runs the analyses' form (rk4_event, a step per lane) on the paper chain and
 # plain RK4 on the envelope test chain below, so that each method's lane module is compiled
 # and checked once; make test-slow runs the other two (each a lane module of its own: about
@@ -35,17 +49,9 @@ def both(request):
     vals = np.linspace(4, 6, lanes.MIN_POINTS)
     # the reference is the core's scalar sweep, the readable one (on plain RK4 the scalar
     # path would be the accelerator, itself held to the core in tests/test_sections.py)
-    ran = []
-    sweep = lanes.sweep
-
-    def counted(*args):
-        done = sweep(*args)
-        ran.append(int(np.sum(done)))
-        return done
-
     with warnings.catch_warnings(), pytest.MonkeyPatch.context() as mp:
         warnings.simplefilter("ignore")
-        mp.setattr(lanes, "sweep", counted)
+        ran = counting_lanes(mp)
         a = hh.orbit_diagram(P, "omega", vals, kernel="lanes", **kw)
         on_lanes = sum(ran)
         b = hh.orbit_diagram(P, "omega", vals, kernel="core", **kw)
@@ -191,18 +197,10 @@ def test_a_remainder_too_small_for_the_lanes_runs_on_them_with_the_batch_before_
     assert next_batch("lanes", 2, 41, 41) == 41  # 32, then 9 for the scalar path: joined
     assert next_batch("scalar", 1, 41, 41) == 5 and next_batch("scalar", 1, 41, 3) == 3
     # one thread: batches of 16 lanes, and the 17th point with them, not on its own
-    ran = []
-    sweep = lanes.sweep
-
-    def counted(*args):
-        done = sweep(*args)
-        ran.append(int(np.sum(done)))
-        return done
-
     threads = numba.get_num_threads()
     with warnings.catch_warnings(), pytest.MonkeyPatch.context() as mp:
         warnings.simplefilter("ignore")
-        mp.setattr(lanes, "sweep", counted)
+        ran = counting_lanes(mp)
         numba.set_num_threads(1)
         try:
             ds = hh.orbit_diagram(hh.preset("paper", Ft=1e5), "omega", np.linspace(4, 6, n + 1),
