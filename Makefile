@@ -49,6 +49,7 @@ mutate: $(STAMP)  # one-line mutations of a copy of the source, each against its
 bench: $(STAMP)  # every table of docs/speed.md: C baselines, lanes, threads, fixed cost, peers
 	$(BIN)/python benchmarks/bench.py
 	$(BIN)/python benchmarks/uneven.py
+	$(BIN)/python benchmarks/located.py
 	$(BIN)/python benchmarks/startup.py
 	$(BIN)/python benchmarks/peers.py --no-sharp-event
 

@@ -48,6 +48,8 @@ VARIANTS = {  # id: (kind, block, elongation scale (m), rate scale (m/s))
     "mt2-solid": (el.EQ8, _gear(gear="mt2", gear_model="eq8_solid", branch_switch="smooth"),
                   0.12, 0.5),
     "envelope": (el.ENVELOPE, _gear(gear="mt2", gear_model="envelope"), 0.08, 0.5),
+    "envelope-located": (el.ENVELOPE_LOCATED, _gear(gear="mt2", gear_model="envelope_located"),
+                         0.08, 0.5),
     "harmonic": (el.HARMONIC, (5e5, 5.0, 0.3), 0.05, 0.5),
 }
 KIND_IDS = pytest.mark.parametrize("vid", list(VARIANTS))
@@ -69,7 +71,7 @@ def _state(kind, p, u, w, rng):
     """A state of the element near (u, w): for the envelope, a force between or just
     beyond its envelopes, so both the locked and the clipped branches are met."""
     s = NO_STATE.copy()
-    if kind == el.ENVELOPE:
+    if kind in (el.ENVELOPE, el.ENVELOPE_LOCATED):
         lo, hi = el.envelope_bounds(p, 0, u, w)
         s[el.ES_U] = u + rng.uniform(-1e-3, 1e-3)
         f = lo + rng.uniform(-0.2, 1.2) * (hi - lo)
@@ -78,11 +80,14 @@ def _state(kind, p, u, w, rng):
 
 
 def _modes(kind, p, u, w):
-    """Every branch of the kind (the contact's five, the gear's four, else 0)."""
+    """Every branch of the kind (the contact's five, the gear's four, the located
+    envelope's three, else 0)."""
     if kind == el.CONTACT:
         return range(5)
     if kind == el.EQ8:
         return range(4)
+    if kind == el.ENVELOPE_LOCATED:
+        return range(3)
     return [0]
 
 
@@ -139,9 +144,14 @@ def test_partials_match_central_differences(vid):
     assert checked > 20  # the sample met the branches, not only kinks
 
 
-def _bisect_surface(kind, p, mode, k, a, b):
+def _g(kind, p, s, u, w, mode, k):
+    """Switching function k of ``mode`` at (u, w), state s, the rate's derivative 0."""
+    return el.switching(kind, p, 0, s, 0, u, w, 0.0, mode, k)
+
+
+def _bisect_surface(kind, p, s, mode, k, a, b):
     """(u, w) on the segment a -> b where switching function k of ``mode`` is zero."""
-    g = lambda x: el.switching(kind, p, 0, x[0], x[1], mode, k)  # noqa: E731
+    g = lambda x: _g(kind, p, s, x[0], x[1], mode, k)  # noqa: E731
     lo, hi = np.array(a, float), np.array(b, float)
     for _ in range(200):
         mid = 0.5 * (lo + hi)
@@ -154,46 +164,55 @@ def _bisect_surface(kind, p, mode, k, a, b):
 
 @KIND_IDS
 def test_switching_functions_agree_with_branches_and_transitions(vid):
+    """Along segments in (u, w), at one element state (the located envelope's anchor, at
+    the segment's start): the surfaces of the natural branch, and the one entered past
+    them. The located envelope's exit from an envelope resets its anchor, so only its
+    locked branch's surfaces (into the envelopes) are followed here; the exits are
+    tested along trajectories (tests/test_located_envelope.py)."""
     kind, p, us, ws = _points(vid, n=200, seed=2)
     nk = el.KINDS[kind].switches
+    rng = np.random.default_rng(3)
     if nk == 0:
         for u, w in zip(us, ws):
-            assert math.isnan(el.switching(kind, p, 0, u, w, 0, 0))
-            assert el.natural_mode(kind, p, 0, u, w) == 0
+            s = _state(kind, p, u, w, rng)
+            assert math.isnan(_g(kind, p, s, u, w, 0, 0))
+            assert el.natural_mode(kind, p, 0, s, 0, u, w) == 0
         return
     crossings = 0
     for j in range(len(us) - 1):
         a, b = (us[j], ws[j]), (us[j + 1], ws[j + 1])
-        m = el.natural_mode(kind, p, 0, *a)
+        s = _state(kind, p, *a, rng)
+        m = el.natural_mode(kind, p, 0, s, 0, *a)
+        if kind == el.ENVELOPE_LOCATED and m != el.LOCK:
+            continue
         for k in range(nk):
-            ga = el.switching(kind, p, 0, *a, m, k)
+            ga = _g(kind, p, s, *a, m, k)
             if math.isnan(ga):
                 continue
             # the state is on the inside of every surface of its own branch
             assert ga * el.inside(kind, m, k) >= 0, (vid, a, m, k, ga)
-            gb = el.switching(kind, p, 0, *b, m, k)
+            gb = _g(kind, p, s, *b, m, k)
             if ga * gb >= 0:
                 continue
-            lo, hi = _bisect_surface(kind, p, m, k, a, b)
+            lo, hi = _bisect_surface(kind, p, s, m, k, a, b)
             hi = hi + 1e-9 * (np.array(b) - np.array(a))  # strictly past (surfaces are closed)
             scale = abs(ga) + abs(gb)
-            assert abs(el.switching(kind, p, 0, *lo, m, k)) < 1e-12 * scale
+            assert abs(_g(kind, p, s, *lo, m, k)) < 1e-12 * scale
             # just past the surface, and inside every other surface of m: the new branch
             others = [q for q in range(nk) if q != k and not math.isnan(
-                el.switching(kind, p, 0, *hi, m, q))]
-            if any(el.switching(kind, p, 0, *hi, m, q) * el.inside(kind, m, q) <= 0
-                   for q in others):
+                _g(kind, p, s, *hi, m, q))]
+            if any(_g(kind, p, s, *hi, m, q) * el.inside(kind, m, q) <= 0 for q in others):
                 continue
             # the branch entered; where that one is itself left at once (entering the buff
             # contact with a pulling rate clips it), follow on
             m2 = el.transition(kind, m, k)
             for _ in range(3):
                 out = [q for q in range(nk)
-                       if el.switching(kind, p, 0, *hi, m2, q) * el.inside(kind, m2, q) < 0]
-                if not out:
+                       if _g(kind, p, s, *hi, m2, q) * el.inside(kind, m2, q) < 0]
+                if not out or kind == el.ENVELOPE_LOCATED:
                     break
                 m2 = el.transition(kind, m2, out[0])
-            assert el.natural_mode(kind, p, 0, *hi) == m2, (vid, m, k, hi)
+            assert el.natural_mode(kind, p, 0, s, 0, *hi) == m2, (vid, m, k, hi)
             crossings += 1
     assert crossings >= 5
 
@@ -210,7 +229,7 @@ def test_energy_books_close_along_a_path(vid):
     s = NO_STATE.copy()
     for i in range(t.size):
         el.init_state(kind, p, 0, s, 0, u[i], w[i])
-        mode = el.natural_mode(kind, p, 0, u[i], w[i])
+        mode = el.natural_mode(kind, p, 0, s, 0, u[i], w[i])
         F[i] = el.force(kind, p, 0, s, 0, u[i], w[i], t[i], mode)
         D[i] = el.dissipation(kind, p, 0, s, 0, u[i], w[i], t[i], mode)
         el.commit_state(kind, p, 0, s, 0, u[i], w[i])

@@ -150,8 +150,9 @@ COMMON: tuple[Param, ...] = (
        "choice", ("printed", "mt2", "mt3")),
     _p("gear_model", "eq8", "", "docs/model.md, Draft gears",
        "draft-gear element: 'eq8' (as printed, no stroke limit), 'eq8_solid' (solid beyond "
-       "buffer.travel) or 'envelope' (force state between the Eq. 8 branches as envelopes)",
-       "choice", ("eq8", "eq8_solid", "envelope")),
+       "buffer.travel), 'envelope' (force state between the Eq. 8 branches as envelopes) or "
+       "'envelope_located' (the same, its lock/clip transitions located as events by "
+       "rk4_event)", "choice", ("eq8", "eq8_solid", "envelope", "envelope_located")),
     _p("buffer.travel", 0.083, "m", "MT-2/MT-3 rated travel (TB/T 2915, docs/model.md, Draft gears)",
        "gear travel; beyond it the gear is solid (eq8_solid, envelope)", "positive"),
     _p("buffer.K_solid", 5.0e8, "N/m", _A + " (order 1e8-1e9 N/m)",

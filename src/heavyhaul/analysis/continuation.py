@@ -40,10 +40,15 @@ import numpy as np
 from ..errors import HeavyhaulError, ModelWarning, ParameterError
 from ..model import as_model
 from ..integrate.variational import CLIP_SLOT
+from ..models import elements as el
 from .periodic import Setup, _least_period, _scales
 
 MAX_DP = 0.02  # the largest step in the parameter, as a fraction of |stop - start|
 PD, FOLD, BP, NS, GRAZING = "period-doubling", "fold", "branch-point", "neimark-sacker", "grazing"
+LOCATED_EDGES = {(el.LOCK, 0): "the locked-to-upper-envelope edge",
+                 (el.LOCK, 1): "the locked-to-lower-envelope edge",
+                 (el.ON_UPPER, 0): "the exit from the upper envelope",
+                 (el.ON_LOWER, 0): "the exit from the lower envelope"}
 
 
 @dataclass
@@ -127,6 +132,35 @@ class _Problem:
         hi = self.run(z, p + d, tangent=False).z
         lo = self.run(z, p - d, tangent=False).z
         return (hi - lo) / (2 * d) / self.zscale * self.pscale
+
+
+def _jumping(prob, counts) -> np.ndarray:
+    """The crossings per orbit (per element, branch, surface) that grazing detection
+    reads: not the envelope gear's lock and clip edges (``CLIP_SLOT``), not the edges of
+    a kind whose branches share their state (the located envelope gear; see
+    ``_Run._grazed``)."""
+    c = counts.copy()
+    c[:, CLIP_SLOT] = 0.0
+    for i, e in enumerate(prob.model.chain.elements):
+        if el.BRANCH_STATE[e.kind]:
+            c[i] = 0.0
+    return c
+
+
+def _changed(prob, lo: Point, hi: Point) -> str:
+    """The event surfaces whose crossings per orbit differ between lo and hi, named."""
+    ca, cb = lo.surfaces[0].copy(), hi.surfaces[0].copy()
+    ca[:, CLIP_SLOT] = cb[:, CLIP_SLOT] = 0.0
+    keys = np.argwhere(ca != cb)
+    names = prob.model.chain.elements if len(keys) else ()
+    parts = []
+    for key in keys:
+        e, mode, k = (int(v) for v in key)
+        where = (LOCATED_EDGES.get((mode, k)) if names[e].kind == el.ENVELOPE_LOCATED
+                 else None) or f"surface {k} of branch {mode}"
+        parts.append(f"{names[e].name} {where} {int(ca[e, mode, k])} -> {int(cb[e, mode, k])}")
+    return "; crossings per orbit changed: " + ", ".join(parts) if parts else \
+        "; no event surface's crossings changed"
 
 
 class _Diverged(Exception):
@@ -374,7 +408,7 @@ class _Run:
         edge of an envelope gear's lock and clip episodes), the orbit grazed it: the
         map is not smooth there and its multipliers jump, so the smooth test functions
         are not read across it (the jump is reported with the grazing)."""
-        if self._grazed(a, b):
+        if self._grazed(prob, a, b):
             self._locate_grazing(prob, a, b, x, ps, t, ds)
             return False
         ta, tb = self.tests(a), self.tests(b)
@@ -394,13 +428,18 @@ class _Run:
         return False
 
     @staticmethod
-    def _grazed(a: Point, b: Point) -> bool:
+    def _grazed(prob, a: Point, b: Point) -> bool:
         """Whether the orbit grazed an event surface between a and b: its crossings per
         orbit changed. (The envelope gear's lock and clip edges are counted too, but not
         read here: one-step clip episodes come and go from one parameter value to the
-        next without a jump in the map's derivative. Where a multiplier does jump, the
-        located bifurcation says so.)"""
-        return not np.array_equal(a.surfaces[0][:, :CLIP_SLOT], b.surfaces[0][:, :CLIP_SLOT])
+        next without a jump in the map's derivative. Nor are the located envelope
+        gear's: where a lock episode begins to touch an envelope, the anchor reset there
+        shifts the locked force after it by the touch's depth, a corner of the map, but
+        while the gears ring locked such touches come and go between most pairs of
+        points, and the corners are mostly small. Where a multiplier does jump across
+        -1 or +1, the located bifurcation says so and names the surfaces whose crossings
+        changed.)"""
+        return not np.array_equal(_jumping(prob, a.surfaces[0]), _jumping(prob, b.surfaces[0]))
 
     @staticmethod
     def _ns_value(pt):
@@ -464,6 +503,8 @@ class _Run:
                     fhi *= 0.5
                 side = -1
         what = detail(plo, phi) if detail else _describe(kind, plo, phi)
+        if "jumps across" in what:
+            what += _changed(prob, plo, phi)
         if abs(phi.p - plo.p) > self.locate_tol:  # no orbit found on the arc nearer phi
             self.unlocated.append(
                 f"{kind} between {prob.param} = {min(plo.p, phi.p):.8g} and "
@@ -485,8 +526,7 @@ class _Run:
         """The surface whose crossings differ between a and b: where it is not crossed
         its smallest inside margin along the orbit, where it is its slowest crossing
         rate (negated), both going to zero at the grazing; located by regula falsi."""
-        ca, cb = a.surfaces[0].copy(), b.surfaces[0].copy()
-        ca[:, CLIP_SLOT] = cb[:, CLIP_SLOT] = 0.0  # event surfaces only
+        ca, cb = _jumping(prob, a.surfaces[0]), _jumping(prob, b.surfaces[0])
         key = np.unravel_index(int(np.argmax(np.abs(cb - ca))), ca.shape)
         names = prob.model.chain.elements
 
@@ -499,8 +539,12 @@ class _Run:
                 return ", ".join(f"{abs(m):.3g}" for m in pt.mu[:2])
             n_lo, n_hi = (int(pt.surfaces[(0,) + key]) for pt in (lo, hi))
             crossed = hi if n_hi > n_lo else lo
-            where = (f"the {'lock-to-clip' if key[2] == 0 else 'clip-to-lock'} edge"
-                     if key[1] == CLIP_SLOT else f"surface {key[2]} of branch {key[1]}")
+            if key[1] == CLIP_SLOT:
+                where = f"the {'lock-to-clip' if key[2] == 0 else 'clip-to-lock'} edge"
+            elif names[key[0]].kind == el.ENVELOPE_LOCATED:
+                where = LOCATED_EDGES.get((key[1], key[2]), f"surface {key[2]} of branch {key[1]}")
+            else:
+                where = f"surface {key[2]} of branch {key[1]}"
             return (f"element {names[key[0]].name}, {where}: "
                     f"its crossings per orbit {n_lo} -> {n_hi}, slowest crossing "
                     f"{float(crossed.surfaces[(2,) + key]):.3g} (units of g per s); "

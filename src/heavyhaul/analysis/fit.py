@@ -399,7 +399,7 @@ class GearFit:
                   f'gear_model = "{P["gear_model"]}"']
         sig = dict(zip(self.names, self.sigma))
         for key in _fixed_keys() + [k for k in _all_free() if k not in _fixed_keys()]:
-            if key == "buffer.K_lock" and P["gear_model"] != "envelope":
+            if key == "buffer.K_lock" and not P["gear_model"].startswith("envelope"):
                 continue
             lines.append(f'"{key}" = {P[key]!r}' + (f"  # +- {sig[key]:.3g}" if key in sig else ""))
         for key in ("g3", "buffer.travel", "buffer.K_solid"):

@@ -36,7 +36,7 @@ CHUNK = 20_000  # steps per kernel call while waiting for the wagons to part
 def _gear_of(source: Model, gear: str | None):
     """(kind, block, wagon mass) of the gear element ``gear`` of a Model (default: its
     first Eq. 8 or envelope gear); the wagon is the mass on the gear's first node."""
-    gears = [e for e in source.chain.elements if e.kind in (el.EQ8, el.ENVELOPE)]
+    gears = [e for e in source.chain.elements if e.kind in (el.EQ8, el.ENVELOPE, el.ENVELOPE_LOCATED)]
     names = [e.name for e in gears]
     if not gears or (gear is not None and gear not in names):
         raise ParameterError("gear", "must name a draft-gear element (eq8 or envelope) of the "

@@ -242,7 +242,7 @@ def first_crossing(h, c, ch, nsample):
         for k in range(MAX_SWITCHES):
             s_in = _inside(ke, modes[e], k)
             u1, w1 = _uw(c.y1, n, ai, bi)
-            g1 = switching(ke, ch.p, ch.off[e], u1, w1, modes[e], k)
+            g1 = switching(ke, ch.p, ch.off[e], c.s, -1, u1, w1, 0.0, modes[e], k)
             if not (g1 == g1):  # no such surface on this branch
                 continue
             if not dense_done:
@@ -256,7 +256,7 @@ def first_crossing(h, c, ch, nsample):
                 else:
                     th = j / nsample
                     um, wm = _uw_dense(c, n, ai, bi, th, h)
-                    g = switching(ke, ch.p, ch.off[e], um, wm, modes[e], k)
+                    g = switching(ke, ch.p, ch.off[e], c.s, -1, um, wm, 0.0, modes[e], k)
                 if g * s_in < 0.0:
                     hi = j / nsample
                     break
@@ -266,7 +266,8 @@ def first_crossing(h, c, ch, nsample):
             for _it in range(BISECT):  # lo inside, hi outside
                 mid = 0.5 * (lo + hi)
                 um, wm = _uw_dense(c, n, ai, bi, mid, h)
-                if switching(ke, ch.p, ch.off[e], um, wm, modes[e], k) * s_in >= 0.0:
+                g = switching(ke, ch.p, ch.off[e], c.s, -1, um, wm, 0.0, modes[e], k)
+                if g * s_in >= 0.0:
                     lo = mid
                 else:
                     hi = mid
@@ -285,7 +286,8 @@ def _g_dense(c, ch, e, k, th, h):
     step's dense output."""
     u, w = _uw_dense(c, ch.minv.shape[0], ch.a[e], ch.b[e], th, h)
     mode = c.wk.modes[e]
-    return switching(ch.kind[e], ch.p, ch.off[e], u, w, mode, k) * _inside(ch.kind[e], mode, k)
+    return switching(ch.kind[e], ch.p, ch.off[e], c.s, -1, u, w, 0.0, mode,
+                     k) * _inside(ch.kind[e], mode, k)
 
 
 @njit(**HOT)
@@ -303,8 +305,8 @@ def refine_crossing(t, h, th, A, B, twin, C, e, k, ch, cnt):
     for _ in range(REFINE_ITERS):
         u1, w1 = _uw(C.y1, n, ch.a[e], ch.b[e])
         mode = C.wk.modes[e]
-        g = switching(ch.kind[e], ch.p, ch.off[e], u1, w1, mode, k) * _inside(ch.kind[e],
-                                                                               mode, k)
+        g = switching(ch.kind[e], ch.p, ch.off[e], C.s, -1, u1, w1, 0.0, mode,
+                      k) * _inside(ch.kind[e], mode, k)
         dt = 1e-6
         dg = (_g_dense(C, ch, e, k, min(th + dt, 1.0), h)
               - _g_dense(C, ch, e, k, max(th - dt, 0.0), h)) / (min(th + dt, 1.0)
@@ -571,11 +573,12 @@ def refuse_state(pk):
     if pk.has_state:
         from ..errors import ParameterError
         raise ParameterError(
-            "gear_model", "'envelope' is not taken by integrator='dp5': it keeps a force state "
+            "gear_model", "'envelope' and 'envelope_located' are not taken by "
+            "integrator='dp5': they keep a force state "
             "that is committed after every step; "
             "with adaptive steps the hysteresis itself changes with the step (measured: no "
             "convergence in rtol, aperiodic where rk4_event finds 1P)", "envelope",
-            "use integrator='rk4_event' for the envelope gear")
+            "use integrator='rk4_event' for the envelope gears")
 
 
 def tolerances(rtol: float, atol: float | None = None, hmax: float = math.inf,

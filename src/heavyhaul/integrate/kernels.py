@@ -32,7 +32,10 @@ The kernels take a few bundled arguments (Numba namedtuples):
 
 Element state (the envelope gear's force and elongation) is a vector ``s``
 beside the mechanical state ``y``: set from ``y`` where it is nan, committed
-after every accepted step, saved after ``y`` in each output row.
+after every accepted step, saved after ``y`` in each output row. A kind whose
+branches read their state (the located envelope gear, whose locked branch moves
+from an anchor) has it committed on its branch as well, at each of its events
+and at the end of every event step (:func:`commit_branches`).
 
 The hot loops run without reference counting (``_nrt=False``): with it, every
 call that passes the bundles costs a pair of atomic operations per array, which
@@ -50,9 +53,10 @@ from numba import njit
 
 from ._cache import guard
 from ..models import elements as el
-from ..models.elements import C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, _uw
-from .laws import (commit_state, element_forces, force, force_natural, init_state, natural_mode,
-                   switching, transition)
+from ..models.elements import (BRANCH_STATE, C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS,
+                               NEEDS_ACCEL, _uw)
+from .laws import (commit_branch, commit_state, element_forces, force, force_natural, init_state,
+                   natural_mode, switching, transition)
 from .laws import inside as _inside
 
 guard(__file__)
@@ -213,7 +217,24 @@ def set_modes(y, s, ch, modes):
     n = ch.minv.shape[0]
     for e in range(ch.kind.shape[0]):
         u, w = _uw(y, n, ch.a[e], ch.b[e])
-        modes[e] = natural_mode(ch.kind[e], ch.p, ch.off[e], u, w)
+        modes[e] = natural_mode(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w)
+
+
+@njit(inline="always")
+def _rate_hermite(th, h, y0, f0, y1, f1, n, ai, bi):
+    """The time derivative of the rate ``w`` on the step's Hermite interpolant."""
+    t2 = th * th
+    c0 = (6.0 * t2 - 6.0 * th) / h
+    c1 = 3.0 * t2 - 4.0 * th + 1.0
+    c3 = 3.0 * t2 - 2.0 * th
+    a = 0.0
+    if ai >= 0:
+        j = n + ai
+        a += c0 * (y0[j] - y1[j]) + c1 * f0[j] + c3 * f1[j]
+    if bi >= 0:
+        j = n + bi
+        a -= c0 * (y0[j] - y1[j]) + c1 * f0[j] + c3 * f1[j]
+    return a
 
 
 @njit(inline="always")
@@ -221,7 +242,9 @@ def first_crossing(tc, rem, y, s, ch, wk):
     """The earliest switching surface the step just taken (``y`` to ``wk.y1`` over
     ``rem``, slope ``wk.k1``, branches ``wk.modes``) crosses: ``(fraction, element, k)``,
     element -1 for none. Each crossing is bisected on the step's cubic Hermite
-    interpolant (``wk.f1`` is the end slope, evaluated only when something crossed)."""
+    interpolant (``wk.f1`` is the end slope, evaluated only when something crossed, or
+    at once for a kind whose switching reads the rate's derivative ``a``: it is taken
+    from the interpolant; the others are given 0)."""
     n = y.shape[0] // 2
     modes = wk.modes
     first = 2.0
@@ -232,10 +255,18 @@ def first_crossing(tc, rem, y, s, ch, wk):
         ke = ch.kind[e]
         ai = ch.a[e]
         bi = ch.b[e]
+        so = ch.soff[e]
+        accel = NEEDS_ACCEL[ke]
         u1, w1 = _uw(wk.y1, n, ai, bi)
+        a1 = 0.0
+        if accel:
+            if not have_f1:
+                rhs(tc + rem, wk.y1, s, ch, wk, True, wk.f1)
+                have_f1 = True
+            a1 = _rate_hermite(1.0, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi)
         for k in range(MAX_SWITCHES):
             s_in = _inside(ke, modes[e], k)
-            g1 = switching(ke, ch.p, ch.off[e], u1, w1, modes[e], k)
+            g1 = switching(ke, ch.p, ch.off[e], s, so, u1, w1, a1, modes[e], k)
             if not (g1 * s_in < 0.0):  # still inside (or no such surface)
                 continue
             if not have_f1:
@@ -246,7 +277,8 @@ def first_crossing(tc, rem, y, s, ch, wk):
             for _it in range(52):  # bisection: lo inside, hi outside
                 mid = 0.5 * (lo + hi)
                 um, wm = _uw_hermite(mid, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi)
-                if switching(ke, ch.p, ch.off[e], um, wm, modes[e], k) * s_in >= 0.0:
+                am = _rate_hermite(mid, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi) if accel else 0.0
+                if switching(ke, ch.p, ch.off[e], s, so, um, wm, am, modes[e], k) * s_in >= 0.0:
                     lo = mid
                 else:
                     hi = mid
@@ -274,6 +306,7 @@ def event_step(t, h, y, s, ch, wk, rec):
         if fe < 0:
             for i in range(m):
                 y[i] = wk.y1[i]
+            commit_branches(y, s, ch, modes)
             return
         hc = first * rem
         if first < 1.0:
@@ -282,11 +315,13 @@ def event_step(t, h, y, s, ch, wk, rec):
             y[i] = wk.y1[i]
         if fe == rec.ri[R_E] and modes[fe] == FREE:
             rec_add(rec, tc + hc, y, 1.0 if fk == 0 else -1.0)
+        commit_one(y, s, ch, fe, modes[fe])
         modes[fe] = transition(ch.kind[fe], modes[fe], fk)
         wk.stat[S_EVENTS] += 1
         tc += hc
         rem -= hc
         if rem <= 1e-12 * h:
+            commit_branches(y, s, ch, modes)
             return
     # Too many crossings in one step: finish with the plain method, resync branches;
     # a contact entry in that remainder is still located (on its Hermite interpolant).
@@ -321,6 +356,24 @@ def init_states(y, s, ch):
         if ch.soff[e] >= 0:
             u, w = _uw(y, n, ch.a[e], ch.b[e])
             init_state(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w)
+
+
+@njit(**HOT)
+def commit_one(y, s, ch, e, mode):
+    """On the event path: the state of element e, if its branches read it, committed at
+    y from branch ``mode`` (the located envelope gear's anchor: where it leaves an
+    envelope, the envelope's force there)."""
+    if BRANCH_STATE[ch.kind[e]]:
+        u, w = _uw(y, ch.minv.shape[0], ch.a[e], ch.b[e])
+        commit_branch(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w, mode)
+
+
+@njit(**HOT)
+def commit_branches(y, s, ch, modes):
+    """``commit_one`` of every element at the end of an event step (its state then agrees
+    with its branch, which the natural commit after the step keeps)."""
+    for e in range(ch.kind.shape[0]):
+        commit_one(y, s, ch, e, modes[e])
 
 
 @njit(**HOT)
@@ -443,10 +496,11 @@ def modes_of(y, s, ch):
 
 
 @njit(**FLAGS)
-def switch_value(y, ch, modes, e, k):
-    """Signed switching function k of element e: positive inside its branch."""
+def switch_value(y, s, ch, modes, e, k):
+    """Signed switching function k of element e: positive inside its branch (a stateless
+    one: the adaptive reference's)."""
     u, w = _uw(y, ch.minv.shape[0], ch.a[e], ch.b[e])
-    g = switching(ch.kind[e], ch.p, ch.off[e], u, w, modes[e], k)
+    g = switching(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w, 0.0, modes[e], k)
     return g * _inside(ch.kind[e], modes[e], k)
 
 
@@ -470,7 +524,7 @@ def drive_element(kind, p, u, w, f):
 def element_force(kind, p, s, u, w, t):
     """Force of one element (block ``p``, state ``s``) on its natural branch, by the
     dispatcher with the branch read first (the event path's route)."""
-    return force(kind, p, 0, s, 0, u, w, t, natural_mode(kind, p, 0, u, w))
+    return force(kind, p, 0, s, 0, u, w, t, natural_mode(kind, p, 0, s, 0, u, w))
 
 
 @njit(**FLAGS)

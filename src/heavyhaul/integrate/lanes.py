@@ -225,8 +225,8 @@ def _source(struct, baked: dict, event: bool) -> str:
             if event:
                 lines.append(f"        md = {W(lay.m + e)}")
                 for j in range(el.KINDS[k].switches):
-                    g = law("switching", k, p="lp", o=str(o), u=f"u{e}", w=f"w{e}", mode="md",
-                            k=str(j))
+                    g = law("switching", k, p="lp", o=str(o), s="ls", so="-1", u=f"u{e}",
+                            w=f"w{e}", a="0.0", mode="md", k=str(j))
                     side = law("inside", k, mode="md", k=str(j))
                     lines.append(f"        redo = redo | ({g} * {side} < 0.0)")
             elif k == el.CONTACT:
@@ -545,8 +545,10 @@ _noted = set()
 
 def usable(pk, method) -> bool:
     """True if the lane path takes this chain: at most ``codegen.MAX_MASSES`` masses
-    (``rk4`` and ``rk4_event`` alike)."""
-    return method in (K.RK4, K.RK4_EVENT) and len(pk.minv) <= codegen.MAX_MASSES
+    (``rk4`` and ``rk4_event`` alike), no element whose switching reads its state (the
+    located envelope gear: the scalar path runs it)."""
+    return (method in (K.RK4, K.RK4_EVENT) and len(pk.minv) <= codegen.MAX_MASSES
+            and not any(el.KINDS[k].state and el.KINDS[k].switches for k in pk.kind))
 
 
 def takes(kernel: str, pk, method, n_points: int) -> bool:

@@ -31,12 +31,14 @@ def twin(law):
     return njit(**FLAGS)(law.py_func)
 
 
+commit_branch = twin(el.commit_branch)
 commit_state = twin(el.commit_state)
 element_forces = twin(el.element_forces)
 envelope_bounds = twin(el.envelope_bounds)
 force = twin(el.force)
 force_natural = twin(el.force_natural)
 init_state = twin(el.init_state)
+located_rate = twin(el.located_rate)
 inside = twin(el.inside)
 natural_mode = twin(el.natural_mode)
 partials = twin(el.partials)

@@ -28,8 +28,11 @@ sliding motion the event step does not resolve) is finished by plain RK4 and its
 tangent by the plain Jacobian; such steps are counted, and the matrix of a run with
 them is not the derivative of a sliding flow.
 
-Switching functions are linear in ``(u, w)`` (the element protocol says so), so their
-gradient is taken as a difference of unit steps, exact to rounding.
+The stateless kinds' switching functions are linear in ``(u, w)`` (the element protocol
+says so), so their gradient is taken as a difference of unit steps, exact to rounding. A
+kind whose branches read its state (the located envelope gear) has a continuous force
+across its surfaces: its saltation is the identity, and its state's update at the event
+is differentiated instead (:func:`event_tangent`).
 """
 
 import math
@@ -38,13 +41,14 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from ..models.elements import E_KLOCK, ENVELOPE, ES_F, ES_U, MAX_STATE, MAX_SWITCHES
-from .laws import envelope_bounds, partials, switching, transition
+from ..models.elements import (BRANCH_STATE, E_KLOCK, ENVELOPE, ES_F, ES_U, MAX_STATE,
+                               MAX_SWITCHES)
+from .laws import envelope_bounds, located_rate, partials, switching, transition
 from .laws import inside as _inside
 from ._cache import guard
 from .kernels import (FLAGS, HOT, MAX_EVENTS, NONFINITE, OK, S_CHATTER, S_EVENTS, S_STATUS,
-                      S_STEP, STATE_SIZE, _uw, check, commit_states, first_crossing, init_states,
-                      new_work, rhs, rk4_step, set_modes)
+                      S_STEP, STATE_SIZE, _uw, check, commit_one, commit_states, first_crossing,
+                      init_states, new_work, rhs, rk4_step, set_modes)
 
 guard(__file__)
 
@@ -173,6 +177,17 @@ def tangent_rk4(t, h, y, s, ch, wk, tw, V, natural, info):
             V[i, c] += h6 * (tw.K1[i, c] + 2.0 * (tw.K2[i, c] + tw.K3[i, c]) + tw.K4[i, c])
 
 
+@njit(inline="always")
+def _rate_of(f, n, a, b):
+    """The element's ``dw/dt`` from the right-hand side ``f``."""
+    r = 0.0
+    if a >= 0:
+        r += f[n + a]
+    if b >= 0:
+        r -= f[n + b]
+    return r
+
+
 @njit(**HOT)
 def saltation(t, y, s, ch, wk, tw, V, e, k, info, surf):
     """Switch element ``e`` across its surface ``k`` at the crossing ``(t, y)`` and apply
@@ -184,15 +199,23 @@ def saltation(t, y, s, ch, wk, tw, V, e, k, info, surf):
     ke = ch.kind[e]
     o = ch.off[e]
     mode = wk.modes[e]
+    so = ch.soff[e]
     rhs(t, y, s, ch, wk, True, tw.fm)
     wk.modes[e] = transition(ke, mode, k)
     rhs(t, y, s, ch, wk, True, tw.fp)
     u, w = _uw(y, n, a, b)
-    g0 = switching(ke, ch.p, o, u, w, mode, k)
-    gu = 0.5 * (switching(ke, ch.p, o, u + 1.0, w, mode, k)
-                - switching(ke, ch.p, o, u - 1.0, w, mode, k))
-    gw = 0.5 * (switching(ke, ch.p, o, u, w + 1.0, mode, k)
-                - switching(ke, ch.p, o, u, w - 1.0, mode, k))
+    if so >= 0:  # a stateful kind (the located envelope gear): its force is continuous
+        surf[SF_COUNT, e, mode, k] += 1.0
+        rate = located_rate(ch.p, o, s, so, u, w, _rate_of(tw.fm, n, a, b), mode, k)
+        surf[SF_RATE, e, mode, k] = min(surf[SF_RATE, e, mode, k], abs(rate))
+        if abs(rate) < info[I_RATE]:
+            info[I_RATE], info[I_TIME], info[I_ELEMENT], info[I_SURFACE] = abs(rate), t, e, k
+        return  # across, f+ = f-: the saltation is the identity
+    g0 = switching(ke, ch.p, o, s, so, u, w, 0.0, mode, k)
+    gu = 0.5 * (switching(ke, ch.p, o, s, so, u + 1.0, w, 0.0, mode, k)
+                - switching(ke, ch.p, o, s, so, u - 1.0, w, 0.0, mode, k))
+    gw = 0.5 * (switching(ke, ch.p, o, s, so, u, w + 1.0, 0.0, mode, k)
+                - switching(ke, ch.p, o, s, so, u, w - 1.0, 0.0, mode, k))
     rate = 0.0
     if a >= 0:
         rate += gu * tw.fm[a] + gw * tw.fm[n + a]
@@ -234,6 +257,7 @@ def tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf):
             tangent_rk4(tc, rem, y, s, ch, wk, tw, V, False, info)
             for i in range(m):
                 y[i] = wk.y1[i]
+            tangent_branches(y, s, ch, tw, V, modes)
             return
         hc = first * rem
         if first < 1.0:
@@ -241,11 +265,15 @@ def tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf):
         tangent_rk4(tc, hc, y, s, ch, wk, tw, V, False, info)
         for i in range(m):
             y[i] = wk.y1[i]
+        if BRANCH_STATE[ch.kind[fe]]:  # its state committed at the event, as event_step does
+            event_tangent(tc + hc, fe, fk, y, s, ch, wk, tw, V)
+            commit_one(y, s, ch, fe, modes[fe])
         saltation(tc + hc, y, s, ch, wk, tw, V, fe, fk, info, surf)
         wk.stat[S_EVENTS] += 1
         tc += hc
         rem -= hc
         if rem <= 1e-12 * h:
+            tangent_branches(y, s, ch, tw, V, modes)
             return
     wk.stat[S_CHATTER] += 1
     rk4_step(tc, rem, y, s, ch, wk, False, wk.y1)
@@ -256,15 +284,17 @@ def tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf):
 
 
 @njit(**HOT)
-def margins(y, ch, modes, surf):
-    """Note every surface's inside margin at the state y (on the current branches)."""
+def margins(y, s, ch, modes, surf):
+    """Note every surface's inside margin at the state y (on the current branches; a
+    surface that needs the rate's derivative is not noted)."""
     n = ch.minv.shape[0]
     for e in range(ch.kind.shape[0]):
         ke = ch.kind[e]
         mode = modes[e]
         u, w = _uw(y, n, ch.a[e], ch.b[e])
         for k in range(MAX_SWITCHES):
-            g = switching(ke, ch.p, ch.off[e], u, w, mode, k) * _inside(ke, mode, k)
+            g = switching(ke, ch.p, ch.off[e], s, ch.soff[e], u, w, math.nan, mode,
+                          k) * _inside(ke, mode, k)
             if g == g and g < surf[SF_MARGIN, e, mode, k]:
                 surf[SF_MARGIN, e, mode, k] = g
 
@@ -299,27 +329,74 @@ def clip_watch(y, s, ch, h, cstate, surf, count):
 
 
 @njit(**HOT)
-def tangent_commit(y, s, ch, tw, V):
+def tangent_commit(y, s, ch, tw, V, modes):
     """The derivative of the element states' update after a step (before ``s`` is
     committed): the envelope gear's new force is its force at the step's end (partials in
     u, w and its old state), its new elongation the step's end's."""
+    for e in range(ch.kind.shape[0]):
+        if ch.soff[e] >= 0:
+            commit_tangent(e, y, s, ch, tw, V, modes[e])
+
+
+@njit(**HOT)
+def tangent_branches(y, s, ch, tw, V, modes):
+    """``kernels.commit_branches`` with its derivative."""
+    for e in range(ch.kind.shape[0]):
+        if BRANCH_STATE[ch.kind[e]]:
+            commit_tangent(e, y, s, ch, tw, V, modes[e])
+            commit_one(y, s, ch, e, modes[e])
+
+
+@njit(**HOT)
+def event_tangent(t, e, k, y, s, ch, wk, tw, V):
+    """``commit_tangent`` of element e at its event across surface k, with the term in
+    the crossing time: the new state is the old branch's force at the crossing, and the
+    branch after it moves at its own rate, so a crossing later by ``dt`` changes the
+    force after it by ``(dF_old/dt - dF_new/dt) dt``. At a smooth zero of the located
+    gear's exit function that difference is zero (the rates are equal there); at the
+    cusp of its envelope at ``w = 0`` (the rate factor's ``|w|``), where the exit
+    function jumps through zero, it is not, and ``dt = -dw/(dw/dt)``."""
+    n = ch.minv.shape[0]
+    m = 2 * n
+    a = ch.a[e]
+    b = ch.b[e]
+    so = ch.soff[e]
+    mode = wk.modes[e]
+    u, w = _uw(y, n, a, b)
+    rhs(t, y, s, ch, wk, True, tw.fm)
+    acc = _rate_of(tw.fm, n, a, b)
+    d = tw.d
+    partials(ch.kind[e], ch.p, ch.off[e], s, so, u, w, t, transition(ch.kind[e], mode, k), d)
+    rate_new = d[0] * w + d[1] * acc
+    commit_tangent(e, y, s, ch, tw, V, mode)  # leaves the old branch's partials in d
+    jump = d[0] * w + d[1] * acc - rate_new
+    if acc == 0.0 or jump == 0.0:
+        return
+    for c in range(V.shape[1]):
+        _, dw = _column_uw(V, c, n, a, b)
+        V[m + so + ES_F, c] -= jump * dw / acc
+
+
+@njit(**HOT)
+def commit_tangent(e, y, s, ch, tw, V, mode):
+    """``tangent_commit`` of element e alone, on branch ``mode``. At the located gear's
+    exit from an envelope the new anchor is the envelope's force there: its derivative
+    takes no term in the crossing time's, for the locked and the envelope's rates are
+    equal where the exit function is zero."""
     n = ch.minv.shape[0]
     m = 2 * n
     d = tw.d
-    for e in range(ch.kind.shape[0]):
-        so = ch.soff[e]
-        if so < 0 or ch.kind[e] != ENVELOPE:
-            continue
-        a = ch.a[e]
-        b = ch.b[e]
-        u, w = _uw(y, n, a, b)
-        partials(ENVELOPE, ch.p, ch.off[e], s, so, u, w, 0.0, 0, d)
-        for c in range(V.shape[1]):
-            du, dw = _column_uw(V, c, n, a, b)
-            df = (d[0] * du + d[1] * dw + d[2 + ES_F] * V[m + so + ES_F, c]
-                  + d[2 + ES_U] * V[m + so + ES_U, c])
-            V[m + so + ES_F, c] = df
-            V[m + so + ES_U, c] = du
+    so = ch.soff[e]
+    a = ch.a[e]
+    b = ch.b[e]
+    u, w = _uw(y, n, a, b)
+    partials(ch.kind[e], ch.p, ch.off[e], s, so, u, w, 0.0, mode, d)
+    for c in range(V.shape[1]):
+        du, dw = _column_uw(V, c, n, a, b)
+        df = (d[0] * du + d[1] * dw + d[2 + ES_F] * V[m + so + ES_F, c]
+              + d[2 + ES_U] * V[m + so + ES_U, c])
+        V[m + so + ES_F, c] = df
+        V[m + so + ES_U, c] = du
 
 
 @njit(**FLAGS)
@@ -357,7 +434,7 @@ def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat, surf):
     for k in range(n_steps):
         t = (step0 + k) * h
         tangent_event_step(t, h, y, s, ch, wk, tw, V, info, surf)
-        margins(y, ch, wk.modes, surf)
+        margins(y, s, ch, wk.modes, surf)
         st = check(y, ch, u_bound)
         if st != OK:
             stat[S_STATUS] = st
@@ -365,7 +442,7 @@ def flow(z, step0, h, n_steps, every, ch, V, u_bound, rows, info, stat, surf):
             break
         clip_watch(y, s, ch, h, cstate, surf, True)
         if tangent:
-            tangent_commit(y, s, ch, tw, V)
+            tangent_commit(y, s, ch, tw, V, wk.modes)
         commit_states(y, s, ch)
         if every > 0 and (k + 1) % every == 0 and r < rows.shape[0]:
             for i in range(m):

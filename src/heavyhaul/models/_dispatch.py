@@ -6,14 +6,17 @@ import math
 
 from numba import njit
 
-from .elements import (CONTACT, ENVELOPE, EQ8, HARMONIC, MAX_STATE, SPRING,
-                       _contact_partials, _envelope_partials, _uw, contact_dissipation,
-                       contact_energy, contact_force, contact_force_natural, contact_inside,
-                       contact_mode, contact_switching, contact_transition, envelope_commit,
+from .elements import (CONTACT, ENVELOPE, ENVELOPE_LOCATED, EQ8, HARMONIC, MAX_STATE,
+                       SPRING, _contact_partials, _envelope_partials, _uw,
+                       contact_dissipation, contact_energy, contact_force,
+                       contact_force_natural, contact_inside, contact_mode,
+                       contact_switching, contact_transition, envelope_commit,
                        envelope_force, envelope_init, envelope_state_scale, eq8_force,
                        eq8_force_natural, eq8_inside, eq8_mode, eq8_partials, eq8_switching,
-                       eq8_transition, harmonic_force, no_partials, spring_dissipation,
-                       spring_energy, spring_force, spring_partials)
+                       eq8_transition, harmonic_force, located_commit, located_force,
+                       located_inside, located_mode, located_partials, located_switching,
+                       located_transition, no_partials, spring_dissipation, spring_energy,
+                       spring_force, spring_partials)
 
 
 @njit(inline="always")
@@ -28,7 +31,9 @@ def force(kind, p, o, s, so, u, w, t, mode):
         return eq8_force(p, o, u, w, mode)
     if kind == HARMONIC:
         return harmonic_force(p, o, t)
-    return envelope_force(p, o, s, so, u, w)
+    if kind == ENVELOPE:
+        return envelope_force(p, o, s, so, u, w)
+    return located_force(p, o, s, so, u, w, mode)
 
 
 @njit(inline="always")
@@ -42,6 +47,8 @@ def force_natural(kind, p, o, s, so, u, w, t):
         return eq8_force_natural(p, o, u, w)
     if kind == HARMONIC:
         return harmonic_force(p, o, t)
+    if kind == ENVELOPE:
+        return envelope_force(p, o, s, so, u, w)
     return envelope_force(p, o, s, so, u, w)
 
 
@@ -63,27 +70,35 @@ def partials(kind, p, o, s, so, u, w, t, mode, d):
     if kind == ENVELOPE:
         _envelope_partials(p, o, s, so, u, w, d)
         return
+    if kind == ENVELOPE_LOCATED:
+        located_partials(p, o, s, so, u, w, mode, d)
+        return
     no_partials(d)
 
 
 @njit(inline="always")
-def natural_mode(kind, p, o, u, w):
-    """The branch the element is on at (u, w)."""
+def natural_mode(kind, p, o, s, so, u, w):
+    """The branch the element is on at (u, w) and its state ``s[so:]``."""
     if kind == CONTACT:
         return contact_mode(p, o, u, w)
     if kind == EQ8:
         return eq8_mode(u, w)
+    if kind == ENVELOPE_LOCATED:
+        return located_mode(p, o, s, so, u, w)
     return 0
 
 
 @njit(inline="always")
-def switching(kind, p, o, u, w, mode, k):
-    """Switching function ``k`` that bounds branch ``mode`` (nan: no such surface); linear
-    in the state."""
+def switching(kind, p, o, s, so, u, w, a, mode, k):
+    """Switching function ``k`` that bounds branch ``mode`` (nan: no such surface), at (u,
+    w), the rate's derivative ``a`` and the state; linear in (u, w) for a stateless
+    kind."""
     if kind == CONTACT:
         return contact_switching(p, o, u, w, mode, k)
     if kind == EQ8:
         return eq8_switching(u, w, k)
+    if kind == ENVELOPE_LOCATED:
+        return located_switching(p, o, s, so, u, w, a, mode, k)
     return math.nan
 
 
@@ -94,6 +109,8 @@ def transition(kind, mode, k):
         return contact_transition(mode, k)
     if kind == EQ8:
         return eq8_transition(mode, k)
+    if kind == ENVELOPE_LOCATED:
+        return located_transition(mode, k)
     return mode
 
 
@@ -104,6 +121,8 @@ def inside(kind, mode, k):
         return contact_inside(mode, k)
     if kind == EQ8:
         return eq8_inside(mode, k)
+    if kind == ENVELOPE_LOCATED:
+        return located_inside(mode, k)
     return 0.0
 
 
@@ -134,6 +153,9 @@ def init_state(kind, p, o, s, so, u, w):
     if kind == ENVELOPE:
         envelope_init(p, o, s, so, u, w)
         return
+    if kind == ENVELOPE_LOCATED:
+        envelope_init(p, o, s, so, u, w)
+        return
 
 
 @njit(inline="always")
@@ -142,6 +164,18 @@ def commit_state(kind, p, o, s, so, u, w):
     if kind == ENVELOPE:
         envelope_commit(p, o, s, so, u, w)
         return
+    if kind == ENVELOPE_LOCATED:
+        envelope_commit(p, o, s, so, u, w)
+        return
+
+
+@njit(inline="always")
+def commit_branch(kind, p, o, s, so, u, w, mode):
+    """On the event path, at an event and at a step's end: the state of an element whose
+    branches read it, from branch ``mode``."""
+    if kind == ENVELOPE_LOCATED:
+        located_commit(p, o, s, so, u, w, mode)
+        return
 
 
 @njit(inline="always")
@@ -149,6 +183,8 @@ def state_scale(kind, p, o, i):
     """The length (m) one unit of state ``i`` stands for in a separation (0: a state that
     records the elongation; a perturbed copy sets it to its own)."""
     if kind == ENVELOPE:
+        return envelope_state_scale(p, o, i)
+    if kind == ENVELOPE_LOCATED:
         return envelope_state_scale(p, o, i)
     return 0.0
 
@@ -191,3 +227,12 @@ def element_forces(t, y, s, ch, fe, modes, frozen):
         so = ch.soff[e]
         u, w = _uw(y, n, ch.a[e], ch.b[e])
         fe[e] = envelope_force(p, o, s, so, u, w)
+    for j in range(ch.kstart[ENVELOPE_LOCATED], ch.kstart[ENVELOPE_LOCATED + 1]):
+        e = ch.order[j]
+        o = ch.off[e]
+        so = ch.soff[e]
+        u, w = _uw(y, n, ch.a[e], ch.b[e])
+        if frozen:
+            fe[e] = located_force(p, o, s, so, u, w, modes[e])
+        else:
+            fe[e] = envelope_force(p, o, s, so, u, w)

@@ -30,10 +30,12 @@ PROTOCOL = (
     ("partials", "kind, p, o, s, so, u, w, t, mode, d", "no_partials(d)",
      "``d[0] = dF/du`` (N/m), ``d[1] = dF/dw`` (N s/m), ``d[2 + i] = dF/ds_i`` on branch "
      "``mode`` (``d`` holds ``2 + MAX_STATE``)."),
-    ("natural_mode", "kind, p, o, u, w", "0", "The branch the element is on at (u, w)."),
-    ("switching", "kind, p, o, u, w, mode, k", "math.nan",
-     "Switching function ``k`` that bounds branch ``mode`` (nan: no such surface); linear "
-     "in the state."),
+    ("natural_mode", "kind, p, o, s, so, u, w", "0",
+     "The branch the element is on at (u, w) and its state ``s[so:]``."),
+    ("switching", "kind, p, o, s, so, u, w, a, mode, k", "math.nan",
+     "Switching function ``k`` that bounds branch ``mode`` (nan: no such surface), at "
+     "(u, w), the rate's derivative ``a`` and the state; linear in (u, w) for a stateless "
+     "kind."),
     ("transition", "kind, mode, k", "mode",
      "The branch entered when switching function ``k`` of ``mode`` crosses zero."),
     ("inside", "kind, mode, k", "0.0",
@@ -46,11 +48,14 @@ PROTOCOL = (
     ("init_state", "kind, p, o, s, so, u, w", "",
      "Give a stateful element its initial state where it has none (nan)."),
     ("commit_state", "kind, p, o, s, so, u, w", "", "After an accepted step: its new state."),
+    ("commit_branch", "kind, p, o, s, so, u, w, mode", "",
+     "On the event path, at an event and at a step's end: the state of an element whose "
+     "branches read it, from branch ``mode``."),
     ("state_scale", "kind, p, o, i", "0.0",
      "The length (m) one unit of state ``i`` stands for in a separation (0: a state that "
      "records the elongation; a perturbed copy sets it to its own)."),
 )
-STATEMENTS = ("partials", "init_state", "commit_state")
+STATEMENTS = ("partials", "init_state", "commit_state", "commit_branch")
 
 
 def _code(kind) -> str:

@@ -178,10 +178,13 @@ def eq8_block(P, sharp: bool = False) -> tuple[float, ...]:
 
 def gear_element(P, sharp: bool = False) -> tuple[int, tuple[float, ...]]:
     """Kind and packed block of the draft gear that ``P["gear_model"]`` selects:
-    ``eq8`` (printed), ``eq8_solid`` (with stroke limit) or ``envelope``."""
+    ``eq8`` (printed), ``eq8_solid`` (with stroke limit), ``envelope`` or
+    ``envelope_located`` (the same gear, its transitions located as events)."""
     block = eq8_block(P, sharp)
     if P["gear_model"] == "envelope":
         return el.ENVELOPE, block + (P["buffer.K_lock"],)
+    if P["gear_model"] == "envelope_located":
+        return el.ENVELOPE_LOCATED, block + (P["buffer.K_lock"],)
     return el.EQ8, block
 
 

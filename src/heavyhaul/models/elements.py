@@ -32,9 +32,11 @@ CONTACT = 1  # coupler slack contact, paper Eqs. 4-7
 EQ8 = 2  # draft gear, paper Eq. 8
 HARMONIC = 3  # excitation Ft*sin(omega*t + phi), paper Eq. 3
 ENVELOPE = 4  # draft gear: force state clipped between Eq. 8 envelopes
+ENVELOPE_LOCATED = 5  # the same gear, its lock/clip transitions located as events
 
 KIND_NAMES = {SPRING: "spring", CONTACT: "contact", EQ8: "eq8", HARMONIC: "harmonic",
-              ENVELOPE: "envelope"}  # (and KINDS, the registry, at the end)
+              ENVELOPE: "envelope", ENVELOPE_LOCATED: "envelope_located"}
+# (and KINDS, the registry, at the end)
 SPRING_SIZE = 3
 HARMONIC_SIZE = 3
 
@@ -59,6 +61,9 @@ E_KLOCK = EQ8_SIZE
 ENVELOPE_SIZE = EQ8_SIZE + 1
 ES_F, ES_U = 0, 1
 ENVELOPE_STATE = 2
+# Located envelope modes: locked (the force moves by K_lock from its anchor, the state),
+# on the upper envelope, on the lower one.
+LOCK, ON_UPPER, ON_LOWER = 0, 1, 2
 SWITCH_SHARP, SWITCH_SMOOTH = 0, 1
 # Eq. 8 modes: bit 1 set when X >= 0, bit 0 set when V >= 0.
 
@@ -382,15 +387,6 @@ def eq8_inside(mode, k):
 
 
 @njit(inline="always")
-def outside(kind, p, o, u, w, mode):
-    """True if (u, w) has left branch ``mode`` across one of its switching surfaces."""
-    for k in range(MAX_SWITCHES):
-        if switching(kind, p, o, u, w, mode, k) * inside(kind, mode, k) < 0.0:
-            return True
-    return False
-
-
-@njit(inline="always")
 def _dspow(x, e):
     """Derivative of ``_spow(p, x, e)`` in x: ``e |x|^(e-1)``."""
     if e == 1.0:
@@ -452,6 +448,14 @@ def _envelope_partials(p, o, s, so, u, w, d):
     if lo <= f <= hi:
         d[0], d[1], d[2 + ES_F], d[2 + ES_U] = p[o + E_KLOCK], 0.0, 1.0, -p[o + E_KLOCK]
         return
+    d[0], d[1] = envelope_slopes(p, o, u, w, f > hi)
+    d[2 + ES_F] = 0.0
+    d[2 + ES_U] = 0.0
+
+
+@njit(inline="always")
+def envelope_slopes(p, o, u, w, upper):
+    """(dF/du, dF/dw) of the upper envelope at (u, w) (``upper``), else the lower."""
     sg = 1.0 if u >= 0.0 else -1.0
     sw = 1.0 if w > 0.0 else (-1.0 if w < 0.0 else 0.0)
     a = abs(u)
@@ -459,12 +463,100 @@ def _envelope_partials(p, o, s, so, u, w, d):
     dyn = fexp(p, -p[o + Q_G3] * _spow(p, z, p[o + Q_R]))
     dyn_w = -p[o + Q_G3] * dyn * _dspow(z, p[o + Q_R]) * sw / p[o + Q_VMAX]
     # buff: lower = unloading, upper = loading; draft: -loading, -unloading (mirrored)
-    upper = f > hi
     q = o + (Q_LOAD if upper == (sg > 0.0) else Q_UNLOAD)
-    d[0] = _branch_ds(p, q, a, dyn) + _solid_ds(p, o, a)
-    d[1] = sg * _branch_ddyn(p, q, a) * dyn_w
+    return _branch_ds(p, q, a, dyn) + _solid_ds(p, o, a), sg * _branch_ddyn(p, q, a) * dyn_w
+
+
+@njit(inline="always")
+def _locked(p, o, s, so, u):
+    """The locked force: the anchor ``(F, u) = s[so:so + 2]`` moved by ``K_lock``."""
+    return s[so + ES_F] + p[o + E_KLOCK] * (u - s[so + ES_U])
+
+
+@njit(inline="always")
+def located_force(p, o, s, so, u, w, mode):
+    """The located envelope gear on branch ``mode``: locked (not clipped: the branch
+    extended past its surfaces, as every frozen branch is), or on an envelope."""
+    if mode == LOCK:
+        return _locked(p, o, s, so, u)
+    lo, hi = envelope_bounds(p, o, u, w)
+    return hi if mode == ON_UPPER else lo
+
+
+@njit(inline="always")
+def located_commit(p, o, s, so, u, w, mode):
+    """The anchor moved to (u, w) on branch ``mode``: where the gear leaves an envelope,
+    the envelope's force there."""
+    f = located_force(p, o, s, so, u, w, mode)
+    s[so + ES_F] = f
+    s[so + ES_U] = u
+
+
+@njit(inline="always")
+def located_partials(p, o, s, so, u, w, mode, d):
+    if mode == LOCK:
+        d[0], d[1], d[2 + ES_F], d[2 + ES_U] = p[o + E_KLOCK], 0.0, 1.0, -p[o + E_KLOCK]
+        return
+    d[0], d[1] = envelope_slopes(p, o, u, w, mode == ON_UPPER)
     d[2 + ES_F] = 0.0
     d[2 + ES_U] = 0.0
+
+
+@njit(inline="always")
+def located_mode(p, o, s, so, u, w):
+    """Locked where the locked force lies between the envelopes, else on the one it
+    is clipped to (``envelope_force``'s choice)."""
+    lo, hi = envelope_bounds(p, o, u, w)
+    f = _locked(p, o, s, so, u)
+    if f > hi:
+        return ON_UPPER
+    if f < lo:
+        return ON_LOWER
+    return LOCK
+
+
+@njit(inline="always")
+def located_switching(p, o, s, so, u, w, a, mode, k):
+    """Locked: the margins to the envelopes, ``upper - F_lock`` (k = 0) and
+    ``F_lock - lower`` (k = 1). On an envelope: the locked rate less the envelope's,
+    ``K_lock w - dF_env/dt`` (``a = dw/dt``), which changes sign where the locked
+    force would leave the envelope into the band (k = 0; k = 1 none)."""
+    if mode == LOCK:
+        lo, hi = envelope_bounds(p, o, u, w)
+        f = _locked(p, o, s, so, u)
+        return hi - f if k == 0 else f - lo
+    if k != 0:
+        return math.nan
+    fu, fw = envelope_slopes(p, o, u, w, mode == ON_UPPER)
+    return p[o + E_KLOCK] * w - (fu * w + fw * a)
+
+
+@njit(inline="always")
+def located_rate(p, o, s, so, u, w, a, mode, k):
+    """``dg/dt`` of ``located_switching`` where the gear is locked (N/s): how fast a
+    locked episode reaches an envelope, zero where it only touches it. inf on an envelope
+    (the exit function's own rate is not taken)."""
+    if mode != LOCK:
+        return math.inf
+    fu, fw = envelope_slopes(p, o, u, w, k == 0)
+    rel = fu * w + fw * a - p[o + E_KLOCK] * w
+    return rel if k == 0 else -rel
+
+
+@njit(inline="always")
+def located_transition(mode, k):
+    if mode == LOCK:
+        return ON_UPPER if k == 0 else ON_LOWER
+    return LOCK
+
+
+@njit(inline="always")
+def located_inside(mode, k):
+    if mode == LOCK:
+        return 1.0
+    if k != 0:
+        return 0.0
+    return 1.0 if mode == ON_UPPER else -1.0
 
 
 @njit(inline="always")
@@ -654,14 +746,32 @@ KINDS = (
                    init_state="envelope_init(p, o, s, so, u, w)",
                    commit_state="envelope_commit(p, o, s, so, u, w)",
                    state_scale="envelope_state_scale(p, o, i)")),
+    Kind(ENVELOPE_LOCATED, "envelope_located", _EQ8_FIELDS + ("K_lock",), state=("F", "u"),
+         switches=2, step=_step_envelope,
+         doc="the envelope gear with its lock/clip transitions located as events",
+         laws=dict(force="located_force(p, o, s, so, u, w, mode)",
+                   force_natural="envelope_force(p, o, s, so, u, w)",
+                   partials="located_partials(p, o, s, so, u, w, mode, d)",
+                   natural_mode="located_mode(p, o, s, so, u, w)",
+                   switching="located_switching(p, o, s, so, u, w, a, mode, k)",
+                   transition="located_transition(mode, k)", inside="located_inside(mode, k)",
+                   init_state="envelope_init(p, o, s, so, u, w)",
+                   commit_state="envelope_commit(p, o, s, so, u, w)",
+                   commit_branch="located_commit(p, o, s, so, u, w, mode)",
+                   state_scale="envelope_state_scale(p, o, i)")),
 )
 assert all(k.code == i for i, k in enumerate(KINDS))
 assert [len(k.fields) for k in KINDS] == [SPRING_SIZE, CONTACT_SIZE, EQ8_SIZE, HARMONIC_SIZE,
-                                          ENVELOPE_SIZE]
+                                          ENVELOPE_SIZE, ENVELOPE_SIZE]
 assert all(len(k.state) <= MAX_STATE and k.switches <= MAX_SWITCHES for k in KINDS)
 N_KINDS = len(KINDS)
 BLOCK_SIZES = {k.code: len(k.fields) for k in KINDS}
 STATE_SIZES = {k.code: len(k.state) for k in KINDS}
+# kinds whose branches read their state (the event path commits it by branch)
+BRANCH_STATE = tuple(bool(k.state and k.switches) for k in KINDS)
+# kinds whose switching functions read the rate's derivative ``a`` (the kernels evaluate
+# the end-of-step slope for them at every step)
+NEEDS_ACCEL = tuple(bool(re.search(r"\ba\b", k.laws.get("switching", ""))) for k in KINDS)
 KIND_CODES = {k.name: k.code for k in KINDS}
 
 # The dispatchers over kinds (force, force_natural, partials, natural_mode, switching,
@@ -672,7 +782,7 @@ KIND_CODES = {k.name: k.code for k in KINDS}
 from ._generate import ensure as _ensure_dispatch  # noqa: E402
 
 _ensure_dispatch()
-from ._dispatch import (commit_state, dissipation, element_forces, force,  # noqa: E402
+from ._dispatch import (commit_branch, commit_state, dissipation, element_forces, force,  # noqa: E402
                         force_natural, init_state, inside, natural_mode, partials, state_scale,
                         stored_energy, switching, transition)
 
