@@ -53,8 +53,7 @@ from numba import njit
 
 from ._cache import guard
 from ..models import elements as el
-from ..models.elements import (BRANCH_STATE, C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS,
-                               NEEDS_ACCEL, _uw)
+from ..models.elements import C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, _uw
 from .laws import (commit_branch, commit_state, element_forces, force, force_natural, init_state,
                    natural_mode, switching, transition)
 from .laws import inside as _inside
@@ -81,6 +80,11 @@ Recorder = namedtuple("Recorder", "ri rt ry rs")
 Plan = namedtuple("Plan", "step0 h n_skip n_save save_every n_tail method u_bound")
 
 STATE_SIZE = tuple(el.STATE_SIZES[k] for k in range(N_KINDS))  # by kind
+# by kind, as arrays (constants of the compiled code, indexed without building a tuple)
+BRANCH_STATE = np.array(el.BRANCH_STATE, dtype=np.bool_)
+NEEDS_ACCEL = np.array(el.NEEDS_ACCEL, dtype=np.bool_)
+BRANCH_KINDS = tuple(k for k in range(N_KINDS) if el.BRANCH_STATE[k])  # (a chain's elements
+# of a kind are ch.order[ch.kstart[k]:ch.kstart[k + 1]]: none, for most chains)
 
 FLAGS = dict(cache=True, fastmath={"contract"}, error_model="numpy")
 HOT = dict(FLAGS, _nrt=False)
@@ -372,8 +376,10 @@ def commit_one(y, s, ch, e, mode):
 def commit_branches(y, s, ch, modes):
     """``commit_one`` of every element at the end of an event step (its state then agrees
     with its branch, which the natural commit after the step keeps)."""
-    for e in range(ch.kind.shape[0]):
-        commit_one(y, s, ch, e, modes[e])
+    for k in BRANCH_KINDS:
+        for j in range(ch.kstart[k], ch.kstart[k + 1]):
+            e = ch.order[j]
+            commit_one(y, s, ch, e, modes[e])
 
 
 @njit(**HOT)

@@ -41,14 +41,14 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from ..models.elements import (BRANCH_STATE, E_KLOCK, ENVELOPE, ES_F, ES_U, MAX_STATE,
-                               MAX_SWITCHES)
+from ..models.elements import E_KLOCK, ENVELOPE, ES_F, ES_U, MAX_STATE, MAX_SWITCHES
 from .laws import envelope_bounds, located_rate, partials, switching, transition
 from .laws import inside as _inside
 from ._cache import guard
-from .kernels import (FLAGS, HOT, MAX_EVENTS, NONFINITE, OK, S_CHATTER, S_EVENTS, S_STATUS,
-                      S_STEP, STATE_SIZE, _uw, check, commit_one, commit_states, first_crossing,
-                      init_states, new_work, rhs, rk4_step, set_modes)
+from .kernels import (BRANCH_KINDS, BRANCH_STATE, FLAGS, HOT, MAX_EVENTS, NONFINITE, OK,
+                      S_CHATTER, S_EVENTS, S_STATUS, S_STEP, STATE_SIZE, _uw, check, commit_one,
+                      commit_states, first_crossing, init_states, new_work, rhs, rk4_step,
+                      set_modes)
 
 guard(__file__)
 
@@ -204,7 +204,7 @@ def saltation(t, y, s, ch, wk, tw, V, e, k, info, surf):
     wk.modes[e] = transition(ke, mode, k)
     rhs(t, y, s, ch, wk, True, tw.fp)
     u, w = _uw(y, n, a, b)
-    if so >= 0:  # a stateful kind (the located envelope gear): its force is continuous
+    if BRANCH_STATE[ke]:  # the located envelope gear: its force is continuous
         surf[SF_COUNT, e, mode, k] += 1.0
         rate = located_rate(ch.p, o, s, so, u, w, _rate_of(tw.fm, n, a, b), mode, k)
         surf[SF_RATE, e, mode, k] = min(surf[SF_RATE, e, mode, k], abs(rate))
@@ -341,8 +341,9 @@ def tangent_commit(y, s, ch, tw, V, modes):
 @njit(**HOT)
 def tangent_branches(y, s, ch, tw, V, modes):
     """``kernels.commit_branches`` with its derivative."""
-    for e in range(ch.kind.shape[0]):
-        if BRANCH_STATE[ch.kind[e]]:
+    for k in BRANCH_KINDS:
+        for j in range(ch.kstart[k], ch.kstart[k + 1]):
+            e = ch.order[j]
             commit_tangent(e, y, s, ch, tw, V, modes[e])
             commit_one(y, s, ch, e, modes[e])
 
