@@ -146,7 +146,7 @@ def test_partials_match_central_differences(vid):
 
 def _g(kind, p, s, u, w, mode, k):
     """Switching function k of ``mode`` at (u, w), state s, the rate's derivative 0."""
-    return el.switching(kind, p, 0, s, 0, u, w, 0.0, mode, k)
+    return el.switching_state(kind, p, 0, s, 0, u, w, 0.0, mode, k)
 
 
 def _bisect_surface(kind, p, s, mode, k, a, b):

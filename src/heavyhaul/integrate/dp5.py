@@ -242,7 +242,7 @@ def first_crossing(h, c, ch, nsample):
         for k in range(MAX_SWITCHES):
             s_in = _inside(ke, modes[e], k)
             u1, w1 = _uw(c.y1, n, ai, bi)
-            g1 = switching(ke, ch.p, ch.off[e], c.s, -1, u1, w1, 0.0, modes[e], k)
+            g1 = switching(ke, ch.p, ch.off[e], u1, w1, modes[e], k)
             if not (g1 == g1):  # no such surface on this branch
                 continue
             if not dense_done:
@@ -256,7 +256,7 @@ def first_crossing(h, c, ch, nsample):
                 else:
                     th = j / nsample
                     um, wm = _uw_dense(c, n, ai, bi, th, h)
-                    g = switching(ke, ch.p, ch.off[e], c.s, -1, um, wm, 0.0, modes[e], k)
+                    g = switching(ke, ch.p, ch.off[e], um, wm, modes[e], k)
                 if g * s_in < 0.0:
                     hi = j / nsample
                     break
@@ -266,7 +266,7 @@ def first_crossing(h, c, ch, nsample):
             for _it in range(BISECT):  # lo inside, hi outside
                 mid = 0.5 * (lo + hi)
                 um, wm = _uw_dense(c, n, ai, bi, mid, h)
-                g = switching(ke, ch.p, ch.off[e], c.s, -1, um, wm, 0.0, modes[e], k)
+                g = switching(ke, ch.p, ch.off[e], um, wm, modes[e], k)
                 if g * s_in >= 0.0:
                     lo = mid
                 else:
@@ -286,8 +286,7 @@ def _g_dense(c, ch, e, k, th, h):
     step's dense output."""
     u, w = _uw_dense(c, ch.minv.shape[0], ch.a[e], ch.b[e], th, h)
     mode = c.wk.modes[e]
-    return switching(ch.kind[e], ch.p, ch.off[e], c.s, -1, u, w, 0.0, mode,
-                     k) * _inside(ch.kind[e], mode, k)
+    return switching(ch.kind[e], ch.p, ch.off[e], u, w, mode, k) * _inside(ch.kind[e], mode, k)
 
 
 @njit(**HOT)
@@ -305,8 +304,8 @@ def refine_crossing(t, h, th, A, B, twin, C, e, k, ch, cnt):
     for _ in range(REFINE_ITERS):
         u1, w1 = _uw(C.y1, n, ch.a[e], ch.b[e])
         mode = C.wk.modes[e]
-        g = switching(ch.kind[e], ch.p, ch.off[e], C.s, -1, u1, w1, 0.0, mode,
-                      k) * _inside(ch.kind[e], mode, k)
+        g = switching(ch.kind[e], ch.p, ch.off[e], u1, w1, mode, k) * _inside(ch.kind[e],
+                                                                               mode, k)
         dt = 1e-6
         dg = (_g_dense(C, ch, e, k, min(th + dt, 1.0), h)
               - _g_dense(C, ch, e, k, max(th - dt, 0.0), h)) / (min(th + dt, 1.0)

@@ -55,7 +55,7 @@ from ._cache import guard
 from ..models import elements as el
 from ..models.elements import C_D, FREE, HARMONIC, MAX_SWITCHES, N_KINDS, _uw
 from .laws import (commit_branch, commit_state, element_forces, force, force_natural, init_state,
-                   natural_mode, switching, transition)
+                   natural_mode, switching, switching_state, transition)
 from .laws import inside as _inside
 
 guard(__file__)
@@ -242,6 +242,15 @@ def _rate_hermite(th, h, y0, f0, y1, f1, n, ai, bi):
 
 
 @njit(inline="always")
+def _g(ke, p, o, s, so, u, w, a, mode, k):
+    """Switching function k of an element of kind ke: its state-reading form where the
+    kind has one (the stateless form's call is the cheaper: fewer arguments)."""
+    if BRANCH_STATE[ke]:
+        return switching_state(ke, p, o, s, so, u, w, a, mode, k)
+    return switching(ke, p, o, u, w, mode, k)
+
+
+@njit(inline="always")
 def first_crossing(tc, rem, y, s, ch, wk):
     """The earliest switching surface the step just taken (``y`` to ``wk.y1`` over
     ``rem``, slope ``wk.k1``, branches ``wk.modes``) crosses: ``(fraction, element, k)``,
@@ -270,7 +279,7 @@ def first_crossing(tc, rem, y, s, ch, wk):
             a1 = _rate_hermite(1.0, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi)
         for k in range(MAX_SWITCHES):
             s_in = _inside(ke, modes[e], k)
-            g1 = switching(ke, ch.p, ch.off[e], s, so, u1, w1, a1, modes[e], k)
+            g1 = _g(ke, ch.p, ch.off[e], s, so, u1, w1, a1, modes[e], k)
             if not (g1 * s_in < 0.0):  # still inside (or no such surface)
                 continue
             if not have_f1:
@@ -282,7 +291,7 @@ def first_crossing(tc, rem, y, s, ch, wk):
                 mid = 0.5 * (lo + hi)
                 um, wm = _uw_hermite(mid, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi)
                 am = _rate_hermite(mid, rem, y, wk.k1, wk.y1, wk.f1, n, ai, bi) if accel else 0.0
-                if switching(ke, ch.p, ch.off[e], s, so, um, wm, am, modes[e], k) * s_in >= 0.0:
+                if _g(ke, ch.p, ch.off[e], s, so, um, wm, am, modes[e], k) * s_in >= 0.0:
                     lo = mid
                 else:
                     hi = mid
@@ -502,11 +511,10 @@ def modes_of(y, s, ch):
 
 
 @njit(**FLAGS)
-def switch_value(y, s, ch, modes, e, k):
-    """Signed switching function k of element e: positive inside its branch (a stateless
-    one: the adaptive reference's)."""
+def switch_value(y, ch, modes, e, k):
+    """Signed switching function k of element e: positive inside its branch."""
     u, w = _uw(y, ch.minv.shape[0], ch.a[e], ch.b[e])
-    g = switching(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w, 0.0, modes[e], k)
+    g = switching(ch.kind[e], ch.p, ch.off[e], u, w, modes[e], k)
     return g * _inside(ch.kind[e], modes[e], k)
 
 

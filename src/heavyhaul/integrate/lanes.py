@@ -225,8 +225,8 @@ def _source(struct, baked: dict, event: bool) -> str:
             if event:
                 lines.append(f"        md = {W(lay.m + e)}")
                 for j in range(el.KINDS[k].switches):
-                    g = law("switching", k, p="lp", o=str(o), s="ls", so="-1", u=f"u{e}",
-                            w=f"w{e}", a="0.0", mode="md", k=str(j))
+                    g = law("switching", k, p="lp", o=str(o), u=f"u{e}", w=f"w{e}", mode="md",
+                            k=str(j))
                     side = law("inside", k, mode="md", k=str(j))
                     lines.append(f"        redo = redo | ({g} * {side} < 0.0)")
             elif k == el.CONTACT:

@@ -44,6 +44,7 @@ natural_mode = twin(el.natural_mode)
 partials = twin(el.partials)
 state_scale = twin(el.state_scale)
 switching = twin(el.switching)
+switching_state = twin(el.switching_state)
 transition = twin(el.transition)
 
 # the one-pass laws the generated accelerators call by name

@@ -58,7 +58,7 @@ def reference_chain(chain, t_eval, x0, rtol=1e-11, atol=1e-13, max_events=100000
             # across it within its first step. The start counts as inside.
             if t == t_start:
                 return 1.0
-            v = K.switch_value(yy, s0, ch, modes, e, k)
+            v = K.switch_value(yy, ch, modes, e, k)
             return 1.0 if np.isnan(v) else v
         g.terminal = True
         g.direction = -1  # leaving the inside of the branch
@@ -96,7 +96,7 @@ def reference_chain(chain, t_eval, x0, rtol=1e-11, atol=1e-13, max_events=100000
                 log.append((t, chain.elements[e].name, old, int(modes[e]), y.copy()))
             # Filippov sliding: the new branch's flow points straight back out.
             probe = y + 1e-9 * K.rhs_frozen(t, y, s0, ch, modes)
-            if K.switch_value(probe, s0, ch, modes, e, k) < 0:
+            if K.switch_value(probe, ch, modes, e, k) < 0:
                 raise RuntimeError(
                     f"reference integration: element '{chain.elements[e].name}' sticks at "
                     f"t = {t:.9g} s (Filippov sliding on the sharp branch switch); the "

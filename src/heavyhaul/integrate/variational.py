@@ -46,7 +46,7 @@ from .laws import envelope_bounds, located_rate, partials, switching, transition
 from .laws import inside as _inside
 from ._cache import guard
 from .kernels import (BRANCH_KINDS, BRANCH_STATE, FLAGS, HOT, MAX_EVENTS, NONFINITE, OK,
-                      S_CHATTER, S_EVENTS, S_STATUS, S_STEP, STATE_SIZE, _uw, check, commit_one,
+                      S_CHATTER, S_EVENTS, S_STATUS, S_STEP, STATE_SIZE, _g, _uw, check, commit_one,
                       commit_states, first_crossing, init_states, new_work, rhs, rk4_step,
                       set_modes)
 
@@ -211,11 +211,11 @@ def saltation(t, y, s, ch, wk, tw, V, e, k, info, surf):
         if abs(rate) < info[I_RATE]:
             info[I_RATE], info[I_TIME], info[I_ELEMENT], info[I_SURFACE] = abs(rate), t, e, k
         return  # across, f+ = f-: the saltation is the identity
-    g0 = switching(ke, ch.p, o, s, so, u, w, 0.0, mode, k)
-    gu = 0.5 * (switching(ke, ch.p, o, s, so, u + 1.0, w, 0.0, mode, k)
-                - switching(ke, ch.p, o, s, so, u - 1.0, w, 0.0, mode, k))
-    gw = 0.5 * (switching(ke, ch.p, o, s, so, u, w + 1.0, 0.0, mode, k)
-                - switching(ke, ch.p, o, s, so, u, w - 1.0, 0.0, mode, k))
+    g0 = switching(ke, ch.p, o, u, w, mode, k)
+    gu = 0.5 * (switching(ke, ch.p, o, u + 1.0, w, mode, k)
+                - switching(ke, ch.p, o, u - 1.0, w, mode, k))
+    gw = 0.5 * (switching(ke, ch.p, o, u, w + 1.0, mode, k)
+                - switching(ke, ch.p, o, u, w - 1.0, mode, k))
     rate = 0.0
     if a >= 0:
         rate += gu * tw.fm[a] + gw * tw.fm[n + a]
@@ -293,8 +293,8 @@ def margins(y, s, ch, modes, surf):
         mode = modes[e]
         u, w = _uw(y, n, ch.a[e], ch.b[e])
         for k in range(MAX_SWITCHES):
-            g = switching(ke, ch.p, ch.off[e], s, ch.soff[e], u, w, math.nan, mode,
-                          k) * _inside(ke, mode, k)
+            g = _g(ke, ch.p, ch.off[e], s, ch.soff[e], u, w, math.nan, mode,
+                   k) * _inside(ke, mode, k)
             if g == g and g < surf[SF_MARGIN, e, mode, k]:
                 surf[SF_MARGIN, e, mode, k] = g
 

@@ -89,17 +89,23 @@ def natural_mode(kind, p, o, s, so, u, w):
 
 
 @njit(inline="always")
-def switching(kind, p, o, s, so, u, w, a, mode, k):
-    """Switching function ``k`` that bounds branch ``mode`` (nan: no such surface), at (u,
-    w), the rate's derivative ``a`` and the state; linear in (u, w) for a stateless
-    kind."""
+def switching(kind, p, o, u, w, mode, k):
+    """Switching function ``k`` that bounds branch ``mode`` (nan: no such surface); linear
+    in the state."""
     if kind == CONTACT:
         return contact_switching(p, o, u, w, mode, k)
     if kind == EQ8:
         return eq8_switching(u, w, k)
+    return math.nan
+
+
+@njit(inline="always")
+def switching_state(kind, p, o, s, so, u, w, a, mode, k):
+    """A switching function that reads the element's state ``s[so:]`` and the rate's
+    derivative ``a`` (the located envelope gear's); by default the kind's ``switching``."""
     if kind == ENVELOPE_LOCATED:
         return located_switching(p, o, s, so, u, w, a, mode, k)
-    return math.nan
+    return switching(kind, p, o, u, w, mode, k)
 
 
 @njit(inline="always")

@@ -32,10 +32,13 @@ PROTOCOL = (
      "``mode`` (``d`` holds ``2 + MAX_STATE``)."),
     ("natural_mode", "kind, p, o, s, so, u, w", "0",
      "The branch the element is on at (u, w) and its state ``s[so:]``."),
-    ("switching", "kind, p, o, s, so, u, w, a, mode, k", "math.nan",
-     "Switching function ``k`` that bounds branch ``mode`` (nan: no such surface), at "
-     "(u, w), the rate's derivative ``a`` and the state; linear in (u, w) for a stateless "
-     "kind."),
+    ("switching", "kind, p, o, u, w, mode, k", "math.nan",
+     "Switching function ``k`` that bounds branch ``mode`` (nan: no such surface); linear "
+     "in the state."),
+    ("switching_state", "kind, p, o, s, so, u, w, a, mode, k",
+     "switching(kind, p, o, u, w, mode, k)",
+     "A switching function that reads the element's state ``s[so:]`` and the rate's "
+     "derivative ``a`` (the located envelope gear's); by default the kind's ``switching``."),
     ("transition", "kind, mode, k", "mode",
      "The branch entered when switching function ``k`` of ``mode`` crosses zero."),
     ("inside", "kind, mode, k", "0.0",

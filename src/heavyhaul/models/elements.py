@@ -753,7 +753,7 @@ KINDS = (
                    force_natural="envelope_force(p, o, s, so, u, w)",
                    partials="located_partials(p, o, s, so, u, w, mode, d)",
                    natural_mode="located_mode(p, o, s, so, u, w)",
-                   switching="located_switching(p, o, s, so, u, w, a, mode, k)",
+                   switching_state="located_switching(p, o, s, so, u, w, a, mode, k)",
                    transition="located_transition(mode, k)", inside="located_inside(mode, k)",
                    init_state="envelope_init(p, o, s, so, u, w)",
                    commit_state="envelope_commit(p, o, s, so, u, w)",
@@ -771,7 +771,7 @@ STATE_SIZES = {k.code: len(k.state) for k in KINDS}
 BRANCH_STATE = tuple(bool(k.state and k.switches) for k in KINDS)
 # kinds whose switching functions read the rate's derivative ``a`` (the kernels evaluate
 # the end-of-step slope for them at every step)
-NEEDS_ACCEL = tuple(bool(re.search(r"\ba\b", k.laws.get("switching", ""))) for k in KINDS)
+NEEDS_ACCEL = tuple(bool(re.search(r"\ba\b", k.laws.get("switching_state", ""))) for k in KINDS)
 KIND_CODES = {k.name: k.code for k in KINDS}
 
 # The dispatchers over kinds (force, force_natural, partials, natural_mode, switching,
@@ -784,7 +784,7 @@ from ._generate import ensure as _ensure_dispatch  # noqa: E402
 _ensure_dispatch()
 from ._dispatch import (commit_branch, commit_state, dissipation, element_forces, force,  # noqa: E402
                         force_natural, init_state, inside, natural_mode, partials, state_scale,
-                        stored_energy, switching, transition)
+                        stored_energy, switching, switching_state, transition)
 
 
 def one_pass_law(kind: int) -> str:
