@@ -106,9 +106,38 @@ def test_the_readme_starts_with_the_two_commands():
     assert commands == ["make demo", "make test"]
 
 
+def _mutations():
+    if "mutate" not in sys.modules:  # its dataclass looks its module up there
+        spec = importlib.util.spec_from_file_location("mutate", ROOT / "tools" / "mutate.py")
+        sys.modules["mutate"] = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(sys.modules["mutate"])
+    return sys.modules["mutate"].MUTATIONS
+
+
 def test_the_readme_states_the_mutation_count():
     # updated with tools/mutate.py's list; the wording is what one greps for
-    assert re.search(r"\(\d+ mutations, about \d+ minutes on 2 cores\)", README.read_text())
+    m = re.search(r"\((\d+) mutations, about \d+ minutes on 2 cores\)", README.read_text())
+    assert m and int(m.group(1)) == len(_mutations())
+
+
+def test_every_mutation_still_applies_to_the_source():
+    """make mutate refuses to start when a mutation's line no longer occurs exactly once
+    (an edit of the source moved it), and only a full run would show that: each line is
+    checked here, with the tests it names."""
+    stale, missing = [], []
+    names = [m.name for m in _mutations()]
+    assert len(set(names)) == len(names), "two mutations share a name"
+    for m in _mutations():
+        n = (ROOT / "src" / "heavyhaul" / m.path).read_text().count(m.old)
+        if n != 1:
+            stale.append(f"{m.name}: its line occurs {n} times in {m.path}")
+        for node in m.tests:
+            path, _, name = node.partition("::")
+            test = ROOT / "tests" / path
+            if not test.exists() or (name and not re.search(
+                    rf"def {re.escape(name.split('[')[0])}\b", test.read_text())):
+                missing.append(f"{m.name}: no test {node}")
+    assert not stale + missing, "update tools/mutate.py:\n" + "\n".join(stale + missing)
 
 
 def test_make_test_starts_the_longest_files_first():
