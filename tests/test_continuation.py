@@ -167,6 +167,18 @@ def test_continue_cli_writes_and_draws_the_branch_over_the_orbit_diagram(tmp_pat
     assert od.sizes["omega"] == 3
     assert (od["steps_per_period"].values == br.attrs["steps_per_period"]).all()
     assert (tmp_path / "branch.png").stat().st_size > 10_000
+    # heavyhaul plot draws a saved branch again, over a diagram given to it
+    again = subprocess.run([sys.executable, "-m", "heavyhaul", "plot", "branch.nc", "--diagram",
+                            "branch_diagram.nc", "--coord", "V2"], cwd=tmp_path,
+                           capture_output=True, text=True)
+    assert again.returncode == 0, again.stderr
+    assert "(continued branch)" in again.stdout
+    assert (tmp_path / "branch_branch.png").stat().st_size > 10_000
+    for extra, needle in ((["--coord", "Q9"], "--coord must be a coordinate the branch"),
+                          (["--diagram", "branch.nc"], "--diagram must be an orbit diagram")):
+        r = subprocess.run([sys.executable, "-m", "heavyhaul", "plot", "branch.nc", *extra],
+                           cwd=tmp_path, capture_output=True, text=True)
+        assert r.returncode == 2 and needle in r.stderr, r.stderr
     bad = subprocess.run([sys.executable, "-m", "heavyhaul", "continue", "--from", "omega=5",
                           "--param", "Ft", "--to", "4"], cwd=tmp_path, capture_output=True,
                          text=True)
