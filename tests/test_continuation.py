@@ -234,3 +234,33 @@ def test_a_bracket_no_orbit_narrows_is_not_called_located():
     sp = run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,
                      np.ones(5), 1.0)  # a multiplier through -1 at 0.5: located there
     assert sp is not None and abs(sp.p - 0.5) < 1e-3 and len(run.unlocated) == 1
+
+
+def test_a_corrector_that_lands_on_another_orbit_is_refused(monkeypatch):
+    """Newton converges to whatever orbit is near enough; at a corner or an end of a
+    nonsmooth branch that can be another branch's orbit, far from the prediction, and
+    accepting it made a branch jump from orbit to orbit (consecutive points 0.9 rad/s
+    apart on the envelope gear). A landing farther than the step from the prediction is
+    refused and the step halved: here a landing moved 5 state sizes away, as another
+    orbit would be, must not appear on the branch."""
+    from heavyhaul.analysis import continuation as C
+
+    real, calls = C._Run.correct, []
+
+    def correct(self, prob, x, p_s, t, x_pred, ps_pred):
+        res = real(self, prob, x, p_s, t, x_pred, ps_pred)
+        calls.append(res is not None)
+        if len(calls) == 3 and res is not None:  # one landing on "another orbit"
+            return res[0] + 5.0, res[1], res[2]
+        return res
+
+    monkeypatch.setattr(C._Run, "correct", correct)
+    br = continue_orbit(duffing(), "f.Ft", 0.20, 0.22, steps_per_period=400, transient=200,
+                        u_bound=10.0, max_points=6)
+    assert len(calls) > 3
+    z = br["strobe"].values[:, 0, :]
+    assert np.abs(np.diff(z, axis=0)).max() < 0.2, np.abs(np.diff(z, axis=0)).max()
+    assert br.attrs["max_jump"] == 1.0
+    with pytest.raises(hh.ParameterError) as e:
+        continue_orbit(duffing(), "f.Ft", 0.20, 0.22, max_jump=0.0)
+    assert e.value.name == "max_jump"

@@ -173,7 +173,7 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
                    x0=None, step: float | None = None, max_step: float | None = None,
                    max_points: int = 400, tol: float = 1e-9, locate_tol: float | None = None,
                    switch: bool = False, max_period: int = 16, u_bound: float = 1.0,
-                   progress=None):
+                   max_jump: float = 1.0, progress=None):
     """Follow the ``period``-P orbit from ``param = start`` towards ``stop``.
 
     Parameters
@@ -199,6 +199,12 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
     switch
         at a period doubling, switch onto the doubled branch and follow it on (up to
         ``max_period``), instead of going on along the unstable orbit.
+    max_jump
+        a corrected point farther than ``max_jump`` arclength steps from its prediction
+        (scaled state and parameter) is refused and the step halved: Newton converges
+        to whatever orbit is near enough, and one that far is another branch's, found
+        at a corner or an end of this one. ``math.inf`` accepts any converged point (the
+        behaviour before 2026-12-22, whose branches can jump from orbit to orbit).
     progress
         called with (parameter value, points so far).
 
@@ -241,6 +247,9 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
         if not (isinstance(v, (int, float)) and 0 < v <= 1):
             raise ParameterError(name, "must be a fraction in (0, 1] of |stop - start|", v,
                                  f"e.g. {name}=0.01")
+    if not (isinstance(max_jump, (int, float)) and max_jump > 0):
+        raise ParameterError("max_jump", "must be > 0 (steps; inf: no limit)", max_jump,
+                             "e.g. max_jump=1.0")
     locate_tol = 1e-5 * span if locate_tol is None else float(locate_tol)
     if not locate_tol > 0:
         raise ParameterError("locate_tol", "must be > 0", locate_tol, f"e.g. locate_tol={span * 1e-5:g}")
@@ -260,18 +269,18 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
     prob = _Problem(model, param, int(first.attrs["minimal_period"]), S0.nper, phi0, u_bound,
                     _scales(S0, z0), span)
     run = _Run(prob, start, stop, step, max_step, max_points, tol, locate_tol, switch,
-               max_period, progress)
+               max_period, progress, max_jump)
     run.follow(z0, 0)
     return run.dataset()
 
 
 class _Run:
     def __init__(self, prob, start, stop, step, max_step, max_points, tol, locate_tol, switch,
-                 max_period, progress):
+                 max_period, progress, max_jump=1.0):
         self.prob, self.start, self.stop = prob, start, stop
         self.step, self.max_step, self.max_points = step, max_step, max_points
         self.tol, self.locate_tol, self.switch = tol, locate_tol, switch
-        self.max_period, self.progress = max_period, progress
+        self.max_period, self.progress, self.max_jump = max_period, progress, max_jump
         self.points: list[Point] = []
         self.special: list[Special] = []
         self.unlocated: list[str] = []  # a test's sign change not found again on the arc
@@ -358,6 +367,13 @@ class _Run:
                     why = f"{e.why} near {prob.param} = {e.p:.6g}"
                 else:
                     why = "Newton did not converge"
+                    # Newton converges to whatever orbit is near enough: one farther from
+                    # the prediction than the step is long is another branch's (at a
+                    # corner or an end of this one), not the next point of this one
+                    if res is not None and math.hypot(np.linalg.norm(res[0] - x_pred),
+                                                      res[1] - ps_pred) > self.max_jump * ds:
+                        res = None
+                        why = "the corrector left the branch (another orbit, farther than the step)"
                 if res is None:
                     ds *= 0.5
                     if ds < 1e-3 * self.step:
@@ -642,7 +658,8 @@ class _Run:
             ds[f"strobe_{v}"] = (("point", "k"), vals, attrs)
         ds.attrs.update(param=prob.param, start=self.start, stop=self.stop,
                         steps_per_period=prob.nper, phi0=prob.phi0, locate_tol=self.locate_tol,
-                        tol=self.tol, stopped=self.stopped, preset=prob.model.name,
+                        tol=self.tol, max_jump=self.max_jump, stopped=self.stopped,
+                        preset=prob.model.name,
                         unlocated="\n".join(self.unlocated),
                         heavyhaul_version=__version__, **prob.model.attrs())
         return ds

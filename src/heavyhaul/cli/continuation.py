@@ -12,7 +12,7 @@ from . import app
 from .common import ConfigOpt, PresetOpt, SetOpt, parse_assignments, resolve, run_options
 
 RUN_KEYS = {"period", "transient", "steps_per_period", "phi0", "step", "max_step",
-            "max_points", "tol", "locate_tol", "switch", "max_period", "out"}
+            "max_points", "tol", "locate_tol", "switch", "max_period", "max_jump", "out"}
 
 
 @app.command("continue")
@@ -40,6 +40,9 @@ def continue_cmd(
     tol: float = typer.Option(None, "--tol", help="Newton's tolerance, relative [1e-9]"),
     locate_tol: float = typer.Option(None, "--locate-tol", help="bifurcations are located to "
                                      "this, in the parameter's unit [1e-5 of the range]"),
+    max_jump: float = typer.Option(None, "--max-jump", help="a corrected point farther than "
+                                   "this many steps from its prediction is another orbit's: "
+                                   "refused, the step halved (inf: accept any) [1]"),
     out: Path = typer.Option(None, "--out", help="result file, .nc [default: branch.nc]"),
     plot: bool = typer.Option(False, "--plot", help="draw the branch over the orbit diagram"),
     coord: str = typer.Option(None, "--coord", help="plotted coordinate [Y for a preset]"),
@@ -70,7 +73,7 @@ def continue_cmd(
     opts = run_options(run, RUN_KEYS, dict(
         period=period, transient=transient, steps_per_period=steps, phi0=phi0, step=step,
         max_step=max_step, max_points=max_points, tol=tol, locate_tol=locate_tol,
-        switch=switch, max_period=max_period, out=out))
+        switch=switch, max_period=max_period, max_jump=max_jump, out=out))
     out_path = check_output(opts.pop("out", "branch.nc"), suffixes=(".nc",))
     if diagram is not None and not diagram.exists():
         raise ParameterError("--diagram", "must be an existing orbit diagram file", str(diagram),
