@@ -67,6 +67,19 @@ def test_multipliers_at_a_doubling_and_stability_along_the_branch(cascade):
     assert a == pytest.approx(-1.0, abs=1e-3) and b == pytest.approx(-1.0, abs=1e-3)
 
 
+def test_each_bifurcation_names_the_branch_point_it_follows_and_is_drawn_there(cascade):
+    """A branch that turns back meets a parameter value more than once, so the plot marks
+    a bifurcation at the point it follows (``special_point``), not at the nearest value;
+    each doubling lies between that point and the next. ``lims`` sets the axis."""
+    from heavyhaul import plot as P
+
+    p, at = cascade["param"].values, cascade["special_point"].values
+    for ps, i in zip(cascade["special_param"].values, at):
+        assert min(p[i], p[i + 1]) - 1e-9 <= ps <= max(p[i], p[i + 1]) + 1e-9, (ps, i)
+    fig = P.branch(cascade, lims=(0.21, 0.26))
+    assert fig.axes[1].get_xlim() == (0.21, 0.26)
+
+
 def hardening():
     return hh.Model.build({"m": 1.0}, [
         ("k", "spring", "m", None, dict(k=1.0, c=0.1, k3=0.2)),
@@ -169,13 +182,14 @@ def test_continue_cli_writes_and_draws_the_branch_over_the_orbit_diagram(tmp_pat
     assert (tmp_path / "branch.png").stat().st_size > 10_000
     # heavyhaul plot draws a saved branch again, over a diagram given to it
     again = subprocess.run([sys.executable, "-m", "heavyhaul", "plot", "branch.nc", "--diagram",
-                            "branch_diagram.nc", "--coord", "V2"], cwd=tmp_path,
-                           capture_output=True, text=True)
+                            "branch_diagram.nc", "--coord", "V2", "--range", "5.4:5.6"],
+                           cwd=tmp_path, capture_output=True, text=True)
     assert again.returncode == 0, again.stderr
     assert "(continued branch)" in again.stdout
     assert (tmp_path / "branch_branch.png").stat().st_size > 10_000
     for extra, needle in ((["--coord", "Q9"], "--coord must be a coordinate the branch"),
-                          (["--diagram", "branch.nc"], "--diagram must be an orbit diagram")):
+                          (["--diagram", "branch.nc"], "--diagram must be an orbit diagram"),
+                          (["--range", "5.6:5.4"], "--range must be LO:HI, finite")):
         r = subprocess.run([sys.executable, "-m", "heavyhaul", "plot", "branch.nc", *extra],
                            cwd=tmp_path, capture_output=True, text=True)
         assert r.returncode == 2 and needle in r.stderr, r.stderr
@@ -205,7 +219,7 @@ def test_a_sign_change_the_arc_does_not_show_again_is_not_located():
 
     run = C._Run(None, 0.0, 1.0, 0.01, 0.5, 10, 1e-9, 1e-6, False, 4, None)
     a, b = pt(0.0, [-0.5, 0.1]), pt(1.0, [-1.5, 0.1])  # det(M + I) changes sign a -> b
-    run._on_arc = lambda prob, x, ps, t, sigma, branch: pt(sigma, [-1e-4, 0.1])  # another
+    run._on_arc = lambda prob, x, ps, t, sigma, branch, ds: pt(sigma, [-1e-4, 0.1])  # another
     prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(4), 1.0)
     assert np.sign(run.tests(a)[0]) != np.sign(run.tests(b)[0])
     assert run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,
@@ -225,12 +239,12 @@ def test_a_bracket_no_orbit_narrows_is_not_called_located():
 
     run = C._Run(None, 0.0, 1.0, 0.01, 0.5, 10, 1e-9, 1e-3, False, 4, None)
     a, far = pt(0.0, [-0.5, 0.1]), pt(1.0, [-5.0, 0.1])
-    run._on_arc = lambda prob, x, ps, t, sigma, branch: far if sigma == 1.0 else None
+    run._on_arc = lambda prob, x, ps, t, sigma, branch, ds: far if sigma == 1.0 else None
     prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(4), 1.0)
     assert run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,
                        np.ones(5), 1.0) is None
     assert not run.special and "not located to 0.001" in run.unlocated[0]
-    run._on_arc = lambda prob, x, ps, t, sigma, branch: pt(sigma, [-0.5 - sigma, 0.1])
+    run._on_arc = lambda prob, x, ps, t, sigma, branch, ds: pt(sigma, [-0.5 - sigma, 0.1])
     sp = run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0,
                      np.ones(5), 1.0)  # a multiplier through -1 at 0.5: located there
     assert sp is not None and abs(sp.p - 0.5) < 1e-3 and len(run.unlocated) == 1
@@ -264,3 +278,52 @@ def test_a_corrector_that_lands_on_another_orbit_is_refused(monkeypatch):
     with pytest.raises(hh.ParameterError) as e:
         continue_orbit(duffing(), "f.Ft", 0.20, 0.22, max_jump=0.0)
     assert e.value.name == "max_jump"
+
+
+def test_a_landing_on_another_orbit_is_refused_while_locating_too():
+    """The points a bifurcation is located from are corrected on the arc like the steps,
+    and near a second fold of an S-shaped piece Newton can land on the first fold's part
+    of the branch (on the envelope gear a fold at omega = 5.5966 was reported at the first
+    one's 5.5963). A landing farther than max_jump steps from its prediction is no point
+    of the arc; one within the step is; and a sign change whose arc end is refused is
+    reported as not located, not dropped."""
+    from heavyhaul.analysis import continuation as C
+
+    run = C._Run(None, 0.0, 1.0, 0.01, 0.5, 10, 1e-9, 1e-6, False, 4, None)
+    prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(4), 1.0)
+    run.point = lambda z, p, branch, prob=None: (z, p)
+    t = np.ones(5) / math.sqrt(5.0)
+    for shift, found in ((0.5 * 0.1, True), (5.0 * 0.1, False)):
+        run.correct = lambda prob, x, p_s, t, x_pred, ps_pred: (x_pred + shift, ps_pred, None)
+        got = run._on_arc(prob, np.zeros(4), 0.0, t, 0.05, 1, 0.1)
+        assert (got is not None) == found, shift
+    a = C.Point(0.0, np.zeros(4), np.array([-0.5, 0.1], complex), np.eye(2), 10, 0, 0.1, 1, 0,
+                np.zeros((1, 4)), np.zeros((3, 1, 8, 2)))
+    assert run._locate(prob, C.PD, lambda q: run.tests(q)[0], a, np.zeros(4), 0.0, t,
+                       0.1) is None
+    assert not run.special and "not located" in run.unlocated[0]
+
+
+def test_a_branch_that_comes_back_onto_itself_stops_and_says_so(monkeypatch):
+    """On the located envelope gear over omega a branch from 6.0 went round one loop of
+    orbits near 5.71 again and again until its 400 points ran out, repeating its folds.
+    A point that coincides with an earlier one (not a neighbour) ends the run there, with
+    the place named; here the corrector is made to land back on the branch's third
+    point once (any landing accepted), after which the run would retrace its points."""
+    from heavyhaul.analysis import continuation as C
+
+    real, seen = C._Run.correct, []
+
+    def correct(self, prob, x, p_s, t, x_pred, ps_pred):
+        res = real(self, prob, x, p_s, t, x_pred, ps_pred)
+        if res is not None:
+            seen.append(res)
+            if len(seen) == 8:
+                return seen[1]
+        return res
+
+    monkeypatch.setattr(C._Run, "correct", correct)
+    br = continue_orbit(duffing(), "f.Ft", 0.20, 0.22, steps_per_period=400, transient=200,
+                        u_bound=10.0, max_points=20, max_jump=math.inf)
+    assert br.attrs["stopped"].startswith("the branch came back onto its own point at f.Ft")
+    assert "(point 3 of 9)" in br.attrs["stopped"] and len(br["param"]) == 9

@@ -492,11 +492,12 @@ SPECIAL_MARKERS = {"period-doubling": ("v", "C3"), "fold": ("s", "C2"), "branch-
 
 
 def branch(br: xr.Dataset, path: str | Path | None = None, coord: str | None = None,
-           diagram: xr.Dataset | None = None) -> Figure:
+           diagram: xr.Dataset | None = None, lims: tuple[float, float] | None = None) -> Figure:
     """A continued branch of periodic orbits: the strobe points of ``coord`` against the
     parameter, solid where stable and dashed where unstable, its bifurcations marked,
     over the brute-force orbit diagram of the same settings (grey dots) if given; the
-    largest |multiplier| beneath.
+    largest |multiplier| beneath. ``lims``: the parameter axis (the y axis fits what
+    lies inside it).
 
     >>> fig = branch(hh.continue_orbit("paper", "omega", 5.6, 5.0))   # doctest: +SKIP
     """
@@ -535,15 +536,29 @@ def branch(br: xr.Dataset, path: str | Path | None = None, coord: str | None = N
                     label=lab if (lab not in drawn and k == 0) else None, zorder=3)
         drawn.add(lab)
         am.plot(p[seg], mu[seg], style, color=f"C{(n.bit_length() - 1) % 10}", lw=1.2)
-    for kind, ps in zip(br["special_kind"].values, br["special_param"].values):
+    after = br["special_point"].values if "special_point" in br else [None] * br.sizes["special"]
+    for kind, ps, i in zip(br["special_kind"].values, br["special_param"].values, after):
         m, c = SPECIAL_MARKERS.get(str(kind), ("o", "k"))
-        j = int(np.argmin(np.abs(p - ps)))
+        # on the pass of the branch it was located on (a branch that turns back meets the
+        # same parameter value more than once); files without special_point: the nearest
+        j = int(i) if i is not None else int(np.argmin(np.abs(p - ps)))
         ax.plot([ps] * int(np.isfinite(vals[j]).sum()), vals[j][np.isfinite(vals[j])], m,
                 color=c, ms=8, mfc="none", mew=1.5,
                 label=str(kind) if str(kind) not in drawn else None, zorder=4)
         am.axvline(ps, color=c, lw=0.7, ls=":")
         drawn.add(str(kind))
     ax.set_ylabel(f"{coord} at the strobe phase ({unit})")
+    if lims is not None:
+        am.set_xlim(*lims)
+        shown = [vals[(p >= lims[0]) & (p <= lims[1])].ravel()]
+        if diagram is not None:
+            inside = (x >= lims[0]) & (x <= lims[1])
+            shown.append(pts[inside].ravel())
+        y = np.concatenate(shown)
+        y = y[np.isfinite(y)]
+        if y.size:
+            pad = 0.05 * (y.max() - y.min()) or 0.05 * abs(y.max()) or 1.0
+            ax.set_ylim(y.min() - pad, y.max() + pad)
     ax.legend(fontsize=8, loc="best")
     am.axhline(1.0, color="0.5", lw=0.7)
     am.set_yscale("log")

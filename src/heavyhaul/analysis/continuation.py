@@ -216,10 +216,11 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
     first switch ...), ``events`` per orbit, ``slowest_crossing``; and over ``special``
     the located bifurcations: ``special_kind`` (period-doubling, fold, branch-point,
     neimark-sacker, grazing), ``special_param``, ``special_period``,
-    ``special_detail``. attrs: ``stopped`` (why the continuation ended), ``unlocated``
-    (one per line: a test function's sign change that the orbit found again between
-    the two branch points does not show, or a bracket no orbit narrowed to
-    ``locate_tol``: the branch jumps or grazes there).
+    ``special_detail``, ``special_point`` (the branch point it follows). attrs:
+    ``stopped`` (why the continuation ended), ``unlocated`` (one per line: a test
+    function's sign change that the orbit found again between the two branch points
+    does not show, or a bracket no orbit narrowed to ``locate_tol``: the branch jumps
+    or grazes there).
 
     Examples
     --------
@@ -390,6 +391,13 @@ class _Run:
             switched = self._detect(prob, last, new, x, ps, t, ds)
             if switched:
                 return
+            back = self._revisited(prob, new, ds)
+            if back is not None:
+                self.stopped = (f"the branch came back onto its own point at {prob.param} = "
+                                f"{new.p:.8g} (point {back + 1} of {len(self.points)}): it "
+                                "closes on itself, a loop of orbits the run would go round "
+                                "again")
+                return
             p_new = new.p
             if (p_new - self.stop) * self.direction >= 0:
                 self.stopped = f"reached {prob.param} = {self.stop:g}"
@@ -401,6 +409,18 @@ class _Run:
             # at most MAX_DP of the range in the parameter per step, so that the test
             # functions are read often enough where the state hardly changes
             ds = min(ds * 1.5, self.max_step, MAX_DP / max(abs(t[-1]), 1e-12))
+
+    def _revisited(self, prob, new: Point, ds) -> int | None:
+        """The index of an earlier point of this branch (not one of the last three) that
+        ``new`` coincides with, to 1 % of the step in the scaled (x, p_s): a branch that
+        comes back onto itself (round a loop of orbits, or through a nonsmooth junction
+        it cycles through) repeats its points and its bifurcations from there on."""
+        u = np.r_[new.z / prob.zscale, self._ps(prob, new.p)]
+        for i, pt in enumerate(self.points[:-4]):
+            if pt.branch == new.branch and len(pt.z) == len(new.z) and np.linalg.norm(
+                    np.r_[pt.z / prob.zscale, self._ps(prob, pt.p)] - u) < 0.01 * abs(ds):
+                return i
+        return None
 
     def _add(self, pt):
         self.points.append(pt)
@@ -465,8 +485,11 @@ class _Run:
             return -1.0
         return float(np.abs(mu[cx]).max() - 1.0)
 
-    def _on_arc(self, prob, x, ps, t, sigma, branch):
-        """The branch point at arclength sigma from (x, ps) along t."""
+    def _on_arc(self, prob, x, ps, t, sigma, branch, ds):
+        """The branch point at arclength sigma from (x, ps) along t, in a step ds: as in
+        the step itself, a landing farther than ``max_jump * ds`` from the prediction is
+        another orbit's (near a second fold of an S-shaped piece it is the first fold's),
+        and none is found there."""
         q = len(x)
         x_pred = x + sigma * t[:q]
         ps_pred = ps + sigma * t[q]
@@ -474,7 +497,8 @@ class _Run:
             res = self.correct(prob, x_pred.copy(), ps_pred, t, x_pred, ps_pred)
         except _Diverged:
             return None
-        if res is None:
+        if res is None or math.hypot(np.linalg.norm(res[0] - x_pred),
+                                     res[1] - ps_pred) > self.max_jump * abs(ds):
             return None
         return self.point(res[0] * prob.zscale, self._p(prob, res[1]), branch, prob)
 
@@ -484,8 +508,11 @@ class _Run:
         the parameter's change, is what is narrowed)."""
         lo, hi = 0.0, ds
         plo = a
-        phi = b if b is not None else self._on_arc(prob, x, ps, t, hi, a.branch)
+        phi = b if b is not None else self._on_arc(prob, x, ps, t, hi, a.branch, ds)
         if phi is None:
+            self.unlocated.append(
+                f"{kind} after {prob.param} = {a.p:.8g}: the test function changed sign, but"
+                " no orbit was found again at the step's end on the arc: not located")
             return None
         flo, fhi = value(plo), value(phi)
         if np.sign(flo) == np.sign(fhi):  # the orbit found again at b's place is another
@@ -502,7 +529,7 @@ class _Run:
             mid = hi - fhi * (hi - lo) / (fhi - flo) if fhi != flo else 0.5 * (lo + hi)
             if not (lo < mid < hi):
                 mid = 0.5 * (lo + hi)
-            c = self._on_arc(prob, x, ps, t, mid, a.branch)
+            c = self._on_arc(prob, x, ps, t, mid, a.branch, ds)
             if c is None:  # no orbit found there (next to a grazing): narrow from above
                 hi = mid
                 side = 0
@@ -642,7 +669,10 @@ class _Run:
              "special_param": ("special", np.array([s.p for s in sp], dtype=float),
                                {"units": unit}),
              "special_period": ("special", np.array([s.period for s in sp], dtype=int)),
-             "special_detail": ("special", np.array([s.detail for s in sp], dtype=object))},
+             "special_detail": ("special", np.array([s.detail for s in sp], dtype=object)),
+             "special_point": ("special", np.array([s.index for s in sp], dtype=int),
+                               {"long_name": "the branch point it follows (it lies between "
+                                             "that point and the next)"})},
             coords={"state": ("state", S0.names[:q])})
         named = {}
         for i, pt in enumerate(pts):  # the model's outputs at each point's strobe points

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import typer
@@ -47,7 +48,9 @@ def plot_cmd(result: Path = typer.Argument(..., help="a result written by simula
              diagram: Path = typer.Option(None, "--diagram", help="a branch's: an orbit "
                                           "diagram (.nc) to draw under it"),
              coord: str = typer.Option(None, "--coord", help="a branch's plotted coordinate "
-                                       "[Y for a preset]")):
+                                       "[Y for a preset]"),
+             span: str = typer.Option(None, "--range", metavar="LO:HI", help="a branch's "
+                                      "parameter axis [default: all the branch and diagram]")):
     """Draw the figures of a result: a run's time history and phase planes (paper Figs. 8
     and 14), an orbit diagram, Poincare maps, impact loops, a continued branch (over an
     orbit diagram with --diagram)."""
@@ -77,9 +80,20 @@ def plot_cmd(result: Path = typer.Argument(..., help="a result written by simula
             if figures_of(od)[0] != "orbit diagram":
                 raise ParameterError("--diagram", "must be an orbit diagram file",
                                      str(diagram), "give a file heavyhaul orbit-diagram wrote")
-        draws = [(name, partial(draw, coord=coord, diagram=od)) for name, draw in draws]
-    elif diagram is not None or coord is not None:
-        raise ParameterError("--diagram", "and --coord are a continued branch's", what,
+        lims = None
+        if span is not None:
+            try:
+                lims = tuple(float(v) for v in span.split(":"))
+                ok = len(lims) == 2 and lims[0] < lims[1] and all(map(math.isfinite, lims))
+            except ValueError:
+                ok = False
+            if not ok:
+                raise ParameterError("--range", "must be LO:HI, finite, with LO < HI", span,
+                                     "e.g. --range 5.5:5.56")
+        draws = [(name, partial(draw, coord=coord, diagram=od, lims=lims))
+                 for name, draw in draws]
+    elif diagram is not None or coord is not None or span is not None:
+        raise ParameterError("--diagram", "--coord and --range are a continued branch's", what,
                              "drop them for this result")
     folder.mkdir(parents=True, exist_ok=True)
     for name, draw in draws:
