@@ -368,11 +368,7 @@ class _Run:
                     why = f"{e.why} near {prob.param} = {e.p:.6g}"
                 else:
                     why = "Newton did not converge"
-                    # Newton converges to whatever orbit is near enough: one farther from
-                    # the prediction than the step is long is another branch's (at a
-                    # corner or an end of this one), not the next point of this one
-                    if res is not None and math.hypot(np.linalg.norm(res[0] - x_pred),
-                                                      res[1] - ps_pred) > self.max_jump * ds:
+                    if res is not None and self._off_branch(res, x_pred, ps_pred, ds):
                         res = None
                         why = "the corrector left the branch (another orbit, farther than the step)"
                 if res is None:
@@ -409,6 +405,14 @@ class _Run:
             # at most MAX_DP of the range in the parameter per step, so that the test
             # functions are read often enough where the state hardly changes
             ds = min(ds * 1.5, self.max_step, MAX_DP / max(abs(t[-1]), 1e-12))
+
+    def _off_branch(self, res, x_pred, ps_pred, ds) -> bool:
+        """Whether a corrected point ``res`` lies farther than ``max_jump`` steps ``ds``
+        from its prediction: Newton converges to whatever orbit is near enough, and one
+        that far is another branch's (at a corner or an end of this one), not a point of
+        this one."""
+        return math.hypot(np.linalg.norm(res[0] - x_pred),
+                          res[1] - ps_pred) > self.max_jump * abs(ds)
 
     def _revisited(self, prob, new: Point, ds) -> int | None:
         """The index of an earlier point of this branch (not one of the last three) that
@@ -497,8 +501,7 @@ class _Run:
             res = self.correct(prob, x_pred.copy(), ps_pred, t, x_pred, ps_pred)
         except _Diverged:
             return None
-        if res is None or math.hypot(np.linalg.norm(res[0] - x_pred),
-                                     res[1] - ps_pred) > self.max_jump * abs(ds):
+        if res is None or self._off_branch(res, x_pred, ps_pred, ds):
             return None
         return self.point(res[0] * prob.zscale, self._p(prob, res[1]), branch, prob)
 

@@ -266,8 +266,7 @@ def first_crossing(h, c, ch, nsample):
             for _it in range(BISECT):  # lo inside, hi outside
                 mid = 0.5 * (lo + hi)
                 um, wm = _uw_dense(c, n, ai, bi, mid, h)
-                g = switching(ke, ch.p, ch.off[e], um, wm, modes[e], k)
-                if g * s_in >= 0.0:
+                if switching(ke, ch.p, ch.off[e], um, wm, modes[e], k) * s_in >= 0.0:
                     lo = mid
                 else:
                     hi = mid

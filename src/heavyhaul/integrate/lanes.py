@@ -548,7 +548,7 @@ def usable(pk, method) -> bool:
     (``rk4`` and ``rk4_event`` alike), no element whose switching reads its state (the
     located envelope gear: the scalar path runs it)."""
     return (method in (K.RK4, K.RK4_EVENT) and len(pk.minv) <= codegen.MAX_MASSES
-            and not any(el.KINDS[k].state and el.KINDS[k].switches for k in pk.kind))
+            and not any(el.BRANCH_STATE[k] for k in pk.kind))
 
 
 def takes(kernel: str, pk, method, n_points: int) -> bool:

@@ -47,8 +47,6 @@ def force_natural(kind, p, o, s, so, u, w, t):
         return eq8_force_natural(p, o, u, w)
     if kind == HARMONIC:
         return harmonic_force(p, o, t)
-    if kind == ENVELOPE:
-        return envelope_force(p, o, s, so, u, w)
     return envelope_force(p, o, s, so, u, w)
 
 
@@ -156,10 +154,7 @@ def dissipation(kind, p, o, s, so, u, w, t, mode):
 @njit(inline="always")
 def init_state(kind, p, o, s, so, u, w):
     """Give a stateful element its initial state where it has none (nan)."""
-    if kind == ENVELOPE:
-        envelope_init(p, o, s, so, u, w)
-        return
-    if kind == ENVELOPE_LOCATED:
+    if kind == ENVELOPE or kind == ENVELOPE_LOCATED:
         envelope_init(p, o, s, so, u, w)
         return
 
@@ -167,10 +162,7 @@ def init_state(kind, p, o, s, so, u, w):
 @njit(inline="always")
 def commit_state(kind, p, o, s, so, u, w):
     """After an accepted step: its new state."""
-    if kind == ENVELOPE:
-        envelope_commit(p, o, s, so, u, w)
-        return
-    if kind == ENVELOPE_LOCATED:
+    if kind == ENVELOPE or kind == ENVELOPE_LOCATED:
         envelope_commit(p, o, s, so, u, w)
         return
 
@@ -188,9 +180,7 @@ def commit_branch(kind, p, o, s, so, u, w, mode):
 def state_scale(kind, p, o, i):
     """The length (m) one unit of state ``i`` stands for in a separation (0: a state that
     records the elongation; a perturbed copy sets it to its own)."""
-    if kind == ENVELOPE:
-        return envelope_state_scale(p, o, i)
-    if kind == ENVELOPE_LOCATED:
+    if kind == ENVELOPE or kind == ENVELOPE_LOCATED:
         return envelope_state_scale(p, o, i)
     return 0.0
 

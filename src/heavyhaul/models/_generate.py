@@ -83,11 +83,17 @@ def _dispatcher(name, args, default, doc):
     lines = ['@njit(inline="always")', f"def {name}({args}):", *body]
     if name == "partials":
         lines += ["    for i in range(MAX_STATE):", "        d[2 + i] = 0.0"]
-    declared = [(k, _law(k, name)) for k in el.KINDS if _law(k, name)]
-    if default is None:  # every kind declares it: the last one is the fall-through
-        *declared, (_, last_call) = declared
-    for k, call in declared:
-        lines.append(f"    if kind == {_code(k)}:")
+    # the kinds that share a call share one test, in the order of their first kind
+    groups: dict[str, list] = {}
+    for k in el.KINDS:
+        if _law(k, name):
+            groups.setdefault(_law(k, name), []).append(k)
+    declared = list(groups.items())
+    if default is None:  # every kind declares it: the last kind's call is the fall-through
+        last_call = _law(el.KINDS[-1], name)
+        declared = [(call, ks) for call, ks in declared if call != last_call]
+    for call, ks in declared:
+        lines.append("    if " + " or ".join(f"kind == {_code(k)}" for k in ks) + ":")
         if name in STATEMENTS:
             lines += [f"        {call}", "        return"]
         else:
