@@ -8,6 +8,8 @@
   harmonic-balance curve, with the branch between them unstable.
 * A linear oscillator between two stops: the grazing where its amplitude reaches the
   gap, in closed form.
+* The mirror: the double-well cascade's orbits are one of a pair all along, and a
+  bifurcation on the image of an earlier one's orbit is named its twin.
 """
 
 import math
@@ -78,6 +80,94 @@ def test_each_bifurcation_names_the_branch_point_it_follows_and_is_drawn_there(c
         assert min(p[i], p[i + 1]) - 1e-9 <= ps <= max(p[i], p[i + 1]) + 1e-9, (ps, i)
     fig = P.branch(cascade, lims=(0.21, 0.26))
     assert fig.axes[1].get_xlim() == (0.21, 0.26)
+
+
+def test_the_cascade_in_one_well_is_one_of_a_mirror_pair_all_along(cascade):
+    """The double-well Duffing oscillator is odd: its in-well orbits are asymmetric, and
+    each point's mirror image lies in the other well."""
+    from heavyhaul.analysis.continuation import symmetry_summary
+
+    assert cascade.attrs["mirror_flow"] == 1
+    assert (cascade["asymmetry"].values > 0.5).all()
+    x = cascade["strobe"].values[:, 0, 0]
+    assert (np.sign(cascade["mirror_strobe"].values[:, 0]) == -np.sign(x)).all()
+    assert (cascade["special_mirror"].values == -1).all()  # one well: no twin bifurcation
+    assert symmetry_summary(cascade).startswith("the flow is odd") and " 0 of " in symmetry_summary(cascade)
+
+
+def test_a_bifurcation_on_the_mirror_image_of_an_earlier_ones_orbit_is_named_its_twin():
+    """A branch of an odd flow can pass an orbit and later its mirror image, with the same
+    multipliers, so the same bifurcation is located twice at one parameter value (the
+    located gear's branch from omega = 5.525 did, docs/phenomena.md): the second says whose
+    twin it is. Another orbit at that value, or the same orbit again, is no twin."""
+    from heavyhaul.analysis import continuation as C
+    from heavyhaul.analysis import periodic as po
+
+    m = duffing()
+    right = po.periodic_orbit(m.at("f.Ft", 0.2), transient=200, steps_per_period=400, u_bound=10.0)
+    z = right["strobe"].values[0]
+    prob = C._Problem(m, "f.Ft", 1, 400, 0.0, 10.0, np.abs(z) + 1.0, 0.1)
+    run = C._Run(prob, 0.2, 0.3, 0.01, 0.5, 10, 1e-9, 1e-6, False, 4, None)
+    run.mirror_flow = True
+    run.points = [run.point(z, 0.2, 0)]
+    image = right["mirror_strobe"].values
+    run.special = [C.Special(C.PD, 0.2, 1, 0, 0, "a", z=z),
+                   C.Special(C.PD, 0.2, 1, 0, 0, "b", z=z),              # the same orbit
+                   C.Special(C.PD, 0.2 + 1e-7, 1, 0, 0, "c", z=image),   # its image
+                   C.Special(C.FOLD, 0.2, 1, 0, 0, "d", z=image),        # another kind
+                   C.Special(C.PD, 0.21, 1, 0, 0, "e", z=image)]         # elsewhere
+    _, asym, twin = run._mirrors()
+    assert twin == [-1, -1, 0, -1, -1]
+    assert "on the mirror image of the orbit of the period-doubling located at f.Ft = 0.2" \
+        in run.special[2].detail
+    assert asym[0] == pytest.approx(right.attrs["asymmetry"], rel=1e-9)
+    run.mirror_flow = False  # a flow that is not odd has no twins
+    assert run._mirrors()[2] == [-1] * 5
+    # a symmetric orbit is its own image: met twice, it is the same orbit, no twin
+    lin = hh.Model.build({"m": 2.0}, [
+        ("s", "spring", "m", None, dict(k=8.0, c=0.4, k3=0.0)),
+        ("f", "harmonic", None, "m", dict(Ft=1.0, omega=1.0, phi=0.0))], x0=[0.0, 0.0])
+    z = po.periodic_orbit(lin, guess=[0.1, 0.0], steps_per_period=400)["strobe"].values[0]
+    prob = C._Problem(lin, "omega", 1, 400, 0.0, 1.0, np.abs(z) + 0.1, 1.0)
+    run = C._Run(prob, 1.0, 2.0, 0.01, 0.5, 10, 1e-9, 1e-6, False, 4, None)
+    run.mirror_flow, run.points = True, [run.point(z, 1.0, 0)]
+    run.special = [C.Special(C.PD, 1.0, 1, 0, 0, "a", z=z), C.Special(C.PD, 1.0, 1, 0, 0, "b", z=z)]
+    assert run._mirrors()[2] == [-1, -1]
+
+
+def test_a_doubled_branch_that_closes_back_onto_its_orbit_goes_on_as_that_orbit(monkeypatch):
+    """A 2P bubble between two doublings of a 1P ends on the 1P: run as the 2P map from
+    there it would report the 1P's next doubling as a 2P branch point (the located gear's
+    switched branch from omega = 5.525 did). The run says where and follows the 1P; one
+    that closes right after its switch ends the run."""
+    from heavyhaul.analysis import continuation as C
+
+    def pt(p, strobe, branch):
+        strobe = np.asarray(strobe, dtype=float)
+        return C.Point(p, strobe[0].copy(), np.array([0.5, 0.1], dtype=complex), np.eye(2), 10,
+                       0, 0.1, len(strobe), branch, strobe, np.zeros((3, 1, 8, 2)))
+
+    two = C._Problem(None, "omega", 2, 100, 0.0, 1.0, np.ones(2), 1.0)
+    run = C._Run(two, 0.0, 1.0, 0.01, 0.5, 50, 1e-9, 1e-6, False, 4, None)
+    followed = []
+    monkeypatch.setattr(C._Run, "follow", lambda self, z, branch, prob=None, p0=None, t0=None:
+                        followed.append((branch, prob.period, p0)))
+    split = [[0.1, 0.0], [0.2, 0.0]]
+    run.points = [pt(0.1 * i, split, 1) for i in range(4)]
+    assert not run._merged(two, run.points[-1], run.points[-1], None)  # still a 2P
+    new = pt(0.5, [[0.15, 0.0], [0.15 + 1e-9, 0.0]], 1)  # the two strobe points one
+    run.points.append(new)
+    assert run._merged(two, run.points[-2], new, np.ones(3))
+    assert followed == [(2, 1, 0.5)] and new not in run.points
+    assert run.unlocated == ["period-doubling of the 1P orbit between omega = 0.3 and 0.5: the "
+                             "2P branch closed back onto the 1P orbit there (not located)"]
+    run.points = [pt(0.0, [[0.1, 0.0]], 0), pt(0.1, split, 1), new]  # two points after a merge
+    run.origin = {1: "merge"}
+    assert run._merged(two, run.points[1], new, np.ones(3)) and len(followed) == 2
+    run.points = [pt(0.0, [[0.1, 0.0]], 0), pt(0.1, split, 1), new]  # two after the switch
+    run.origin = {1: "switch"}
+    assert run._merged(two, run.points[1], new, np.ones(3)) and len(followed) == 2
+    assert run.stopped.startswith("the 2P branch closed back onto the 1P orbit at omega = 0.5")
 
 
 def hardening():
@@ -176,6 +266,8 @@ def test_continue_cli_writes_and_draws_the_branch_over_the_orbit_diagram(tmp_pat
     assert br.attrs["param"] == "omega" and br["param"].values[0] == 5.6
     assert br["param"].values[-1] <= 5.4 and br["stable"].values.all()
     assert "points from omega = 5.6 (reached omega = 5.4)" in r.stdout
+    assert "the flow is odd (z -> -z half a period on)" in r.stdout
+    assert "points are symmetric orbits (omega = 5.6 to " in r.stdout
     od = hh.load(tmp_path / "branch_diagram.nc")
     assert od.sizes["omega"] == 3
     assert (od["steps_per_period"].values == br.attrs["steps_per_period"]).all()

@@ -7,6 +7,9 @@
   central finite differences of the flow (2 q + 1 runs), across the period's impacts
   and branch switches.
 * A stable orbit: ``ln|mu_max| / T`` equals the orbit diagram's twin exponent.
+* The mirror z -> -z, t -> t + T/2: the double-well Duffing oscillator's orbit in one well
+  and its image in the other (same multipliers), the linear oscillator's symmetric orbit,
+  and a bias's offset as the asymmetry in closed form.
 * The envelope gear's Cc cascade at omega = 4.1 (docs/phenomena.md): the 1P orbit is
   stable at Cc = 3810 and unstable past the first doubling (a multiplier beyond -1 at
   3790), where shooting finds it although no simulation shows it.
@@ -217,6 +220,16 @@ def test_shooting_finds_the_unstable_1p_orbit_past_the_first_doubling():
     assert past.attrs["minimal_period"] == 1
 
 
+def test_a_2p_orbit_whose_displacements_differ_by_little_is_not_called_1p():
+    """The least period compares each coordinate with its own size: beside a gear force
+    of 9e3 N, strobe points 2e-4 m apart are two points, not one (the test against the
+    largest coordinate, in whatever unit, called them one)."""
+    strobe = np.array([[0.1600, 0.09, -9000.0, 0.16], [0.1602, 0.09, -9000.0, 0.1602]])
+    scale = np.array([0.17, 0.1, 0.17 * 1e9, 0.17])  # _scales: the force over K_lock
+    assert po._least_period(strobe, 1e-6, scale) == 2
+    assert po._least_period(strobe[[0, 0]], 1e-6, scale) == 1
+
+
 def test_a_2p_search_on_a_1p_orbit_says_so():
     ds = po.periodic_orbit(linear(), period=2, guess=[0.3, -0.1], steps_per_period=400)
     assert ds.attrs["minimal_period"] == 1 and ds.sizes["k"] == 2
@@ -258,6 +271,65 @@ def test_periodic_orbit_cli_writes_the_orbit_and_its_figure(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "heavyhaul", "periodic-orbit", "--period", "0"],
                          cwd=tmp_path, capture_output=True, text=True)
     assert bad.returncode == 2 and "--period must be an integer >= 1" in bad.stderr
+
+
+# -- the mirror: z -> -z with the forcing half a period on ----------------------------------
+
+def duffing_well(gamma=0.2):
+    """The double-well Duffing oscillator x'' + 0.3 x' - x + x^3 = gamma sin(1.2 t): odd, so
+    its orbit in one well has a twin in the other."""
+    return hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=gamma, omega=1.2, phi=0.0))], x0=[1.0, 0.0])
+
+
+def test_an_orbit_in_one_well_has_its_mirror_image_in_the_other_with_the_same_multipliers():
+    kw = dict(steps_per_period=400, u_bound=10.0)
+    right = po.periodic_orbit(duffing_well(), transient=200, **kw)
+    assert right.attrs["symmetry"] == "one of a mirror pair" and right.attrs["asymmetry"] > 0.5
+    image = right["mirror_strobe"].values
+    assert image[0] < 0 < right["strobe"].values[0, 0]  # the other well
+    left = po.periodic_orbit(duffing_well(), guess=image, **kw)
+    assert left.attrs["iterations"] == 0  # the image is an orbit already
+    assert left["multiplier_abs"].values == pytest.approx(right["multiplier_abs"].values, rel=1e-9)
+    assert left["mirror_strobe"].values == pytest.approx(right["strobe"].values[0], abs=1e-9)
+    assert left.attrs["asymmetry"] == pytest.approx(right.attrs["asymmetry"], rel=1e-9)
+
+
+# an odd grid puts T/2 between two steps: the image is run on the half step's grid, and
+# differs from the orbit by the two grids' difference
+@pytest.mark.parametrize("steps, off", [(400, 1e-11), (401, 1e-7)])
+def test_the_linear_oscillators_orbit_is_its_own_mirror_image(steps, off):
+    ds = po.periodic_orbit(linear(), guess=[0.3, -0.1], steps_per_period=steps)
+    assert ds.attrs["symmetry"] == "symmetric" and ds.attrs["asymmetry"] < off
+    assert ds["mirror_strobe"].values == pytest.approx(ds["strobe"].values[0], abs=off)
+
+
+def test_a_bias_breaks_the_mirror_and_the_asymmetry_is_its_offset():
+    """x'' + 0.2 x' + 4 x = 0.5 sin(1.5 t) + B: the orbit is B/k plus the unbiased one, so
+    x(t0) + x(t0 + T/2) = 2 B/k, and the flow is not odd."""
+    B = 0.2
+    biased = hh.Model.build({"m": 2.0}, [
+        ("s", "spring", "m", None, dict(k=8.0, c=0.4, k3=0.0)),
+        ("f", "harmonic", None, "m", dict(Ft=1.0, omega=OMEGA, phi=0.0)),
+        ("bias", "harmonic", None, "m", dict(Ft=B, omega=0.0, phi=math.pi / 2))], x0=[0.0, 0.0])
+    ds = po.periodic_orbit(biased, guess=[0.3, -0.1], steps_per_period=400)
+    assert ds.attrs["symmetry"] == "no mirror symmetry"
+    x0, image = ds["strobe"].values[0, 0], ds["mirror_strobe"].values[0]
+    assert x0 - image == pytest.approx(2 * B / 8.0, rel=1e-9)  # -x(t0 + T/2) = x0 - 2 B/k
+    assert ds.attrs["asymmetry"] == pytest.approx(2 * B / 8.0 / max(abs(x0), abs(image)), rel=1e-9)
+
+
+def test_the_located_gears_mirror_pair_has_the_same_multipliers():
+    """The chain with the envelope gear (transitions located) is odd too: the 1P orbit a
+    run from rest reaches at omega = 5.525 is asymmetric, and its image an orbit."""
+    P = hh.preset("paper", gear_model="envelope_located", omega=5.525, Cc=2e3,
+                  **{"buffer.travel": 1.0})
+    a = po.periodic_orbit(P, transient=150, steps_per_period=6000)
+    assert a.attrs["symmetry"] == "one of a mirror pair" and a.attrs["asymmetry"] > 0.1
+    b = po.periodic_orbit(P, guess=a["mirror_strobe"].values, steps_per_period=6000)
+    assert b.attrs["iterations"] == 0
+    assert b["multiplier_abs"].values[:4] == pytest.approx(a["multiplier_abs"].values[:4], rel=1e-6)
 
 
 # -- the Lyapunov spectrum of a chain (variational equations with saltation, QR) ------------

@@ -41,6 +41,7 @@ from ..errors import HeavyhaulError, ModelWarning, ParameterError
 from ..model import as_model
 from ..integrate.variational import CLIP_SLOT
 from ..models import elements as el
+from . import periodic as po
 from .periodic import Setup, _least_period, _scales
 
 MAX_DP = 0.02  # the largest step in the parameter, as a fraction of |stop - start|
@@ -220,7 +221,12 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
     ``stopped`` (why the continuation ended), ``unlocated`` (one per line: a test
     function's sign change that the orbit found again between the two branch points
     does not show, or a bracket no orbit narrowed to ``locate_tol``: the branch jumps
-    or grazes there).
+    or grazes there; or where a doubled branch closed back onto the orbit it came from,
+    after which the run follows that orbit). Over ``point`` also ``asymmetry`` and
+    ``mirror_strobe`` (the orbit's mirror image ``-z(t0 + T/2)``, an orbit too where the
+    flow is odd: attr ``mirror_flow``), and over ``special`` ``special_mirror`` (the
+    earlier bifurcation whose orbit is this one's mirror image, at the same parameter
+    value, or -1).
 
     Examples
     --------
@@ -271,6 +277,7 @@ def continue_orbit(model, param: str, start: float, stop: float, *, period: int 
                     _scales(S0, z0), span)
     run = _Run(prob, start, stop, step, max_step, max_points, tol, locate_tol, switch,
                max_period, progress, max_jump)
+    run.mirror_flow = first.attrs["symmetry"] != po.NO_MIRROR
     run.follow(z0, 0)
     return run.dataset()
 
@@ -287,6 +294,8 @@ class _Run:
         self.unlocated: list[str] = []  # a test's sign change not found again on the arc
         self.stopped = ""
         self.direction = 1.0 if stop > start else -1.0
+        self.mirror_flow = False  # whether the flow is odd (checked at the first orbit)
+        self.origin: dict[int, str] = {}  # how a branch began: "switch" or "merge"
 
     # -- one point ----------------------------------------------------------------------
     def point(self, z, p, branch, prob=None) -> Point:
@@ -384,6 +393,8 @@ class _Run:
             new.tangent = t_new
             last = self.points[-1]
             self._add(new)
+            if self._merged(prob, last, new, t_new):
+                return
             switched = self._detect(prob, last, new, x, ps, t, ds)
             if switched:
                 return
@@ -405,6 +416,34 @@ class _Run:
             # at most MAX_DP of the range in the parameter per step, so that the test
             # functions are read often enough where the state hardly changes
             ds = min(ds * 1.5, self.max_step, MAX_DP / max(abs(t[-1]), 1e-12))
+
+    def _merged(self, prob, last: Point, new: Point, t_new) -> bool:
+        """Whether ``new`` is a kP orbit on this nP branch (k | n, k < n): a doubled
+        branch that closes back onto the orbit it came from (a bubble between two doublings
+        of the kP) goes on as the kP orbit run n/k times, whose bifurcations the nP map
+        would report under the wrong period (the kP's doubling as the nP's branch point).
+        The run says where, and follows the kP from there; a doubled branch that closed
+        within three points of its switch ends the run instead (it would switch again)."""
+        if prob.period == 1:
+            return False
+        k = _least_period(new.strobe, 1e-6, prob.zscale)
+        if k == prob.period:
+            return False
+        self.points.pop()
+        name = prob.param
+        self.unlocated.append(
+            f"period-doubling of the {k}P orbit between {name} = {last.p:.8g} and {new.p:.8g}: "
+            f"the {prob.period}P branch closed back onto the {k}P orbit there (not located)")
+        if (self.origin.get(new.branch) == "switch"
+                and sum(pt.branch == new.branch for pt in self.points) < 3):
+            self.stopped = (f"the {prob.period}P branch closed back onto the {k}P orbit at "
+                            f"{name} = {new.p:.8g}, right after its switch")
+            return True
+        kp = _Problem(prob.model, name, k, prob.nper, prob.phi0, prob.u_bound, prob.zscale,
+                      prob.pscale)
+        self.origin[new.branch + 1] = "merge"
+        self.follow(new.z, new.branch + 1, kp, p0=new.p, t0=t_new)
+        return True
 
     def _off_branch(self, res, x_pred, ps_pred, ds) -> bool:
         """Whether a corrected point ``res`` lies farther than ``max_jump`` steps ``ds``
@@ -622,16 +661,58 @@ class _Run:
                 for k in range(1, two.period):
                     strobe.append(S.run(strobe[-1], 1, tangent=False,
                                         step0=S.npre + k * S.nper)[0].z)
-                if _least_period(np.array(strobe), 1e-6) == two.period:
+                if _least_period(np.array(strobe), 1e-6, prob.zscale) == two.period:
                     sp.detail += f"; switched onto the {two.period}P branch at {prob.param} = {p:.8g}"
                     # the doubled branch heads the way the run was going
                     q = len(z)
                     t0 = np.zeros(q + 1)
                     t0[q] = self.direction
+                    self.origin[self.points[-1].branch + 1] = "switch"
                     self.follow(z, self.points[-1].branch + 1, two, p0=p, t0=t0)
                     return True
         sp.detail += "; no doubled orbit found next to it (subcritical?)"
         return False
+
+    # -- the mirror ------------------------------------------------------------------------
+    def _mirrors(self):
+        """Each point's mirror image ``-z(t0 + T/2)`` and asymmetry; and for each located
+        bifurcation the earlier one of the same kind, at the same parameter to ten
+        ``locate_tol``, whose orbit is this one's mirror image (-1: none). Where the flow is
+        odd a branch can pass an orbit and later its mirror image, whose multipliers are the
+        same: their bifurcations are located twice, at one parameter value."""
+        prob = self.prob
+        images, asym = [], []
+        for pt in self.points:
+            S = prob.setup(pt.p)
+            images.append(po.mirror_image(S, pt.z))
+            asym.append(po.asymmetry(S, pt.strobe, images[-1]))
+        twin = [-1] * len(self.special)
+        if not self.mirror_flow:
+            return np.array(images), np.array(asym), twin
+        orbits = []
+        for sp in self.special:
+            if sp.z is None:
+                orbits.append(None)
+                continue
+            S = prob.setup(sp.p)
+            strobe = [sp.z]
+            for k in range(1, sp.period):
+                strobe.append(S.run(strobe[-1], 1, tangent=False, step0=S.npre + k * S.nper)[0].z)
+            orbits.append((S, np.array(strobe), po.mirror_image(S, sp.z)))
+        for i, (sp, oi) in enumerate(zip(self.special, orbits)):
+            for j in range(i):
+                oj, sj = orbits[j], self.special[j]
+                if (oi is None or oj is None or sj.kind != sp.kind or sj.period != sp.period
+                        or abs(sj.p - sp.p) > 10 * self.locate_tol):
+                    continue
+                S, strobe, image = oi
+                if (po.asymmetry(S, oj[1], image) <= 1e-2      # j is i's mirror image
+                        and po.asymmetry(S, oj[1], sp.z) > 1e-1):  # and not i itself
+                    twin[i] = j
+                    sp.detail += (f"; on the mirror image of the orbit of the {sj.kind} "
+                                  f"located at {prob.param} = {sj.p:.8g} (same multipliers)")
+                    break
+        return np.array(images), np.array(asym), twin
 
     # -- result ------------------------------------------------------------------------------
     def dataset(self):
@@ -651,6 +732,7 @@ class _Run:
             MU[i, :len(pt.mu)] = pt.mu
         unit, doc = prob.model.param_info(prob.param)
         S0 = prob.setup(pts[0].p)
+        images, asym, twin = self._mirrors()
         sp = self.special
         ds = xr.Dataset(
             {"param": ("point", [pt.p for pt in pts], {"units": unit, "long_name": doc}),
@@ -668,6 +750,14 @@ class _Run:
                                   {"long_name": "slowest crossing of a switching surface "
                                                 "(m/s for a contact edge)"}),
              "chatter_steps": ("point", np.array([pt.chatter for pt in pts])),
+             "asymmetry": ("point", asym,
+                           {"long_name": "scaled distance from the orbit's mirror image "
+                                         "-z(t + T/2) to the orbit (0: symmetric)"}),
+             "mirror_strobe": (("point", "state"), images[:, :q],
+                               {"long_name": "strobe point of the orbit's mirror image"}),
+             "special_mirror": ("special", np.array(twin, dtype=int),
+                                {"long_name": "the earlier bifurcation whose orbit is this "
+                                              "one's mirror image (-1: none)"}),
              "special_kind": ("special", np.array([s.kind for s in sp], dtype=object)),
              "special_param": ("special", np.array([s.p for s in sp], dtype=float),
                                {"units": unit}),
@@ -692,10 +782,31 @@ class _Run:
         ds.attrs.update(param=prob.param, start=self.start, stop=self.stop,
                         steps_per_period=prob.nper, phi0=prob.phi0, locate_tol=self.locate_tol,
                         tol=self.tol, max_jump=self.max_jump, stopped=self.stopped,
+                        mirror_flow=int(self.mirror_flow),
                         preset=prob.model.name,
                         unlocated="\n".join(self.unlocated),
                         heavyhaul_version=__version__, **prob.model.attrs())
         return ds
+
+
+def symmetry_summary(br) -> str:
+    """One line on the branch's orbits and the mirror (z -> -z half a period on)."""
+    if not br.attrs.get("mirror_flow", 0):
+        return "the flow is not odd along the branch: no orbit has a mirror image"
+    sym = br["asymmetry"].values <= po.SYMMETRIC_TOL
+    p = br["param"].values
+    runs, i = [], 0
+    while i < len(sym):
+        if sym[i]:
+            j = i
+            while j + 1 < len(sym) and sym[j + 1]:
+                j += 1
+            runs.append(f"{p[i]:.6g}" if i == j else f"{p[i]:.6g} to {p[j]:.6g}")
+            i = j
+        i += 1
+    where = f" ({br.attrs['param']} = {', '.join(runs)})" if runs else ""
+    return (f"the flow is odd (z -> -z half a period on): {int(sym.sum())} of {len(sym)} points "
+            f"are symmetric orbits{where}, the others one of a mirror pair")
 
 
 def _describe(kind, lo: Point, hi: Point) -> str:

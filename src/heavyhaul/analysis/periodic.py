@@ -197,6 +197,64 @@ def _scales(S: Setup, z) -> np.ndarray:
     return out
 
 
+# The mirror. The chain's force laws are odd in the elongations and rates, and so are its
+# element states (the envelope gear's force and elongation), so with a zero-mean harmonic
+# forcing the flow commutes with z -> -z, t -> t + T/2: the mirror image
+# z'(t) = -z(t + T/2) of an orbit is an orbit too, with the same multipliers. An orbit is
+# symmetric when it is its own mirror image, else one of a pair. Whether a model's flow
+# commutes with the mirror is checked numerically on the orbit's own region (a bias, an
+# asymmetric stop or an element state that is not odd breaks it).
+SYMMETRIC, MIRROR_PAIR, NO_MIRROR = "symmetric", "one of a mirror pair", "no mirror symmetry"
+# an asymmetry (scaled) at or below this is a symmetric orbit: Newton's tolerance on an
+# even grid; on an odd one T/2 falls mid-step, the image is run on the half step's grid, and
+# a symmetric orbit is off its image by the two grids' difference (1e-8 to 2e-7 on the
+# paper preset's default grids)
+SYMMETRIC_TOL = 1e-5
+MIRROR_TOL = 1e-8  # the mirror check: |z_a + z_b| over two runs, scaled
+
+
+def _half_grid(S: Setup) -> tuple[Setup, int]:
+    """A grid with the strobe phase and the half period on it: ``S`` itself where its steps
+    per period are even, else the grid of half its step (and the factor, 1 or 2)."""
+    if S.nper % 2 == 0:
+        return S, 1
+    S2 = getattr(S, "_half", None)
+    if S2 is None:
+        S2 = S._half = Setup(S.model, 2 * S.nper, S.phi0, S.u_bound)
+    return S2, 2
+
+
+def mirror_image(S: Setup, z) -> np.ndarray:
+    """``-z(t0 + T/2)``: the strobe point of the mirror image of the orbit through ``z``."""
+    S2, k = _half_grid(S)
+    fl = S2.run(z, 0.5, tangent=False, step0=k * S.npre)[0]
+    return -S2.checked(fl, "the mirror image").z
+
+
+def commutes_with_mirror(S: Setup, z, periods: int = 1) -> bool:
+    """Whether the flow over ``periods`` from ``z`` and from ``-z`` half a period later are
+    mirror images (to ``MIRROR_TOL`` of the state's size)."""
+    S2, k = _half_grid(S)
+    a = S2.run(z, periods, tangent=False, step0=k * S.npre)[0]
+    b = S2.run(-np.asarray(z, dtype=np.float64), periods, tangent=False,
+               step0=k * S.npre + S2.nper // 2)[0]
+    if a.status or b.status:
+        return False
+    return float(np.abs((a.z + b.z) / _scales(S, a.z)).max()) <= MIRROR_TOL
+
+
+def asymmetry(S: Setup, strobe, image) -> float:
+    """How far an orbit is from its mirror image: the smallest scaled distance from the
+    image's strobe point to the orbit's strobe points (0: the orbit is symmetric)."""
+    strobe = np.atleast_2d(strobe)
+    sc = np.max([_scales(S, s) for s in (*strobe, image)], axis=0)  # the same for the pair
+    return float(min(np.abs((image - s) / sc).max() for s in strobe))
+
+
+def symmetry(equivariant: bool, asym: float) -> str:
+    return NO_MIRROR if not equivariant else SYMMETRIC if asym <= SYMMETRIC_TOL else MIRROR_PAIR
+
+
 def periodic_orbit(model, *, period: int = 1, guess=None, transient: int = 300,
                    steps_per_period=None, phi0: float = 0.0, x0=None, tol: float = 1e-10,
                    max_iter: int = 40, samples: int = 2000, u_bound: float = 1.0):
@@ -227,7 +285,11 @@ def periodic_orbit(model, *, period: int = 1, guess=None, transient: int = 300,
     the n-period map, largest first), ``monodromy``, ``trajectory`` over the n periods
     (``t`` x ``state``); attrs ``stability``, ``minimal_period`` (k of a kP orbit found by
     an nP search, k dividing n), ``floquet_exponent`` (``ln|mu_max|/(nT)``,
-    1/s), ``residual``, ``iterations``, ``events``, ``chatter_steps`` and
+    1/s), ``symmetry`` (``symmetric``: the orbit is its own mirror image
+    ``-z(t + T/2)``; ``one of a mirror pair``: the flow is odd and the image, whose strobe
+    point is ``mirror_strobe``, is another orbit with the same multipliers; ``no mirror
+    symmetry``: the flow is not odd along the orbit), ``asymmetry`` (the scaled distance
+    from the image to the orbit, 0 when symmetric), ``residual``, ``iterations``, ``events``, ``chatter_steps`` and
     ``slowest_crossing`` (m/s for a contact edge: near zero the orbit is close to a
     grazing, where the multipliers change abruptly).
 
@@ -276,7 +338,9 @@ def periodic_orbit(model, *, period: int = 1, guess=None, transient: int = 300,
         traj.append(rows)
         zk = f1.z
     traj = np.concatenate([z[None]] + traj)
-    least = _least_period(strobe, tol * 100)
+    least = _least_period(strobe, tol * 100, _scales(S, z))
+    image = mirror_image(S, z)
+    asym, mirrored = asymmetry(S, strobe, image), commutes_with_mirror(S, z, period)
     t = (S.npre + np.arange(len(traj)) * every) * S.h
     mu_max = float(np.abs(mu[0]))
     ds = xr.Dataset(
@@ -286,7 +350,9 @@ def periodic_orbit(model, *, period: int = 1, guess=None, transient: int = 300,
          "multiplier_abs": ("j", np.abs(mu), {"long_name": "|Floquet multiplier|"}),
          "monodromy": (("state", "state_0"), M,
                        {"long_name": f"derivative of the {period}-period strobe map"}),
-         "trajectory": (("t", "state"), traj, {"long_name": "the orbit over its periods"})},
+         "trajectory": (("t", "state"), traj, {"long_name": "the orbit over its periods"}),
+         "mirror_strobe": ("state", image, {"long_name": "strobe point of the mirror image "
+                                            "-z(t + T/2) (an orbit too where the flow is odd)"})},
         coords={"state": ("state", S.names), "state_0": ("state_0", S.names),
                 "t": ("t", t, {"units": "s"}), "k": ("k", np.arange(period))})
     named = S.model.outputs(t, traj)  # the model's observables along the orbit
@@ -300,20 +366,23 @@ def periodic_orbit(model, *, period: int = 1, guess=None, transient: int = 300,
         floquet_exponent=math.log(mu_max) / (period * S.T) if mu_max > 0 else -math.inf,
         residual=res, iterations=it, events=fl.events, chatter_steps=fl.chatter,
         slowest_crossing=fl.slowest_crossing[0], slowest_crossing_t=fl.slowest_crossing[1],
-        slowest_crossing_element=fl.slowest_crossing[2], steps_per_period=S.nper,
+        slowest_crossing_element=fl.slowest_crossing[2], asymmetry=asym,
+        symmetry=symmetry(mirrored, asym), steps_per_period=S.nper,
         dt=S.h, phi0=phi0, omega=S.model.omega, preset=S.model.name,
         heavyhaul_version=__version__,
         **S.model.attrs())
     return ds
 
 
-def _least_period(strobe, tol) -> int:
-    """The least k dividing n with the strobe points repeating after k (an nP search
-    that lands on a kP orbit, k | n, says so)."""
+def _least_period(strobe, tol, scale) -> int:
+    """The least k dividing n with the strobe points repeating after k to ``tol`` of each
+    coordinate's ``scale`` (:func:`_scales`; an nP search that lands on a kP orbit, k | n,
+    says so). Before 2026-12-22 the test was against ``tol`` times the largest coordinate,
+    in whatever unit: with the envelope gear's force state (N) that let displacements
+    differ by millimetres."""
     n = len(strobe)
-    size = max(np.abs(strobe).max(), 1e-300)
     for k in range(1, n):
-        if n % k == 0 and np.abs(strobe[k:] - strobe[:-k]).max() <= tol * size:
+        if n % k == 0 and np.abs((strobe[k:] - strobe[:-k]) / scale).max() <= tol:
             return k
     return n
 

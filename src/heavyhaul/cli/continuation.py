@@ -55,7 +55,7 @@ def continue_cmd(
 ):
     """Follow a periodic orbit in a parameter (stable and unstable), locating period
     doublings, folds, Neimark-Sacker points and grazings; write and draw the branch."""
-    from ..analysis.continuation import continue_orbit
+    from ..analysis.continuation import continue_orbit, symmetry_summary
     from ..params import describe
     from ..results import check_output, load, save
     from .progress import Reporter
@@ -88,6 +88,7 @@ def continue_cmd(
     save(br, out_path)
     typer.echo(f"{describe(br.attrs, (name,))}: {br.sizes['point']} points from {name} = "
                f"{start_value:g} ({br.attrs['stopped']}) -> {out_path}")
+    typer.echo(f"  {symmetry_summary(br)}")
     for kind, p, n, detail in zip(br["special_kind"].values, br["special_param"].values,
                                   br["special_period"].values, br["special_detail"].values):
         typer.echo(f"  {kind} of the {n}P orbit at {name} = {p:.8g}: {detail}")

@@ -55,6 +55,8 @@ def periodic_cmd(
                f"{a['stability']} (Newton: {a['iterations']} iterations, residual "
                f"{a['residual']:.2g}; {a['events']} switch events per {a['period']} period(s), "
                f"slowest crossing {a['slowest_crossing']:.3g} m/s) -> {out_path}")
+    typer.echo(f"symmetry: {a['symmetry']} (asymmetry {a['asymmetry']:.3g}; the mirror image "
+               "-z(t + T/2) is in mirror_strobe)")
     typer.echo("Floquet multipliers of the strobe map over the orbit (largest first):")
     for re_, im_, ab in zip(ds["multiplier_re"].values, ds["multiplier_im"].values,
                             ds["multiplier_abs"].values):
