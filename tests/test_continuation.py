@@ -135,6 +135,66 @@ def test_a_bifurcation_on_the_mirror_image_of_an_earlier_ones_orbit_is_named_its
     assert run._mirrors()[2] == [-1, -1]
 
 
+def test_a_switch_does_not_take_a_doubled_orbit_next_to_the_critical_one(monkeypatch):
+    """Next to a nonsmooth doubling, Newton from the smallest push can land on a "2P"
+    orbit whose strobe points lie 1e-5 apart, which is the 1P again a step farther on
+    (the located gear's Cc cascade did): the switch takes the next push instead."""
+    from heavyhaul.analysis import continuation as C
+    from heavyhaul.analysis import periodic as po
+
+    m, pd = duffing(), 0.26558179
+    one = po.periodic_orbit(m.at("f.Ft", pd), transient=200, steps_per_period=400, u_bound=10.0)
+    z = one["strobe"].values[0]
+    prob = C._Problem(m, "f.Ft", 1, 400, 0.0, 10.0, po._scales(po.Setup(m, 400), z), 0.1)
+    run = C._Run(prob, 0.2, 0.3, 0.01, 0.5, 10, 1e-9, 1e-6, True, 4, None)
+    run.points = [run.point(z, pd, 0)]
+    real, pushes, taken = po._newton, [], []
+
+    def newton(S, z0, period, tol, max_iter):
+        pushes.append(z0)
+        if len(pushes) == 1:  # lands next to the 1P orbit there
+            z1 = real(S, z, 1, tol, max_iter)[0]
+            return (z1 + 1e-6 * np.abs(z1),) + real(S, z0, period, tol, max_iter)[1:]
+        return real(S, z0, period, tol, max_iter)
+
+    monkeypatch.setattr(po, "_newton", newton)
+    monkeypatch.setattr(C._Run, "follow", lambda self, z0, branch, prob=None, p0=None, t0=None:
+                        taken.append(z0))
+    assert run._switch(prob, C.Special(C.PD, pd, 1, 0, 0, "", z=z), run.points[0])
+    assert len(pushes) == 4 and len(taken) == 1  # each push checked once farther on
+    S = prob.setup(pd)
+    second = S.run(taken[0], 1, tangent=False)[0].z
+    assert np.abs((second - taken[0]) / prob.zscale).max() > 1e-3
+
+
+def test_a_corrector_that_falls_onto_the_shorter_period_is_refused(monkeypatch):
+    """The 1P orbit is a fixed point of the 2P map too: next to it the corrector of a 2P
+    branch can fall onto it (the located gear's 8P branch did, onto its 4P, one step
+    after the switch). Such a point is refused and the step halved, and the branch goes
+    on as the 2P (with no landing limit, so that only this refuses it)."""
+    from heavyhaul.analysis import continuation as C
+    from heavyhaul.analysis import periodic as po
+
+    real, calls = C._Run.correct, []
+
+    def correct(self, prob, x, p_s, t, x_pred, ps_pred):
+        res = real(self, prob, x, p_s, t, x_pred, ps_pred)
+        calls.append(res is not None)
+        if len(calls) == 2 and res is not None:  # lands on the 1P orbit there
+            S = prob.setup(self._p(prob, res[1]))
+            z1 = po._newton(S, res[0] * prob.zscale, 1, 1e-12, 40)[0]
+            return z1 / prob.zscale, res[1], res[2]
+        return res
+
+    monkeypatch.setattr(C._Run, "correct", correct)
+    br = continue_orbit(duffing(), "f.Ft", 0.28, 0.285, period=2, steps_per_period=400,
+                        transient=200, u_bound=10.0, max_points=5, max_jump=math.inf)
+    assert len(calls) == 5 and (br["period"].values == 2).all()  # 4 steps, one refused
+    z = br["strobe"].values
+    assert (np.abs(z[:, 1] - z[:, 0]).max(axis=1) > 1e-3).all()  # every point a 2P
+    assert not br.attrs["unlocated"], br.attrs["unlocated"]
+
+
 def test_a_doubled_branch_that_closes_back_onto_its_orbit_goes_on_as_that_orbit(monkeypatch):
     """A 2P bubble between two doublings of a 1P ends on the 1P: run as the 2P map from
     there it would report the 1P's next doubling as a 2P branch point (the located gear's

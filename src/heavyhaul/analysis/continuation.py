@@ -46,6 +46,8 @@ from .periodic import Setup, _least_period, _scales
 
 MAX_DP = 0.02  # the largest step in the parameter, as a fraction of |stop - start|
 PD, FOLD, BP, NS, GRAZING = "period-doubling", "fold", "branch-point", "neimark-sacker", "grazing"
+MERGED = 1e-6  # an nP orbit whose strobe points repeat after k < n to this is the kP
+MERGE_STEP = 1e-2  # a kP point on an nP branch is refused down to this fraction of the first step
 LOCATED_EDGES = {(el.LOCK, 0): "the locked-to-upper-envelope edge",
                  (el.LOCK, 1): "the locked-to-lower-envelope edge",
                  (el.ON_UPPER, 0): "the exit from the upper envelope",
@@ -380,6 +382,9 @@ class _Run:
                     if res is not None and self._off_branch(res, x_pred, ps_pred, ds):
                         res = None
                         why = "the corrector left the branch (another orbit, farther than the step)"
+                    elif res is not None and ds > MERGE_STEP * self.step and self._fell(prob, res):
+                        res = None
+                        why = "the corrector fell onto a shorter period's orbit"
                 if res is None:
                     ds *= 0.5
                     if ds < 1e-3 * self.step:
@@ -417,6 +422,19 @@ class _Run:
             # functions are read often enough where the state hardly changes
             ds = min(ds * 1.5, self.max_step, MAX_DP / max(abs(t[-1]), 1e-12))
 
+    def _fell(self, prob, res) -> bool:
+        """Whether a corrected point of an nP branch is a kP orbit (k < n). The kP orbit is
+        a fixed point of the nP map too, and next to it (a doubled orbit just born, whose
+        points lie closer together than the step is long) the corrector can fall onto
+        it: such a point is refused and the step halved, down to ``MERGE_STEP`` of the
+        first step, below which the branch does close there (:meth:`_merged`)."""
+        if prob.period == 1:
+            return False
+        z, p = res[0] * prob.zscale, self._p(prob, res[1])
+        _, rows = prob.run(z, p, tangent=False, rows=True)
+        strobe = np.vstack([z[None], rows[:-1]])
+        return _least_period(strobe, MERGED, prob.zscale) < prob.period
+
     def _merged(self, prob, last: Point, new: Point, t_new) -> bool:
         """Whether ``new`` is a kP orbit on this nP branch (k | n, k < n): a doubled
         branch that closes back onto the orbit it came from (a bubble between two doublings
@@ -426,7 +444,7 @@ class _Run:
         within three points of its switch ends the run instead (it would switch again)."""
         if prob.period == 1:
             return False
-        k = _least_period(new.strobe, 1e-6, prob.zscale)
+        k = _least_period(new.strobe, MERGED, prob.zscale)
         if k == prob.period:
             return False
         self.points.pop()
@@ -641,43 +659,54 @@ class _Run:
     def _switch(self, prob, sp: Special, beyond: Point) -> bool:
         """Shoot the doubled orbit just past the doubling, from the critical point pushed
         along the eigenvector of the multiplier -1, and follow its branch."""
-        from .periodic import _newton
-
         M = self.point(sp.z, sp.p, 0, prob).M
         w, v = np.linalg.eig(M)
         vec = np.real(v[:, int(np.argmin(np.abs(w + 1.0)))])
         vec /= np.abs(vec / prob.zscale).max()
         two = _Problem(prob.model, prob.param, 2 * prob.period, prob.nper, prob.phi0,
                        prob.u_bound, prob.zscale, prob.pscale)
+        off = max(20 * self.locate_tol, 1e-4 * prob.pscale)
         for side in (1.0, -1.0):  # past the doubling first (supercritical), then before it
-            p = sp.p + side * self.direction * max(20 * self.locate_tol, 1e-4 * prob.pscale)
+            p = sp.p + side * self.direction * off
             for amp in (1e-3, 1e-2, 3e-2):
-                S = two.setup(p)
-                try:
-                    z, _, _, _, _ = _newton(S, sp.z + amp * vec, two.period, min(self.tol, 1e-10), 30)
-                except HeavyhaulError:
+                z = self._doubled(two, p, sp.z + amp * vec)
+                # and again as far once more: next to a nonsmooth doubling Newton can land
+                # on a "doubled" orbit within 1e-5 of the critical one, which is the kP
+                # orbit again a step farther on
+                if z is None or self._doubled(two, p + side * self.direction * off, z) is None:
                     continue
-                strobe = [z]
-                for k in range(1, two.period):
-                    strobe.append(S.run(strobe[-1], 1, tangent=False,
-                                        step0=S.npre + k * S.nper)[0].z)
-                if _least_period(np.array(strobe), 1e-6, prob.zscale) == two.period:
-                    sp.detail += f"; switched onto the {two.period}P branch at {prob.param} = {p:.8g}"
-                    # the doubled branch heads the way the run was going
-                    q = len(z)
-                    t0 = np.zeros(q + 1)
-                    t0[q] = self.direction
-                    self.origin[self.points[-1].branch + 1] = "switch"
-                    self.follow(z, self.points[-1].branch + 1, two, p0=p, t0=t0)
-                    return True
+                sp.detail += f"; switched onto the {two.period}P branch at {prob.param} = {p:.8g}"
+                # the doubled branch heads the way the run was going
+                q = len(z)
+                t0 = np.zeros(q + 1)
+                t0[q] = self.direction
+                self.origin[self.points[-1].branch + 1] = "switch"
+                self.follow(z, self.points[-1].branch + 1, two, p0=p, t0=t0)
+                return True
         sp.detail += "; no doubled orbit found next to it (subcritical?)"
         return False
+
+    def _doubled(self, two, p, z0):
+        """The ``two.period``-P orbit at ``p`` that Newton reaches from ``z0``, or None
+        where it does not converge or reaches an orbit of a shorter period."""
+        from .periodic import _newton
+
+        S = two.setup(p)
+        try:
+            z = _newton(S, z0, two.period, min(self.tol, 1e-10), 30)[0]
+        except HeavyhaulError:
+            return None
+        strobe = [z]
+        for k in range(1, two.period):
+            strobe.append(S.run(strobe[-1], 1, tangent=False, step0=S.npre + k * S.nper)[0].z)
+        return z if _least_period(np.array(strobe), MERGED, two.zscale) == two.period else None
 
     # -- the mirror ------------------------------------------------------------------------
     def _mirrors(self):
         """Each point's mirror image ``-z(t0 + T/2)`` and asymmetry; and for each located
         bifurcation the earlier one of the same kind, at the same parameter to ten
-        ``locate_tol``, whose orbit is this one's mirror image (-1: none). Where the flow is
+        ``locate_tol``, whose orbit is this one's mirror image (within 1e-2, scaled, and
+        ten times nearer the image than the orbit itself; -1: none). Where the flow is
         odd a branch can pass an orbit and later its mirror image, whose multipliers are the
         same: their bifurcations are located twice, at one parameter value."""
         prob = self.prob
@@ -706,8 +735,8 @@ class _Run:
                         or abs(sj.p - sp.p) > 10 * self.locate_tol):
                     continue
                 S, strobe, image = oi
-                if (po.asymmetry(S, oj[1], image) <= 1e-2      # j is i's mirror image
-                        and po.asymmetry(S, oj[1], sp.z) > 1e-1):  # and not i itself
+                near = po.asymmetry(S, oj[1], image)  # j's orbit from i's mirror image
+                if near <= 1e-2 and near < 0.1 * po.asymmetry(S, oj[1], sp.z):  # not i itself
                     twin[i] = j
                     sp.detail += (f"; on the mirror image of the orbit of the {sj.kind} "
                                   f"located at {prob.param} = {sj.p:.8g} (same multipliers)")
