@@ -138,7 +138,8 @@ def test_a_bifurcation_on_the_mirror_image_of_an_earlier_ones_orbit_is_named_its
 def test_a_switch_does_not_take_a_doubled_orbit_next_to_the_critical_one(monkeypatch):
     """Next to a nonsmooth doubling, Newton from the smallest push can land on a "2P"
     orbit whose strobe points lie 1e-5 apart, which is the 1P again a step farther on
-    (the located gear's Cc cascade did): the switch takes the next push instead."""
+    (the located gear's Cc cascade did): that branch closes right after its switch, and
+    the switch forgets it and takes the next push."""
     from heavyhaul.analysis import continuation as C
     from heavyhaul.analysis import periodic as po
 
@@ -157,14 +158,22 @@ def test_a_switch_does_not_take_a_doubled_orbit_next_to_the_critical_one(monkeyp
             return (z1 + 1e-6 * np.abs(z1),) + real(S, z0, period, tol, max_iter)[1:]
         return real(S, z0, period, tol, max_iter)
 
+    def follow(self, z0, branch, prob=None, p0=None, t0=None):
+        taken.append(z0)
+        self.points.append(self.point(z0, p0, branch, prob))
+        self.unlocated.append("a note of that branch")
+        if len(taken) == 1:  # it closes at once, as _merged says
+            self.stopped, self.origin[branch] = "closed right after its switch", "closed"
+
     monkeypatch.setattr(po, "_newton", newton)
-    monkeypatch.setattr(C._Run, "follow", lambda self, z0, branch, prob=None, p0=None, t0=None:
-                        taken.append(z0))
-    assert run._switch(prob, C.Special(C.PD, pd, 1, 0, 0, "", z=z), run.points[0])
-    assert len(pushes) == 4 and len(taken) == 1  # each push checked once farther on
-    S = prob.setup(pd)
-    second = S.run(taken[0], 1, tangent=False)[0].z
-    assert np.abs((second - taken[0]) / prob.zscale).max() > 1e-3
+    monkeypatch.setattr(C._Run, "follow", follow)
+    sp = C.Special(C.PD, pd, 1, 0, 0, "", z=z)
+    assert run._switch(prob, sp, run.points[0])
+    assert len(pushes) == 2 and len(taken) == 2
+    second = prob.setup(pd).run(taken[1], 1, tangent=False)[0].z
+    assert np.abs((second - taken[1]) / prob.zscale).max() > 1e-3  # a real 2P
+    assert len(run.points) == 2 and run.unlocated == ["a note of that branch"]  # one forgotten
+    assert sp.detail.count("switched onto the 2P branch") == 1 and not run.stopped
 
 
 def test_a_corrector_that_falls_onto_the_shorter_period_is_refused(monkeypatch):

@@ -441,7 +441,8 @@ class _Run:
         of the kP) goes on as the kP orbit run n/k times, whose bifurcations the nP map
         would report under the wrong period (the kP's doubling as the nP's branch point).
         The run says where, and follows the kP from there; a doubled branch that closed
-        within three points of its switch ends the run instead (it would switch again)."""
+        within three points of its switch ends instead (it would switch again), marked
+        ``closed`` for :meth:`_switch`, which forgets it and tries its next push."""
         if prob.period == 1:
             return False
         k = _least_period(new.strobe, MERGED, prob.zscale)
@@ -456,6 +457,7 @@ class _Run:
                 and sum(pt.branch == new.branch for pt in self.points) < 3):
             self.stopped = (f"the {prob.period}P branch closed back onto the {k}P orbit at "
                             f"{name} = {new.p:.8g}, right after its switch")
+            self.origin[new.branch] = "closed"  # the switch tries its next push
             return True
         kp = _Problem(prob.model, name, k, prob.nper, prob.phi0, prob.u_bound, prob.zscale,
                       prob.pscale)
@@ -670,19 +672,24 @@ class _Run:
             p = sp.p + side * self.direction * off
             for amp in (1e-3, 1e-2, 3e-2):
                 z = self._doubled(two, p, sp.z + amp * vec)
-                # and again as far once more: next to a nonsmooth doubling Newton can land
-                # on a "doubled" orbit within 1e-5 of the critical one, which is the kP
-                # orbit again a step farther on
-                if z is None or self._doubled(two, p + side * self.direction * off, z) is None:
+                if z is None:
                     continue
-                sp.detail += f"; switched onto the {two.period}P branch at {prob.param} = {p:.8g}"
                 # the doubled branch heads the way the run was going
                 q = len(z)
                 t0 = np.zeros(q + 1)
                 t0[q] = self.direction
-                self.origin[self.points[-1].branch + 1] = "switch"
-                self.follow(z, self.points[-1].branch + 1, two, p0=p, t0=t0)
-                return True
+                branch = self.points[-1].branch + 1
+                kept = len(self.points), len(self.special), len(self.unlocated), sp.detail
+                sp.detail += f"; switched onto the {two.period}P branch at {prob.param} = {p:.8g}"
+                self.origin[branch] = "switch"
+                self.follow(z, branch, two, p0=p, t0=t0)
+                if self.origin.get(branch) != "closed":
+                    return True
+                # next to a nonsmooth doubling Newton can land on a "doubled" orbit
+                # within 1e-5 of the critical one, which is the kP orbit again a step
+                # farther on: forget that branch and take the next push
+                del self.points[kept[0]:], self.special[kept[1]:], self.unlocated[kept[2]:]
+                sp.detail, self.stopped = kept[3], ""
         sp.detail += "; no doubled orbit found next to it (subcritical?)"
         return False
 
