@@ -431,8 +431,7 @@ class _Run:
         if prob.period == 1:
             return False
         z, p = res[0] * prob.zscale, self._p(prob, res[1])
-        _, rows = prob.run(z, p, tangent=False, rows=True)
-        strobe = np.vstack([z[None], rows[:-1]])
+        strobe = prob.setup(p).strobe(z, prob.period)
         return _least_period(strobe, MERGED, prob.zscale) < prob.period
 
     def _merged(self, prob, last: Point, new: Point, t_new) -> bool:
@@ -703,10 +702,8 @@ class _Run:
             z = _newton(S, z0, two.period, min(self.tol, 1e-10), 30)[0]
         except HeavyhaulError:
             return None
-        strobe = [z]
-        for k in range(1, two.period):
-            strobe.append(S.run(strobe[-1], 1, tangent=False, step0=S.npre + k * S.nper)[0].z)
-        return z if _least_period(np.array(strobe), MERGED, two.zscale) == two.period else None
+        return z if _least_period(S.strobe(z, two.period), MERGED, two.zscale) == two.period \
+            else None
 
     # -- the mirror ------------------------------------------------------------------------
     def _mirrors(self):
@@ -731,10 +728,7 @@ class _Run:
                 orbits.append(None)
                 continue
             S = prob.setup(sp.p)
-            strobe = [sp.z]
-            for k in range(1, sp.period):
-                strobe.append(S.run(strobe[-1], 1, tangent=False, step0=S.npre + k * S.nper)[0].z)
-            orbits.append((S, np.array(strobe), po.mirror_image(S, sp.z)))
+            orbits.append((S, S.strobe(sp.z, sp.period), po.mirror_image(S, sp.z)))
         for i, (sp, oi) in enumerate(zip(self.special, orbits)):
             for j in range(i):
                 oj, sj = orbits[j], self.special[j]

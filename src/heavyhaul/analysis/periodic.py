@@ -124,6 +124,12 @@ class Setup:
                   float(info[V.I_LOG_SALTATION]))
         return fl, rows
 
+    def strobe(self, z, n: int) -> np.ndarray:
+        """The n strobe points from ``z``: ``z`` and the state after each of n - 1
+        periods (nan rows where the run stopped)."""
+        rows = self.run(z, n, tangent=False, every=self.nper)[1]
+        return np.vstack([np.asarray(z, dtype=np.float64)[None], rows[:-1]])
+
     def checked(self, fl: Flow, what: str) -> Flow:
         if fl.status != 0:
             t = fl.t
