@@ -488,3 +488,26 @@ def test_a_branch_that_comes_back_onto_itself_stops_and_says_so(monkeypatch):
                         u_bound=10.0, max_points=20, max_jump=math.inf)
     assert br.attrs["stopped"].startswith("the branch came back onto its own point at f.Ft")
     assert "(point 3 of 9)" in br.attrs["stopped"] and len(br["param"]) == 9
+
+
+def test_the_described_multiplier_is_the_one_that_crosses():
+    """At the located 8P -> 16P doubling over omega (from 5.5325 with switching) the
+    multiplier that crossed -1 jumped from beyond it to far inside, and the one nearest
+    -1 on both sides was a multiplier near 0: the description read "-0.000000 ->
+    -0.000000". The described one is the one whose side of -1 changed."""
+    from heavyhaul.analysis import continuation as C
+
+    def pt(mu):
+        mu = np.asarray(mu, dtype=complex)
+        return C.Point(0.0, np.zeros(4), mu, np.diag(mu), 10, 0, 0.1, 1, 0, np.zeros((1, 4)),
+                       np.zeros((3, 1, 8, 2)))
+
+    lo, hi = pt([-2.5, 0.5 + 0.6j, 0.5 - 0.6j, 1e-7]), pt([0.4, 0.5 + 0.6j, 0.5 - 0.6j, 1e-7])
+    text = C._describe(C.PD, lo, hi)
+    assert "-2.500000 -> +0.400000 (through -1)" in text and "jumps across" in text
+    text = C._describe(C.PD, hi, lo)  # either order of the bracket's ends
+    assert "+0.400000 -> -2.500000" in text
+    smooth = C._describe(C.PD, pt([-0.9999, 0.3, -3.0, 1e-7]), pt([-1.0001, 0.3, -3.0, 1e-7]))
+    assert "-0.999900 -> -1.000100 (through -1)" in smooth and "jumps" not in smooth
+    fold = C._describe(C.FOLD, pt([0.2, 5.0, 0.9]), pt([0.2, 5.0, 1.1]))
+    assert "+0.900000 -> +1.100000 (through +1)" in fold

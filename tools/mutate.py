@@ -1003,6 +1003,17 @@ MUTATIONS = [
       ("test_continuation.py::test_a_doubled_branch_that_closes_back_onto_its_orbit_goes_on_as_that_orbit",),
       "a doubled branch that closed back onto its orbit goes on under the doubled period"),
 
+    M("describe-nearest", "analysis/continuation.py",
+      "        return pool[int(np.argmax(change / (np.abs(pool - target) + 1e-12)))]",
+      "        return pool[int(np.argmin(np.abs(pool - target)))]",
+      ("test_continuation.py::test_the_described_multiplier_is_the_one_that_crosses",),
+      "a bifurcation's description shows the multiplier nearest -1, a bystander near 0"),
+    M("describe-one-side", "analysis/continuation.py",
+      "        a, b = crossing(lo, hi, target, out), crossing(hi, lo, target, not out)",
+      "        a, b = crossing(lo, hi, target, out), crossing(hi, lo, target, out)",
+      ("test_continuation.py::test_the_described_multiplier_is_the_one_that_crosses",),
+      "both ends of a bracket show a multiplier from the same side of -1"),
+
 ]
 
 

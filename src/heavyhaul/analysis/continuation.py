@@ -842,13 +842,32 @@ def symmetry_summary(br) -> str:
 def _describe(kind, lo: Point, hi: Point) -> str:
     """The critical multiplier on either side of the located bracket. A multiplier that
     jumps across -1 or +1 instead of passing it (more than 1e-3 between the bracket's
-    ends) is a nonsmooth bifurcation and is called so."""
-    def nearest(pt, target):
-        return pt.mu[int(np.argmin(np.abs(pt.mu - target)))]
+    ends) is a nonsmooth bifurcation and is called so.
+
+    The multiplier shown is the one that crosses: on the side with more real multipliers
+    beyond the target (below -1, above +1) one of those, on the other side one of the
+    rest, each the one that changed most across the bracket for its distance from the
+    target (the others barely move over a located bracket). The one nearest the target
+    on both sides was, for a jump from beyond to far inside at an 8P orbit whose other
+    multipliers are all near 0, a multiplier near 0: "-0.000000 -> -0.000000"."""
+    def real(pt):
+        return pt.mu.real[np.abs(pt.mu.imag) <= 1e-9 * np.abs(pt.mu)]
+
+    def beyond(r, target):
+        return r < target if target < 0 else r > target
+
+    def crossing(pt, other, target, out):
+        r = real(pt)
+        pool = r[beyond(r, target) == out]
+        if pool.size == 0:  # no real multiplier on that side of the target
+            pool = pt.mu.real
+        change = np.abs(pool[:, None] - other.mu[None, :]).min(axis=1)
+        return pool[int(np.argmax(change / (np.abs(pool - target) + 1e-12)))]
 
     if kind in (PD, FOLD, BP):
         target = -1.0 if kind == PD else 1.0
-        a, b = nearest(lo, target).real, nearest(hi, target).real
+        out = beyond(real(lo), target).sum() > beyond(real(hi), target).sum()
+        a, b = crossing(lo, hi, target, out), crossing(hi, lo, target, not out)
         text = f"multiplier {a:+.6f} -> {b:+.6f} (through {target:+.0f})"
         if abs(a - b) > 1e-3:
             text += ": it jumps across, a nonsmooth bifurcation of the numerical map"
