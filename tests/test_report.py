@@ -446,3 +446,22 @@ def test_this_process_leaves_a_core_to_the_second_while_it_runs():
     finally:
         share.restore()
     assert numba.get_num_threads() == n
+
+
+def test_a_continuation_finding_names_its_doublings_and_the_mirror():
+    """The report's continuation finding gives the located doublings with their unit and
+    whether the branch's orbits are symmetric or come in mirror pairs."""
+    import xarray as xr
+
+    from heavyhaul.report.items import branch_found
+
+    br = xr.Dataset({"param": ("point", [3820.0, 3800.0, 3780.0], {"units": "N s/m"}),
+                     "asymmetry": ("point", [0.2, 0.3, 1e-9]),
+                     "special_kind": ("special", ["period-doubling", "fold"]),
+                     "special_param": ("special", [3799.11, 3790.0])},
+                    attrs={"param": "Cc", "mirror_flow": 1})
+    text = branch_found(br)
+    assert "at Cc = 3799.1 N s/m;" in text and "3790" not in text
+    assert "1 of 3 points are symmetric orbits (Cc = 3780)" in text
+    br.attrs["mirror_flow"] = 0
+    assert "no orbit has a mirror image" in branch_found(br)

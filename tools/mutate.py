@@ -1014,6 +1014,12 @@ MUTATIONS = [
       ("test_continuation.py::test_the_described_multiplier_is_the_one_that_crosses",),
       "both ends of a bracket show a multiplier from the same side of -1"),
 
+    M("report-branch-mirror", "report/items.py",
+      '    if "asymmetry" in br:',
+      "    if False:",
+      ("test_report.py::test_a_continuation_finding_names_its_doublings_and_the_mirror",),
+      "the report's continuation finding is silent on the orbits' mirror symmetry"),
+
 ]
 
 

@@ -597,9 +597,22 @@ def _cascade_build(runs, ctx):
         ctx.marks["map_cc"] = [(4.1, float(v), "" if k else "period doublings (continuation): "
                                 + ", ".join(f"{u:.1f}" for u in pd)) for k, v in enumerate(pd)]
         finds.append(Finding("The doublings' parameter values (the paper gives those over "
-                             "omega only).", "period doublings located by continuation at Cc = "
-                             + _list(list(pd)) + " N s/m", "no claim", "the branch figure"))
+                             "omega only).", branch_found(br), "no claim", "the branch figure"))
     return figs, finds, []
+
+
+def branch_found(br) -> str:
+    """What a continuation found: its located doublings and its orbits' mirror symmetry."""
+    from ..analysis.continuation import symmetry_summary
+
+    kind = br["special_kind"].values.astype(str)
+    pd = br["special_param"].values[kind == "period-doubling"]
+    text = (f"period doublings located by continuation at {br.attrs['param']} = "
+            + (_list(list(pd)) + f" {br['param'].attrs.get('units', '')}".rstrip()
+               if len(pd) else "none"))
+    if "asymmetry" in br:
+        text += "; " + symmetry_summary(br)
+    return text
 
 
 # -- the paper's procedure ---------------------------------------------------------------
