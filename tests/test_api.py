@@ -45,3 +45,17 @@ def test_the_top_level_names_load_on_first_use():
             "assert set(dir(hh)) >= {'poincare', 'impact_test', 'fit_gear', 'lyapunov_spectrum'}\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
+
+
+def test_the_command_line_parses_its_options_without_pydantic():
+    """Typer 0.29 coerces every option through pydantic, 0.1 s of each call's start
+    (docs/speed.md): pyproject asks for typer < 0.29, and a command's parse must not
+    import pydantic (this fails if a newer Typer is installed)."""
+    import subprocess
+    import sys
+    code = ("import sys\nfrom heavyhaul.cli import main\n"
+            "sys.argv = ['heavyhaul', 'params', '--set', 'omega=5']\n"
+            "try:\n    main()\nexcept SystemExit:\n    pass\n"
+            "assert 'pydantic' not in sys.modules, 'pydantic imported'\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
