@@ -511,3 +511,24 @@ def test_the_described_multiplier_is_the_one_that_crosses():
     assert "-0.999900 -> -1.000100 (through -1)" in smooth and "jumps" not in smooth
     fold = C._describe(C.FOLD, pt([0.2, 5.0, 0.9]), pt([0.2, 5.0, 1.1]))
     assert "+0.900000 -> +1.100000 (through +1)" in fold
+
+
+def test_a_doubling_with_no_doubled_orbit_says_why_there_may_be_none():
+    """Where no doubled orbit is found next to a doubling, a smooth one may be
+    subcritical; a jump across -1 (the 8P's at omega = 5.5392929, -2.17 -> +0.51) need
+    have no doubled branch at all, and the note says which."""
+    from heavyhaul.analysis import continuation as C
+
+    mu = np.array([-1.0, 0.5], dtype=complex)
+    run = C._Run(None, 0.0, 1.0, 0.01, 0.5, 10, 1e-9, 1e-6, True, 4, None)
+    run.point = lambda z, p, branch, prob=None: C.Point(
+        p, z, mu, np.diag(mu.real), 10, 0, 0.1, 1, 0, np.zeros((1, 2)), np.zeros((3, 1, 8, 2)))
+    run._doubled = lambda two, p, z0: None
+    prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(2), 1.0)
+    for detail, why in (("multiplier -0.999 -> -1.001 (through -1)", "(subcritical?)"),
+                        ("multiplier -2.17 -> +0.51 (through -1): it jumps across",
+                         "a nonsmooth doubling need have none")):
+        sp = C.Special(C.PD, 0.5, 1, 0, 0, detail, np.zeros(2), mu)
+        assert run._switch(prob, sp, None) is False
+        assert "no doubled orbit found next to it" in sp.detail and why in sp.detail
+        assert ("subcritical" in sp.detail) == (why == "(subcritical?)"), sp.detail

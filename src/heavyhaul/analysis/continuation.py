@@ -689,7 +689,9 @@ class _Run:
                 # farther on: forget that branch and take the next push
                 del self.points[kept[0]:], self.special[kept[1]:], self.unlocated[kept[2]:]
                 sp.detail, self.stopped = kept[3], ""
-        sp.detail += "; no doubled orbit found next to it (subcritical?)"
+        sp.detail += ("; no doubled orbit found next to it" + (
+            " (the multiplier jumps across -1: a nonsmooth doubling need have none)"
+            if "jumps across" in sp.detail else " (subcritical?)"))
         return False
 
     def _doubled(self, two, p, z0):
