@@ -37,7 +37,7 @@ def test_run_checks_the_reached_stroke_against_the_step(monkeypatch):
     msg = str(next(w.message for w in rec if "reaches a stroke" in str(w.message)))
     t = float(msg.split(" at t = ")[1].split(" s")[0])
     stroke = np.maximum(abs(ds["X1"]), abs(ds["X2"]))
-    assert t == pytest.approx(float(ds.t[int(stroke.argmax())]), abs=1e-5)
+    assert t == pytest.approx(float(ds.t[int(np.argmax(stroke.values))]), abs=1e-5)
     assert f"stroke of {float(stroke.max()):.3g} m" in msg
     # docs/phenomena.md: "0.219 m at t = 3.27 s, with h*lambda = 4.76"
     assert (f"{float(stroke.max()):.3g}", f"{t:.3g}", f"{ds.attrs['step_stiffness']:.2f}") == (
