@@ -526,7 +526,7 @@ def test_a_doubling_with_no_doubled_orbit_says_why_there_may_be_none():
     run._doubled = lambda two, p, z0: None
     prob = C._Problem(None, "Ft", 1, 100, 0.0, 1.0, np.ones(2), 1.0)
     for detail, why in (("multiplier -0.999 -> -1.001 (through -1)", "(subcritical?)"),
-                        ("multiplier -2.17 -> +0.51 (through -1): it jumps across",
+                        ("multiplier -2.17 -> +0.51 (through -1)" + C.JUMPS,
                          "a nonsmooth doubling need have none")):
         sp = C.Special(C.PD, 0.5, 1, 0, 0, detail, np.zeros(2), mu)
         assert run._switch(prob, sp, None) is False

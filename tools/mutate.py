@@ -1021,7 +1021,7 @@ MUTATIONS = [
       "the report's continuation finding is silent on the orbits' mirror symmetry"),
 
     M("no-double-why", "analysis/continuation.py",
-      '            if "jumps across" in sp.detail else " (subcritical?)"))',
+      '            if JUMPS in sp.detail else " (subcritical?)"))',
       '            if False else " (subcritical?)"))',
       ("test_continuation.py::test_a_doubling_with_no_doubled_orbit_says_why_there_may_be_none",),
       "a nonsmooth doubling with no doubled orbit is called subcritical"),

@@ -46,6 +46,8 @@ from .periodic import Setup, _least_period, _scales
 
 MAX_DP = 0.02  # the largest step in the parameter, as a fraction of |stop - start|
 PD, FOLD, BP, NS, GRAZING = "period-doubling", "fold", "branch-point", "neimark-sacker", "grazing"
+#: how a description says the critical multiplier jumped across -1 or +1 (not passed it)
+JUMPS = ": it jumps across, a nonsmooth bifurcation of the numerical map"
 MERGED = 1e-6  # an nP orbit whose strobe points repeat after k < n to this is the kP
 MERGE_STEP = 1e-2  # a kP point on an nP branch is refused down to this fraction of the first step
 LOCATED_EDGES = {(el.LOCK, 0): "the locked-to-upper-envelope edge",
@@ -607,7 +609,7 @@ class _Run:
                     fhi *= 0.5
                 side = -1
         what = detail(plo, phi) if detail else _describe(kind, plo, phi)
-        if "jumps across" in what:
+        if JUMPS in what:
             what += _changed(prob, plo, phi)
         if abs(phi.p - plo.p) > self.locate_tol:  # no orbit found on the arc nearer phi
             self.unlocated.append(
@@ -691,7 +693,7 @@ class _Run:
                 sp.detail, self.stopped = kept[3], ""
         sp.detail += ("; no doubled orbit found next to it" + (
             " (the multiplier jumps across -1: a nonsmooth doubling need have none)"
-            if "jumps across" in sp.detail else " (subcritical?)"))
+            if JUMPS in sp.detail else " (subcritical?)"))
         return False
 
     def _doubled(self, two, p, z0):
@@ -872,7 +874,7 @@ def _describe(kind, lo: Point, hi: Point) -> str:
         a, b = crossing(lo, hi, target, out), crossing(hi, lo, target, not out)
         text = f"multiplier {a:+.6f} -> {b:+.6f} (through {target:+.0f})"
         if abs(a - b) > 1e-3:
-            text += ": it jumps across, a nonsmooth bifurcation of the numerical map"
+            text += JUMPS
         return text
     if kind == NS:
         def pair(pt):
