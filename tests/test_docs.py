@@ -120,6 +120,20 @@ def test_the_readme_states_the_mutation_count():
     assert m and int(m.group(1)) == len(_mutations())
 
 
+def test_mutate_refuses_a_name_it_does_not_know(capsys, monkeypatch):
+    """An unknown ``--only`` name once left no mutation to run and no test named, and
+    pytest with no test named ran the whole suite on the unmutated copy."""
+    _mutations()
+    mutate = sys.modules["mutate"]
+
+    def no_copy(*a):
+        raise AssertionError("mutate went on to copy the package")
+
+    monkeypatch.setattr(mutate, "_copy_tree", no_copy)
+    assert mutate.main(["--only", "no-such-mutation"]) == 2
+    assert "no-such-mutation" in capsys.readouterr().err
+
+
 def test_every_mutation_still_applies_to_the_source():
     """make mutate refuses to start when a mutation's line no longer occurs exactly once
     (an edit of the source moved it), and only a full run would show that: each line is

@@ -132,30 +132,34 @@ def test_impact_oscillator_orbit_and_multipliers_against_matched_closed_form_pie
     assert abs(mu[0].imag) > 0.1 and abs(mu[0]) < 1.0  # a stable focus, not a trivial case
 
 
-CASES = {  # id: (preset keywords, strobe phase, relative finite-difference step)
+CASES = {  # id: (preset keywords, strobe phase, relative finite-difference step, preset)
     # the step balances truncation (impacts make the map's curvature large) against
     # rounding (the mt2 gear contracts by 1e-5 a period)
-    "paper-sharp": (dict(), 0.0, 1e-5),
-    "smooth": (dict(branch_switch="smooth", v_eps=0.05), 0.0, 1e-5),
-    "no-adhesion": (dict(no_adhesion=True), 0.0, 1e-5),
-    "coulomb": (dict(friction="coulomb", friction_eps=0.05), 0.0, 1e-6),
-    "mt2-solid": (dict(gear="mt2", gear_model="eq8_solid", branch_switch="smooth"), 0.0, 1e-4),
+    "paper-sharp": (dict(), 0.0, 1e-5, "paper"),
+    "smooth": (dict(branch_switch="smooth", v_eps=0.05), 0.0, 1e-5, "paper"),
+    "no-adhesion": (dict(no_adhesion=True), 0.0, 1e-5, "paper"),
+    "coulomb": (dict(friction="coulomb", friction_eps=0.05), 0.0, 1e-6, "paper"),
+    "mt2-solid": (dict(gear="mt2", gear_model="eq8_solid", branch_switch="smooth"), 0.0, 1e-4,
+                  "paper"),
     # the envelope gear at a phase where both gears are locked: where one slides, its
     # committed force lies on the clip, a kink of the numerical map at z itself
     # (docs/analysis.md); small steps, as its clip transitions are kinks along the way
-    "envelope": (dict(gear="mt2", gear_model="envelope"), 0.262, 1e-7),
+    "envelope": (dict(gear="mt2", gear_model="envelope"), 0.262, 1e-7, "paper"),
+    # the car bodies as masses on the train's spring: four masses, 8 states
+    "twocar": (dict(), 0.0, 1e-5, "twocar"),
 }
 
 
-# three gears in make test, the other three in make test-slow (10 s each)
-SLOW_CASES = ("smooth", "coulomb", "mt2-solid")
+# three gears in make test, the other three and the twocar preset in make test-slow (10 s
+# each, twocar 36 s)
+SLOW_CASES = ("smooth", "coulomb", "mt2-solid", "twocar")
 
 
 @pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in SLOW_CASES
                                   else c for c in CASES])
 def test_monodromy_equals_finite_differences_across_impacts(case):
-    kw, phi0, rel = CASES[case]
-    model = hh.Model.from_params(hh.preset("paper", **kw))
+    kw, phi0, rel, name = CASES[case]
+    model = hh.Model.from_params(hh.preset(name, **kw))
     S = po.Setup(model, phi0=phi0)
     S = po.Setup(model, steps_per_period=4 * S.nper, phi0=phi0)  # both near the flow's own
     z = S.settle(S.start(), 20)

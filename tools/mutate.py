@@ -1026,6 +1026,12 @@ MUTATIONS = [
       ("test_continuation.py::test_a_doubling_with_no_doubled_orbit_says_why_there_may_be_none",),
       "a nonsmooth doubling with no doubled orbit is called subcritical"),
 
+    M("spring-damping-partial", "models/elements.py",
+      "    d[1] = p[o + 1]",
+      "    d[1] = 0.0 * p[o + 1]",
+      ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts[twocar]",),
+      "the tangent dynamics leave out a spring's damping (the train's, in twocar)"),
+
 ]
 
 
@@ -1073,6 +1079,11 @@ def main(argv=None) -> int:
                     help="mutations run at once [default: the cores]")
     ap.add_argument("--keep", action="store_true", help="keep the temporary copies")
     args = ap.parse_args(argv)
+    unknown = sorted(set(args.only or ()) - {m.name for m in MUTATIONS})
+    if unknown:  # else an empty list would run the whole suite unmutated
+        print(f"--only: no mutation named {', '.join(unknown)}; --list names them",
+              file=sys.stderr)
+        return 2
     todo = [m for m in MUTATIONS if not args.only or m.name in args.only]
     if args.list:
         for m in todo:
