@@ -1,4 +1,5 @@
-"""Basins of attraction: the two wells of the double-well Duffing oscillator, resumable."""
+"""Basins of attraction: the two wells of the double-well Duffing oscillator, resumable;
+over the forcing's phase at the start against scipy's integration from that time."""
 
 import math
 
@@ -62,9 +63,51 @@ def test_an_interrupted_grid_resumes_to_the_same_basins(wells):
     assert np.array_equal(full["attractor"].values, wells["attractor"].values)
 
 
+def test_basins_over_the_start_phase_match_an_integration_started_at_that_time():
+    """A start (q, 0) at phase s is the state at t = s / omega: the well it ends in,
+    from scipy's DOP853 from that time, against the grid's attractor (measured: 28 of 28;
+    the phase-0 row repeated agrees at 24). Every start is strobed at the same forcing
+    phase, so the two orbits are two attractors, not one per row."""
+    from scipy.integrate import solve_ivp
+
+    b = basins(duffing(), "q_0", "phase", x_range=(-1.5, 1.5), y_range=(0.0, 1.5 * math.pi),
+               n=(7, 4), transient=80, record=32, steps_per_period=200, u_bound=10.0)
+    assert list(b["attractor_label"].values) == ["1P", "1P"]
+    assert b.attrs["y_coordinate"] == "phase"
+    assert np.allclose(b["y"].values, np.arange(4) * 50 * 2 * math.pi / 200)  # step grid
+    well = np.sign(b["attractor_strobe"].values[:, 0])[b["attractor"].values]
+    T, q0 = 2 * math.pi / 1.2, b["x"].values
+
+    def f(t, z):  # the row's seven starts at once
+        q, v = z[:7], z[7:]
+        return np.concatenate([v, -0.3 * v + q - q ** 3 + 0.2 * math.sin(1.2 * t + math.pi / 2)])
+
+    ref = np.zeros_like(well)
+    for j, s in enumerate(b["y"].values):
+        t0 = s / 1.2
+        r = solve_ivp(f, (t0, t0 + 80 * T), np.r_[q0, np.zeros(7)], method="DOP853",
+                      rtol=1e-9, atol=1e-12, t_eval=np.linspace(t0 + 60 * T, t0 + 80 * T, 2000))
+        ref[j] = np.sign(r.y[:7].mean(axis=1))  # the well: the sign of the mean q
+    assert np.array_equal(well, ref)
+    assert len({tuple(r) for r in well}) > 1  # the phase matters on this grid
+
+
+def test_a_start_phase_advances_every_harmonic_elements_phase():
+    from heavyhaul.analysis.basins import at_phase
+    from heavyhaul.models import elements as el
+
+    for m in (hh.Model.from_params(hh.preset("paper", phi=0.3, drive="both")), duffing()):
+        before = [e.params[2] for e in m.chain.elements if e.kind == el.HARMONIC]
+        after = [e.params[2] for e in at_phase(m, 1.25).chain.elements if e.kind == el.HARMONIC]
+        assert before and np.allclose(np.subtract(after, before), 1.25)
+
+
 def test_bad_coordinates_are_named():
     with pytest.raises(hh.ParameterError) as e:
         basins(duffing(), "q_3", "qdot_0", **KW)
+    assert e.value.name == "x"
+    with pytest.raises(hh.ParameterError, match="the phase goes up") as e:
+        basins(duffing(), "phase", "qdot_0", **KW)
     assert e.value.name == "x"
 
 
@@ -92,3 +135,21 @@ def test_basins_cli_writes_the_grid_and_resumes_a_partial_file(tmp_path):
     assert r3.returncode == 0, r3.stderr
     dk = hh.load(tmp_path / "dask.nc")
     np.testing.assert_array_equal(dk["strobe"].values, ds["strobe"].values)
+
+
+def test_basins_cli_over_the_start_phase(tmp_path):
+    import subprocess
+    import sys
+
+    args = [sys.executable, "-m", "heavyhaul", "basins", "--set", "branch_switch=smooth",
+            "--set", "v_eps=0.05", "--y", "phase", "--x-range=-0.02:0.02",
+            "--y-range=0:3.14", "--n", "2,2", "--transient", "20", "--record", "8", "--plot"]
+    r = subprocess.run(args, cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert "2 x 2 starts over q_0 x phase" in r.stdout
+    ds = hh.load(tmp_path / "basins.nc")
+    assert ds.attrs["y_coordinate"] == "phase" and ds["y"].values[-1] == pytest.approx(3.14, abs=1e-3)
+    assert (tmp_path / "basins.png").stat().st_size > 10_000
+    r = subprocess.run(args[:-1] + ["--x", "phase", "--y", "q_0", "--out", "bad.nc"],
+                       cwd=tmp_path, capture_output=True, text=True)
+    assert r.returncode == 2 and "the phase goes up" in r.stderr and "Traceback" not in r.stderr

@@ -1032,6 +1032,24 @@ MUTATIONS = [
       ("test_periodic.py::test_monodromy_equals_finite_differences_across_impacts[twocar]",),
       "the tangent dynamics leave out a spring's damping (the train's, in twocar)"),
 
+    M("phase-basin-no-shift", "analysis/basins.py",
+      "        replace(e, params=e.params[:2] + (e.params[2] + s * e.params[1] / omega,)",
+      "        replace(e, params=e.params[:2] + (e.params[2],)",
+      ("test_basins.py::test_basins_over_the_start_phase_match_an_integration_started_at_that_time",),
+      "a start phase leaves the forcing where it was: every row is the phase-0 row"),
+
+    M("phase-basin-strobe", "analysis/basins.py",
+      '                        None, starts=starts, client=client, **{**kw, "phi0": phi0 - s})',
+      "                        None, starts=starts, client=client, **kw)",
+      ("test_basins.py::test_basins_over_the_start_phase_match_an_integration_started_at_that_time",),
+      "each phase row is strobed at its own forcing phase, so one orbit is many attractors"),
+
+    M("phase-basin-preset", "analysis/basins.py",
+      '        return model.at("phi", P["phi"] + s)',
+      '        return model.at("phi", P["phi"])',
+      ("test_basins.py::test_a_start_phase_advances_every_harmonic_elements_phase",),
+      "a preset's start phase is not passed to its forcing"),
+
 ]
 
 

@@ -589,7 +589,9 @@ def basins(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     ax.pcolormesh(xs, ys, idx + 1, cmap=cmap,
                   norm=BoundaryNorm(np.arange(-0.5, na + 1.5), na + 1), shading="nearest")
     names = list(ds["state"].values)
-    ix, iy = names.index(ds.attrs["x_coordinate"]), names.index(ds.attrs["y_coordinate"])
+    phase = ds.attrs["y_coordinate"] == "phase"  # a start phase up: the strobe's is phi0
+    ix = names.index(ds.attrs["x_coordinate"])
+    iy = None if phase else names.index(ds.attrs["y_coordinate"])
 
     def span(v):  # the cells' extent (shading "nearest": half a cell beyond the ends)
         h = 0.5 * (v[-1] - v[0]) / max(len(v) - 1, 1)
@@ -599,6 +601,8 @@ def basins(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     handles = []
     for k in range(na):
         sp = ds["attractor_strobe"].values[k]
+        sp = np.append(sp, ds.attrs["phi0"] % (2 * np.pi)) if phase else sp
+        iy = len(sp) - 1 if phase else iy
         label = (f"{ds['attractor_label'].values[k]} "
                  f"({100 * ds['attractor_fraction'].values[k]:.1f} %)")
         if x0 <= sp[ix] <= x1 and y0 <= sp[iy] <= y1:
@@ -612,10 +616,12 @@ def basins(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     ax.set_ylim(y0, y1)
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
               framealpha=0.9, title="attractor (share of the starts)", title_fontsize=8)
-    ax.set_xlabel(ds.attrs["x_coordinate"] + (" (m)" if ds.attrs["x_coordinate"].startswith("q_")
-                                               else " (m/s)"))
-    ax.set_ylabel(ds.attrs["y_coordinate"] + (" (m)" if ds.attrs["y_coordinate"].startswith("q_")
-                                               else " (m/s)"))
+    def unit(c):
+        return " (m)" if c.startswith("q_") else (" (m/s)" if c.startswith("qdot_") else " (rad)")
+
+    ax.set_xlabel(ds.attrs["x_coordinate"] + unit(ds.attrs["x_coordinate"]))
+    ax.set_ylabel(("forcing phase at the start" if phase else ds.attrs["y_coordinate"])
+                  + unit(ds.attrs["y_coordinate"]))
     a = ds.attrs
     ax.set_title(textwrap.fill(f"basins of attraction: {describe(a)}", 80)
                  + f"\n{a['transient_periods']} + {a['record_periods']} forcing periods per "

@@ -1,7 +1,8 @@
 """Basins of attraction: which attractor each initial state reaches.
 
 Over a grid of initial states (two chosen coordinates of the state varied, the rest
-held at ``x0``) every start is integrated like a point of an orbit diagram (the same
+held at ``x0``), or of one coordinate and the forcing's phase at the start (``y =
+"phase"``), every start is integrated like a point of an orbit diagram (the same
 kernels, in parallel on the Numba threads or as tasks on a Dask cluster: ``transient``
 periods, then ``record`` strobe points, the twin exponent and the label). The starts
 are then sorted into attractors by what the record shows:
@@ -18,7 +19,15 @@ strobe point and its share of the grid (its basin's fraction). The grid runs in 
 each written by ``checkpoint`` when given, so an interrupted run loses only the row in
 progress, and ``resume`` takes a partial result's finished rows.
 
-Units: those of the state (m, m/s).
+A start at phase ``s`` is the state given at the time ``s / omega`` (the forcing
+``Ft sin(omega t + phi)`` then at ``omega t + phi = s + phi``). It runs as the model with
+every harmonic element's ``phi`` advanced by ``s`` (by ``s omega_e / omega`` where
+elements have other frequencies), strobed at ``phi0 - s``: every start is strobed at the
+same forcing phase, so their attractors compare. The phases are rounded to the step
+grid (multiples of ``2 pi / steps_per_period``), so that every row steps on the same
+time grid; the result's ``y`` holds the rounded values.
+
+Units: those of the state (m, m/s); the phase in rad.
 """
 
 from __future__ import annotations
@@ -30,6 +39,9 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model import as_model
+from ..models import elements as el
+
+PHASE = "phase"  # the y coordinate that is the forcing's phase at the start (rad)
 
 
 def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, float],
@@ -46,9 +58,10 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
         a :class:`heavyhaul.Model`, or a preset's Params, name or mapping.
     x, y
         the two state coordinates varied (``q_i``, ``qdot_i``: displacement and velocity
-        of mass i, in the preset's state order); the others are held at ``x0``.
+        of mass i, in the preset's state order); the others are held at ``x0``. ``y =
+        "phase"``: the forcing's phase at the start instead (rad, each row one phase).
     x_range, y_range, n
-        the grid: ``n = (nx, ny)`` values over each range (m or m/s).
+        the grid: ``n = (nx, ny)`` values over each range (m, m/s or rad).
     transient, record, steps_per_period, phi0, lyapunov
         as :func:`heavyhaul.orbit_diagram` takes them, for every start.
     match, match_cloud
@@ -77,15 +90,20 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
     (array(['1P'], dtype=object), array([1.]))
     """
     from .. import __version__
-    from .orbit import _orbit
+    from .orbit import _orbit, _steps_per_period
 
     model = as_model(model)
     base = model.initial(x0)
     names = ([f"q_{i}" for i in range(model.chain.n)]
              + [f"qdot_{i}" for i in range(model.chain.n)])
+    if x == PHASE:
+        raise ParameterError("x", "must be a state coordinate: the phase goes up (y), each "
+                             "row one start phase", x, f"e.g. x={names[0]!r}, y='phase'")
     for opt, c in (("x", x), ("y", y)):
-        if c not in names:
-            raise ParameterError(opt, f"must name a state coordinate ({', '.join(names)})", c,
+        if c not in names and not (opt == "y" and c == PHASE):
+            more = " or 'phase'" if opt == "y" else ""
+            raise ParameterError(opt, f"must name a state coordinate ({', '.join(names)})"
+                                 + more, c,
                                  f"e.g. {opt}={names[0 if opt == 'x' else model.chain.n]!r}")
     if x == y:
         raise ParameterError("y", "must differ from x", y, f"e.g. y={names[model.chain.n]!r}")
@@ -98,7 +116,10 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
                                  f"e.g. {opt}=(-0.05, 0.05)")
     xs = np.linspace(*x_range, nx)
     ys = np.linspace(*y_range, ny)
-    ix, iy = names.index(x), names.index(y)
+    if y == PHASE:  # on the step grid, so that every row steps on the same times
+        nper = int(_steps_per_period([model], steps_per_period, None, "omega")[0])
+        ys = np.round(ys * nper / (2 * math.pi)) * (2 * math.pi / nper)
+    ix, iy = names.index(x), (names.index(y) if y != PHASE else None)
     omega = model.omega
     label = np.full((ny, nx), "not computed", dtype=object)
     period = np.zeros((ny, nx), dtype=np.int64)
@@ -117,7 +138,7 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
                         match_cloud, transient, record, phi0, __version__)
 
     group = 1
-    if client is not None:
+    if client is not None and y != PHASE:  # (a phase row runs a model of its own)
         workers = max(1, sum(client.nthreads().values()))
         group = max(1, math.ceil(4 * workers / nx))
     todo = [j for j in range(ny) if not rows_done[j]]
@@ -125,9 +146,14 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
         rows = todo[g:g + group]
         starts = np.repeat(base[None], nx * len(rows), axis=0)
         starts[:, ix] = np.tile(xs, len(rows))
-        starts[:, iy] = np.repeat(ys[rows], nx)
-        od = _orbit(model, "omega", np.full(len(starts), omega), steps_per_period, None,
-                    starts=starts, client=client, **kw)
+        if y == PHASE:
+            s = float(ys[rows[0]])
+            od = _orbit(at_phase(model, s), "omega", np.full(nx, omega), steps_per_period,
+                        None, starts=starts, client=client, **{**kw, "phi0": phi0 - s})
+        else:
+            starts[:, iy] = np.repeat(ys[rows], nx)
+            od = _orbit(model, "omega", np.full(len(starts), omega), steps_per_period, None,
+                        starts=starts, client=client, **kw)
         label[rows] = od["label"].values.reshape(len(rows), nx)
         period[rows] = od["period"].values.reshape(len(rows), nx)
         lam[rows] = od["lyapunov"].values.reshape(len(rows), nx)
@@ -138,6 +164,22 @@ def basins(model, x: str = "q_0", y: str = "qdot_0", *, x_range: tuple[float, fl
         if progress is not None:
             progress(int(rows_done.sum()) * nx, nx * ny)
     return dataset()
+
+
+def at_phase(model, s: float):
+    """``model`` started at forcing phase ``s`` (rad) later: every harmonic element's
+    ``phi`` advanced by ``s omega_e / omega`` (a preset's through its ``phi``)."""
+    from dataclasses import replace
+
+    P = model.params
+    if P is not None and "phi" in P:
+        return model.at("phi", P["phi"] + s)
+    omega = model.omega
+    elements = tuple(
+        replace(e, params=e.params[:2] + (e.params[2] + s * e.params[1] / omega,)
+                + e.params[3:]) if e.kind == el.HARMONIC else e
+        for e in model.chain.elements)
+    return replace(model, chain=replace(model.chain, elements=elements))
 
 
 def _resume(old, xs, ys, x, y, transient, record, label, period, lam, strobe, rows_done):

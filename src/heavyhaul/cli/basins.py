@@ -23,9 +23,10 @@ def _pair(text, option, cast, example):
 def basins_cmd(
     preset: str = PresetOpt, config: str = ConfigOpt, set_: list[str] = SetOpt,
     x: str = typer.Option("q_0", "--x", help="state coordinate across (q_i or qdot_i)"),
-    y: str = typer.Option("qdot_0", "--y", help="state coordinate up"),
+    y: str = typer.Option("qdot_0", "--y", help="state coordinate up, or 'phase': the "
+                          "forcing's phase at the start (rad)"),
     x_range: str = typer.Option(..., "--x-range", help="A:B, m or m/s"),
-    y_range: str = typer.Option(..., "--y-range", help="A:B, m or m/s"),
+    y_range: str = typer.Option(..., "--y-range", help="A:B, m, m/s or rad"),
     n: str = typer.Option("21,21", "--n", help="grid points across,up"),
     transient: int = typer.Option(300, "--transient", help="forcing periods discarded"),
     record: int = typer.Option(60, "--record", help="forcing periods recorded"),
