@@ -8,6 +8,8 @@
   harmonic-balance curve, with the branch between them unstable.
 * A linear oscillator between two stops: the grazing where its amplitude reaches the
   gap, in closed form.
+* A linear oscillator whose damping passes through zero: a Neimark-Sacker point (a
+  complex pair of multipliers through the unit circle) at c = 0, in closed form.
 * The mirror: the double-well cascade's orbits are one of a pair all along, and a
   bifurcation on the image of an earlier one's orbit is named its twin.
 """
@@ -308,6 +310,26 @@ def test_a_linear_branch_has_no_bifurcation_and_its_multipliers_in_closed_form()
     assert br.sizes["special"] == 0 and br.attrs["stopped"] == "reached omega = 3"
     T = 2 * math.pi / br["param"].values
     assert br["multiplier_abs"].values[:, 0] == pytest.approx(np.exp(-0.1 * T), rel=1e-7)
+
+
+def test_a_neimark_sacker_point_where_a_linear_oscillators_damping_passes_zero():
+    """m x'' + c x' + k x = sin(1.6 t), continued in c from 0.2 to -0.2: the 1P orbit
+    exists throughout (no resonance), and its multipliers are exp((-c / 2m +- i w_d) T)
+    in closed form, a complex pair that leaves the unit circle at c = 0 (at an angle
+    near pi/2: w_d T = 7.85 rad), a Neimark-Sacker point in closed form."""
+    lin = hh.Model.build({"m": 2.0}, [
+        ("s", "spring", "m", None, dict(k=8.0, c=0.2, k3=0.0)),
+        ("f", "harmonic", None, "m", dict(Ft=1.0, omega=1.6, phi=0.0))], x0=[0.0, 0.0])
+    br = continue_orbit(lin, "s.c", 0.2, -0.2, steps_per_period=1000, transient=10,
+                        u_bound=10.0, locate_tol=1e-7)
+    kinds = list(br["special_kind"].values)
+    assert kinds == ["neimark-sacker"], kinds
+    assert abs(float(br["special_param"].values[0])) < 1e-7  # (measured: 1.7e-12)
+    assert "exp(+-i 1.5708) (through the unit circle)" in str(br["special_detail"].values[0])
+    c, T = br["param"].values, 2 * math.pi / 1.6
+    assert br["multiplier_abs"].values[:, 0] == pytest.approx(np.exp(-c * T / 4.0), rel=1e-9)
+    stable = br["stable"].values.astype(bool)
+    assert stable[c > 1e-3].all() and not stable[c < -1e-3].any()
 
 
 @pytest.mark.parametrize("kw, name", [(dict(stop=0.2), "stop"), (dict(step=2.0), "step"),

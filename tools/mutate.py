@@ -1050,6 +1050,12 @@ MUTATIONS = [
       ("test_basins.py::test_a_start_phase_advances_every_harmonic_elements_phase",),
       "a preset's start phase is not passed to its forcing"),
 
+    M("ns-blind", "analysis/continuation.py",
+      "        if not cx.any():",
+      "        if True:",
+      ("test_continuation.py::test_a_neimark_sacker_point_where_a_linear_oscillators_damping_passes_zero",),
+      "a complex pair leaving the unit circle is not seen: no Neimark-Sacker point"),
+
 ]
 
 
