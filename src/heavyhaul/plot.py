@@ -601,14 +601,13 @@ def basins(ds: xr.Dataset, path: str | Path | None = None) -> Figure:
     handles = []
     for k in range(na):
         sp = ds["attractor_strobe"].values[k]
-        sp = np.append(sp, ds.attrs["phi0"] % (2 * np.pi)) if phase else sp
-        iy = len(sp) - 1 if phase else iy
+        sx, sy = sp[ix], (ds.attrs["phi0"] % (2 * np.pi) if phase else sp[iy])
         label = (f"{ds['attractor_label'].values[k]} "
                  f"({100 * ds['attractor_fraction'].values[k]:.1f} %)")
-        if x0 <= sp[ix] <= x1 and y0 <= sp[iy] <= y1:
-            ax.plot(sp[ix], sp[iy], "*", color="k", ms=11, mfc=colours[k], mew=0.8)
+        if x0 <= sx <= x1 and y0 <= sy <= y1:
+            ax.plot(sx, sy, "*", color="k", ms=11, mfc=colours[k], mew=0.8)
         else:  # the axes stay on the grid; the point is named instead
-            label += f"\nstrobe point off the grid:\n({sp[ix]:.4g}, {sp[iy]:.4g})"
+            label += f"\nstrobe point off the grid:\n({sx:.4g}, {sy:.4g})"
         handles.append(Patch(facecolor=colours[k], edgecolor="0.4", label=label))
     if (idx < 0).any():
         handles.append(Patch(facecolor="white", edgecolor="0.4", label="not computed"))
