@@ -227,3 +227,46 @@ def test_a_sweeps_threads_take_its_points_one_at_a_time(monkeypatch):
         numba.get_parallel_chunksize()))
     local.sweep_batch({}, {}, None)
     assert seen == [1] and numba.get_parallel_chunksize() == 0  # and only there
+
+
+# The step check's half-step pass runs the Lyapunov twin only where the first pass's label
+# is one the exponent tells apart (chaotic, quasi-periodic, unresolved): on the lanes (24
+# points, 16 of them periodic first: a block of 16 plain points and one of 8 with twins,
+# against three of 8 with twins) and one point at a time (6 points)
+@pytest.mark.parametrize("kernel,n,lo", [("lanes", 24, 4.6), ("core", 6, 4.0)])
+def test_the_step_checks_half_step_pass_runs_the_twin_only_where_a_label_needs_it(
+        monkeypatch, kernel, n, lo):
+    from heavyhaul.analysis import orbit as O
+
+    calls = []
+    inner = O._orbit
+
+    def spy(*a, **k):
+        calls.append((len(a[2]), k["lyapunov"], k.get("lane_min")))
+        return inner(*a, **k)
+
+    monkeypatch.setattr(O, "_orbit", spy)
+    vals = np.linspace(lo, 6, n)
+    spp = (2000 if kernel == "lanes" else 1000) + 9 * np.arange(n)
+    kw = dict(transient=60, record=30, integrator="rk4_event", x0=np.zeros(4), kernel=kernel)
+    with warnings.catch_warnings(), pytest.MonkeyPatch.context() as mp:
+        warnings.simplefilter("ignore")
+        ran = counting_lanes(mp)
+        ds = hh.orbit_diagram(hh.preset("paper", Ft=1e5), "omega", vals, check_step=True,
+                              steps_per_period=spp, **kw)
+        # the pass it replaces: half the step, the twin at every point
+        ref = hh.orbit_diagram(hh.preset("paper", Ft=1e5), "omega", vals,
+                               steps_per_period=2 * spp, **kw)
+    need = np.isin(ds["period"].values, O.TWIN_LABELS)
+    assert 0 < need.sum() < n
+    assert calls[1:3] == [(int((~need).sum()), False, 1 if kernel == "lanes" else lanes.MIN_POINTS),
+                          (int(need.sum()), True, calls[1][2])]
+    if kernel == "lanes":  # both groups on the lanes, though fewer than 16 have the twin
+        assert ran == [n, int((~need).sum()), int(need.sum()), n]
+    assert (ds["label_changed"].values == (ref["period"].values != ds["period"].values)).all()
+    half, full = ds["period_half_step"].values, ref["period"].values
+    assert (half[need] == full[need]).all()
+    # elsewhere the same label, or "aperiodic" for the labels only the exponent tells
+    assert np.where(np.isin(full[~need], O.TWIN_LABELS), half[~need] == O.LABEL_APERIODIC,
+                    half[~need] == full[~need]).all()
+    assert (ds["label_half_step"].values == [O.label_text(p) for p in half]).all()

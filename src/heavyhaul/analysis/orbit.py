@@ -19,6 +19,7 @@ import numpy as np
 from .. import __version__
 from ..errors import CoarseStepWarning, ModelWarning, ParameterError
 from ..integrate import kernels as K
+from ..integrate import lanes as LN
 from ..integrate import sections as S
 from ..integrate._cache import note_compiling
 from ..integrate.step import (RK4_STABILITY, blend_rate_at, check_count, check_step as step_check,
@@ -173,7 +174,11 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         can manufacture periodicity at a coarse step; this says where. With dp5 the
         rerun is at half the tolerance (``rtol / 2``; ``attrs["check"]`` says which).
         With ``seed = "continue"`` (one core busy) and a second Numba thread, the rerun
-        runs beside the first pass in another process, with the same numbers.
+        runs beside the first pass in another process, with the same numbers. With
+        ``seed = "fixed"`` the rerun runs the Lyapunov twin only where the first label
+        is chaotic, quasi-periodic or unresolved (``TWIN_LABELS``), which it needs to
+        compare; elsewhere ``label_half_step`` says ``aperiodic`` for what would be one
+        of those, and ``label_changed`` is the same.
 
     Returns
     -------
@@ -228,13 +233,14 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
             fine = (beside.result(tuple(int(n) for n in nper), progress)
                     if beside is not None else None)
             if fine is None:
-                fine = _orbit(model, param, values, nper, progress, client=client, **kw)
+                fine = _half_step(model, param, values, nper, ds["period"].values, progress,
+                                  client, kw)
         if not fine.attrs["complete"]:  # Ctrl-C in the check: the sweep is not finished
             ds.attrs["complete"] = 0
             return ds
         what = "half the tolerance" if dp else "half the step"
-        ds["label_half_step"] = fine["label"]
-        ds["period_half_step"] = fine["period"]
+        ds["label_half_step"] = (param, fine["label"].values)
+        ds["period_half_step"] = (param, fine["period"].values, fine["period"].attrs)
         ds["label_changed"] = (param, (fine["period"].values != ds["period"].values),
                                {"long_name": f"label differs at {what}"})
         ds.attrs["check_step"] = 1
@@ -242,6 +248,64 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     elif beside is not None:
         beside.cancel()
     return ds
+
+
+# first-pass labels whose half-step check needs the exponent: the aperiodic ones it
+# tells apart (any other first-pass label differs from every aperiodic one anyway)
+TWIN_LABELS = (LABEL_QP, LABEL_CHAOS, LABEL_UNRESOLVED)
+
+
+def _half_step(model, param, values, nper, period, progress, client, kw):
+    """The half-step pass of ``check_step`` with points from x0: the Lyapunov twin runs
+    only at the points whose first-pass label is one of ``TWIN_LABELS``. The check
+    compares period codes, and a periodic or diverged first-pass label differs from
+    every aperiodic code with or without the exponent, so ``label_changed`` is what a
+    pass with the twin everywhere gives; ``label_half_step`` there says ``aperiodic``
+    where that pass would say chaotic, quasi-periodic or unresolved. Where most points
+    are periodic this is about a third of the check's work. The two groups keep the
+    whole sweep's choice of kernel (lanes or one point at a time)."""
+    import xarray as xr
+
+    need = np.isin(period, TWIN_LABELS)
+    values = np.asarray(values, dtype=np.float64).ravel()
+    pk = model.at(param, float(values[0])).chain.pack()
+    on_lanes = LN.takes(kw["kernel"], pk, K.METHODS[kw["integrator"]], len(values))
+    if (kw["seed"] != "fixed" or not kw["lyapunov"] or client is not None
+            or not _split_pays(int((~need).sum()), int(need.sum()), on_lanes)):
+        return _orbit(model, param, values, nper, progress, client=client, **kw)
+    lane_min = 1 if on_lanes else LN.MIN_POINTS
+    label = np.empty(len(values), dtype=object)
+    code = np.zeros(len(values), dtype=np.int64)
+    complete, attrs, base = 1, {}, 0
+    for idx, twin in ((np.flatnonzero(~need), False), (np.flatnonzero(need), True)):
+        if idx.size == 0:
+            continue
+        part = _orbit(model, param, values[idx], nper[idx],
+                      None if progress is None else
+                      (lambda d, n, b=base: progress(b + d, len(values))),
+                      client=client, lane_min=lane_min, **{**kw, "lyapunov": twin})
+        label[idx], code[idx] = part["label"].values, part["period"].values
+        complete &= int(part.attrs["complete"])
+        attrs = part["period"].attrs
+        base += idx.size
+        if not complete:  # Ctrl-C: the check is not finished
+            break
+    return xr.Dataset({"label": ("p", label), "period": ("p", code, attrs)},
+                      attrs={"complete": complete})
+
+
+def _split_pays(n_plain: int, n_twin: int, on_lanes: bool) -> bool:
+    """Whether the half-step pass in two groups (``n_plain`` points without the twin,
+    then ``n_twin`` with it) is less work than one with the twin everywhere: on the
+    lanes in blocks (``NL`` points, or ``NL / 2`` and their twins), one at a time in
+    trajectories. Counted so, not by the threads, so that the labels do not depend on
+    their number."""
+    if not n_plain:
+        return False
+    if on_lanes:
+        nl = LN.NL
+        return -(-n_plain // nl) + -(-n_twin // (nl // 2)) < -(-(n_plain + n_twin) // (nl // 2))
+    return True
 
 
 BESIDE_MIN_STEPS = 5e6  # fewer half-step steps (about 10 s): not worth a process start (~3 s)
@@ -346,8 +410,10 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     steps per period that loads the compiled kernels, which the sweep would do anyway),
     and its time per point and RK4 step is scaled by every point's steps, the periods,
     the Numba threads the points share (``seed = "fixed"``; one after another with
-    ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps; with
-    ``"continue"`` it runs beside the first pass, in another process). Returns
+    ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps, the
+    twin taken to run everywhere: at most that, since the rerun leaves it out at points
+    that do not need it; with ``"continue"`` it runs beside the first pass, in another
+    process). Returns
     ``seconds``, ``per_step`` (s per point and step), ``threads``, ``calibrated_at``
     (the value), ``calibration_s``, ``lanes`` (whether the lanes were calibrated) and
     ``remembered`` (the date of an earlier calibration, or None).
@@ -371,8 +437,6 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     import time
 
     import numba
-
-    from ..integrate import lanes as LN
 
     model = as_model(params)
     values = model.sweep_values(param, values, "values", "e.g. values=[4.0, 5.0]")
@@ -493,7 +557,7 @@ RATES_KEPT = 200
 def _orbit(model: Model, param, values, steps_per_period, progress, *, transient, record, seed,
            direction, integrator, phi0, x0, lyapunov, d0, tol, max_period, lyap_tol,
            max_impacts_per_period, u_bound, kernel="lanes", device="cpu", checkpoint=None,
-           resume=None, client=None, rtol=None, starts=None):
+           resume=None, client=None, rtol=None, starts=None, lane_min=None):
     model = as_model(model)
     values = np.asarray(values, dtype=np.float64).ravel()
     _check_int("transient", transient, 0, "e.g. transient=300")
@@ -572,7 +636,8 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
                              "e.g. kernel='lanes'")
     kernel = _device_kernel(device, kernel, seed, client)
     job = dict(ref=ref, method=method, kernel=kernel, transient=transient, record=record,
-               u_bound=u_bound, contact_e=contact_e, d0=dd)
+               u_bound=u_bound, contact_e=contact_e, d0=dd,
+               lane_min=LN.MIN_POINTS if lane_min is None else int(lane_min))
 
     def partial():
         return _dataset(model, param, values, out, done, H, nper, T, integrator, transient,

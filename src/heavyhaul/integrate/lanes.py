@@ -551,10 +551,10 @@ def usable(pk, method) -> bool:
             and not any(el.BRANCH_STATE[k] for k in pk.kind))
 
 
-def takes(kernel: str, pk, method, n_points: int) -> bool:
+def takes(kernel: str, pk, method, n_points: int, min_points: int = MIN_POINTS) -> bool:
     """True if a sweep of ``n_points`` asked to run on ``kernel`` goes to the lanes: the
-    lane kernel, a chain and method they take, at least ``MIN_POINTS`` points."""
-    return kernel == "lanes" and n_points >= MIN_POINTS and usable(pk, method)
+    lane kernel, a chain and method they take, at least ``min_points`` points."""
+    return kernel == "lanes" and n_points >= min_points and usable(pk, method)
 
 
 def harmonic_offsets(pk) -> np.ndarray:
@@ -573,9 +573,9 @@ def on_grid(pk, PS, H, nper) -> np.ndarray:
     return ok
 
 
-def sweep(pk, pts, op, ch, out) -> np.ndarray:
+def sweep(pk, pts, op, ch, out, min_points: int = MIN_POINTS) -> np.ndarray:
     """Run the points of ``pts`` (as :func:`sections.sweep`) in lane blocks where they
-    can go: groups of at least ``MIN_POINTS`` on their forcing's step grid that share
+    can go: groups of at least ``min_points`` on their forcing's step grid that share
     a law form (:func:`form`), in blocks of neighbours in steps per period (a block
     runs as long as its longest lane). Returns a mask of the points it ran (the
     rest are for the scalar sweep)."""
@@ -588,7 +588,7 @@ def sweep(pk, pts, op, ch, out) -> np.ndarray:
         groups.setdefault(form(pk, pts.PS[j], slots), []).append(j)
     LAY = np.array(layout(codegen.structure(pk)), dtype=np.int64)
     for key, group in groups.items():
-        if len(group) < MIN_POINTS:
+        if len(group) < min_points:
             continue
         g = np.asarray(group)
         work = pts.NPRE[g] + (op.n_trans + op.n_rec) * pts.NPER[g]

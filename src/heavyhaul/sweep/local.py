@@ -44,7 +44,8 @@ def _batch(job, part, starts):
         gpu.sweep(ref, pts, op, ref.kernel(), outs)
         return b
     if kernel == "lanes" and lanes.usable(ref, job["method"]):
-        rest = np.flatnonzero(~lanes.sweep(ref, pts, op, ref.kernel(), outs))
+        rest = np.flatnonzero(~lanes.sweep(ref, pts, op, ref.kernel(), outs,
+                                           job.get("lane_min", lanes.MIN_POINTS)))
         if len(rest) == 0:
             return b
         sub = S.Sections(*(a[rest] for a in outs))
@@ -86,14 +87,16 @@ def batch_size(kernel: str, threads: int, nv: int) -> int:
     return unit * max(1 if kernel == "lanes" else 2, math.ceil(nv / (10 * unit)))
 
 
-def next_batch(kernel: str, threads: int, nv: int, left: int) -> int:
+def next_batch(kernel: str, threads: int, nv: int, left: int,
+               lane_min: int = lanes.MIN_POINTS) -> int:
     """Points in the next batch of a sweep of ``nv`` with ``left`` still to run: as
     :func:`batch_size`, except that on the lane path a remainder too small for the lanes
     (fewer than ``lanes.MIN_POINTS``, which would run on the scalar path, about 4.5x
     slower per point) joins this batch. So whether a point runs on the lanes does not
-    depend on the number of threads."""
+    depend on the number of threads. ``lane_min``: the fewest points the lanes take (1
+    in a check's pass over part of a sweep that ran on the lanes)."""
     b = batch_size(kernel, threads, nv)
-    if kernel == "lanes" and left - b < lanes.MIN_POINTS:
+    if kernel == "lanes" and left - b < lane_min:
         return left
     return min(b, left)
 
@@ -136,14 +139,16 @@ def run_points(job: dict, pts: dict, out: dict, done: np.ndarray, order: np.ndar
             dask_sweep(client, job, take, store, order[~done[order]], y0, checkpoint, partial,
                        progress, done)
         elif seed == "fixed":
-            kernel = ("lanes" if lanes.takes(job["kernel"], job["ref"], job["method"], nv)
-                      else "scalar")
+            lane_min = job.get("lane_min", lanes.MIN_POINTS)
+            kernel = ("lanes" if lanes.takes(job["kernel"], job["ref"], job["method"], nv,
+                                             lane_min) else "scalar")
             todo = order[~done[order]]
             i = 0
             while i < len(todo):
                 # sized again for each batch: the threads may change between batches
                 # (the report's two processes, heavyhaul.report)
-                batch = next_batch(kernel, max(1, numba.get_num_threads()), nv, len(todo) - i)
+                batch = next_batch(kernel, max(1, numba.get_num_threads()), nv, len(todo) - i,
+                                   lane_min)
                 idx = todo[i:i + batch]
                 i += batch
                 run(idx, y0[idx] if y0.ndim == 2 else np.repeat(y0[None], len(idx), axis=0))
