@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test,dask,docs]'
+	$(BIN)/heavyhaul compile  # the kernels into Numba's cache now, not on the first run
 	touch $(STAMP)
 
 setup: $(STAMP)

@@ -1076,6 +1076,16 @@ MUTATIONS = [
       "                                           lanes.MIN_POINTS))",
       ("test_lanes.py::test_the_step_checks_half_step_pass_runs_the_twin_only_where_a_label_needs_it",),
       "the lanes' sweep ignores the check's lane minimum"),
+    M("precompile-no-trajectory", "precompile.py",
+      '    ("the time histories\' kernel (integrate/kernels.py, integrate)", _trajectory_kernel,',
+      '    ("the time histories\' kernel (integrate/kernels.py, integrate)", _sweep_kernels,',
+      ("test_precompile.py::test_heavyhaul_compile_leaves_nothing_for_the_quick_report_to_compile",),
+      "heavyhaul compile leaves the time histories' kernel for the first run to compile"),
+    M("element-outputs-readonly", "model.py",
+      "                          np.array(t, dtype=np.float64), pk.kernel(), U, W, F)",
+      "                          np.asarray(t, dtype=np.float64), pk.kernel(), U, W, F)",
+      ("test_precompile.py::test_heavyhaul_compile_leaves_nothing_for_the_quick_report_to_compile",),
+      "a read-only time array compiles the element outputs a second time"),
 
 ]
 

@@ -30,6 +30,7 @@ def _root(version: bool = typer.Option(False, "--version", is_eager=True, callba
 
 from . import analyse as _analyse  # noqa: E402,F401
 from . import basins as _basins  # noqa: E402,F401
+from . import compile as _compile  # noqa: E402,F401
 from . import continuation as _continuation  # noqa: E402,F401
 from . import gears as _gears  # noqa: E402,F401
 from . import lyapunov as _lyapunov  # noqa: E402,F401
