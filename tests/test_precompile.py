@@ -90,3 +90,18 @@ def test_the_cli_runs_it():
                        text=True, timeout=900)
     assert r.returncode == 0, r.stderr
     assert "later runs load these kernels" in r.stdout
+
+
+def test_a_cache_it_cannot_write_is_said(monkeypatch):
+    # a read-only install compiles in memory only: every later run would compile again
+    from heavyhaul import precompile
+    from heavyhaul.integrate import _cache
+
+    before = _cache._said
+    monkeypatch.setattr(precompile, "STEPS", (("a kernel", lambda: None, "kernels", "x"),))
+    monkeypatch.setattr(precompile, "cached", lambda module, function: False)
+    said = []
+    precompile.compile_kernels(say=said.append)
+    assert said[0] == "compiling a kernel"
+    assert "not cached" in said[-1] and "NUMBA_CACHE_DIR" in said[-1]
+    assert _cache._said == before  # the first run's note is left as it was

@@ -1086,6 +1086,11 @@ MUTATIONS = [
       "                          np.asarray(t, dtype=np.float64), pk.kernel(), U, W, F)",
       ("test_precompile.py::test_heavyhaul_compile_leaves_nothing_for_the_quick_report_to_compile",),
       "a read-only time array compiles the element outputs a second time"),
+    M("precompile-silent-uncached", "precompile.py",
+      "            if not cached(module, function):",
+      "            if False:",
+      ("test_precompile.py::test_a_cache_it_cannot_write_is_said",),
+      "heavyhaul compile says nothing when Numba could not write its cache"),
 
 ]
 

@@ -61,14 +61,20 @@ def compile_kernels(say: Callable[[str], None] = print) -> list[tuple[str, float
     after each. Returns ``(what, seconds)`` for each."""
     from .integrate import _cache
 
-    _cache._said = True  # its own lines say what compiles: no note on the logger as well
+    said, _cache._said = _cache._said, True  # its lines say what compiles: no logger note
     done = []
-    for what, step, module, function in STEPS:
-        say(f"loading {what} (cached)" if cached(module, function) else f"compiling {what}")
-        t0 = time.perf_counter()
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            step()
-        done.append((what, time.perf_counter() - t0))
-        say(f"  {done[-1][1]:.1f} s")
+    try:
+        for what, step, module, function in STEPS:
+            say(f"loading {what} (cached)" if cached(module, function) else f"compiling {what}")
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # Numba's own, e.g. a cache it cannot write
+                step()
+            done.append((what, time.perf_counter() - t0))
+            say(f"  {done[-1][1]:.1f} s")
+            if not cached(module, function):
+                say(f"  not cached: Numba could not write its cache beside {module}.py; set "
+                    "NUMBA_CACHE_DIR to a writable folder, or each run compiles again")
+    finally:
+        _cache._said = said
     return done
