@@ -235,10 +235,10 @@ class Model:
             ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
         ne = len(self.chain.elements)
         U, W, F = (np.empty((len(t), ne)) for _ in range(3))
-        # writable copies: a read-only array (an xarray coordinate's values) is another
-        # Numba signature, compiled a second time
-        K.element_outputs(np.array(ys, dtype=np.float64, order="C"),
-                          np.array(t, dtype=np.float64), pk.kernel(), U, W, F)
+        # writable (copied only where not): a read-only array (an xarray coordinate's
+        # values) is another Numba signature, compiled a second time
+        K.element_outputs(np.require(ys, np.float64, ["C", "W"]),
+                          np.require(t, np.float64, ["C", "W"]), pk.kernel(), U, W, F)
         return U, W, F
 
     def outputs(self, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:

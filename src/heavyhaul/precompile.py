@@ -19,7 +19,7 @@ from pathlib import Path
 from typing import Callable
 
 
-def _sweep_kernels() -> None:
+def sweep_kernels() -> None:
     """One tiny orbit sweep: ``sections.sweep`` with the Lyapunov twin, the steps it
     calls, and ``kernels.element_outputs``."""
     from .analysis.orbit import orbit_diagram
@@ -39,7 +39,7 @@ def _trajectory_kernel() -> None:
 # (what, how, the module and the function whose cache entry tells whether it is cached)
 STEPS: tuple[tuple[str, Callable[[], None], str, str], ...] = (
     ("the orbit sweeps' kernels (integrate/sections.py and the steps of integrate/kernels.py)",
-     _sweep_kernels, "sections", "sweep"),
+     sweep_kernels, "sections", "sweep"),
     ("the time histories' kernel (integrate/kernels.py, integrate)", _trajectory_kernel,
      "kernels", "integrate"),
 )

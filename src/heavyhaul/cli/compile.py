@@ -10,8 +10,8 @@ from . import app
 @app.command("compile")
 def compile_cmd():
     """Compile the integration kernels into Numba's cache (make setup runs this once the
-    package is installed): what the first run would otherwise compile on its way, about
-    1.5 minutes on 2 cores, once per installation. Cached kernels are loaded, not
+    package is installed): what the first run would otherwise compile on its way, 1.5-2
+    minutes on 2 cores, once per installation. Cached kernels are loaded, not
     compiled again. The SIMD lane modules (sweeps of 16 points or more) compile on their
     first use, and say so."""
     from ..precompile import compile_kernels

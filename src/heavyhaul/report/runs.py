@@ -144,12 +144,11 @@ def warm_kernels() -> None:
     does first where they are not cached yet."""
     import warnings
 
-    from ..analysis.orbit import orbit_diagram
+    from ..precompile import sweep_kernels
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        orbit_diagram("paper", "omega", [5.0], transient=0, record=2, steps_per_period=400,
-                      integrator="rk4_event", kernel="core")
+        sweep_kernels()
 
 
 READY_WAIT_S = 600.0  # the longest this process waits for those kernels (then stops it)
