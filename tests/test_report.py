@@ -116,6 +116,61 @@ def test_a_run_is_keyed_by_its_inputs():
                                   "--values 4,5 --transient 10 --record 10")
 
 
+def test_a_continuations_printed_command_makes_the_call_the_report_made(monkeypatch):
+    """The command under a continuation's figure, run, calls ``continue_orbit`` with the
+    options the report's run did: its steps per period and location tolerance too, not
+    the command's defaults."""
+    import shlex
+
+    from typer.testing import CliRunner
+
+    import heavyhaul as hh
+    from heavyhaul.analysis import continuation as C
+    from heavyhaul.cli import app
+
+    calls = []
+
+    def fake(model, param, start, stop, **kw):
+        calls.append((param, start, stop, {k: v for k, v in kw.items()
+                                           if v is not None and k != "progress"}))
+        raise KeyboardInterrupt  # nothing to compute: the call is what is checked
+
+    run = Run("b", "continuation", {"gear_model": "envelope_located", "Cc": 2e3}, dict(
+        param="omega", start=5.5325, stop=5.55, max_period=4, transient=150,
+        steps_per_period=17066, locate_tol=1e-5))
+    monkeypatch.setattr(hh, "continue_orbit", fake)
+    monkeypatch.setattr(C, "continue_orbit", fake)
+    with pytest.raises(KeyboardInterrupt):
+        R._compute(run, Path("unused.nc"), None)
+    CliRunner().invoke(app, shlex.split(run.command())[1:])
+    assert len(calls) == 2 and calls[0] == calls[1], calls
+
+
+def test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency():
+    """The located route's finding lists the doublings that chain from the 1P (a fold or
+    a doubling of another orbit breaks no chain and joins none) and says where the
+    paper's 2P frequency lies: on the 2P's stretch (reproduced), elsewhere (partly)."""
+    def branch(kinds, at, periods, ends=(5.5325, 5.535)):
+        return xr.Dataset({"param": ("point", list(ends)),
+                           "special_kind": ("special", kinds),
+                           "special_param": ("special", at),
+                           "special_period": ("special", periods)},
+                          attrs={"param": "omega", "stopped": "max_period"})
+
+    br = branch(["fold", "period-doubling", "period-doubling", "period-doubling"],
+                [5.5324, 5.5337, 5.5347, 5.5349], [1, 1, 2, 4])
+    f = I.route_finding(br, 5.536)
+    assert "1P -> 2P at 5.5337; 2P -> 4P at 5.5347; 4P -> 8P at 5.5349 (" in f.found
+    assert f.verdict == "partly" and "5.536 lies outside the continued stretch" in f.found
+    f = I.route_finding(br, 5.534)
+    assert f.verdict == "reproduced" and "5.534 lies on the 2P's stretch" in f.found
+    assert I.route_finding(br, 5.5348).verdict == "partly"  # on the 4P's stretch
+    lone = branch(["period-doubling", "period-doubling"], [5.5337, 5.5347], [1, 4])
+    assert I.route_finding(lone, 5.534).verdict == "not reproduced"
+    assert "no period doubling of the 1P" in I.route_finding(
+        branch(["fold"], [5.5324], [1]), 5.534).found
+
+
 def _diagram(labels, half=None):
     n = len(labels)
     ds = xr.Dataset({"label": ("omega", np.array(labels, dtype=object))},

@@ -1091,6 +1091,20 @@ MUTATIONS = [
       "            if False:",
       ("test_precompile.py::test_a_cache_it_cannot_write_is_said",),
       "heavyhaul compile says nothing when Numba could not write its cache"),
+    M("continuation-command-no-locate-tol", "report/runs.py",
+      'for k in ("steps_per_period", "locate_tol") if k in o)',
+      'for k in ("steps_per_period",) if k in o)',
+      ("test_report.py::test_a_continuations_printed_command_makes_the_call_the_report_made",),
+      "the command under a continuation's figure leaves out the tolerance the run used"),
+    M("route-chain-any-doubling", "report/items.py",
+      "        if m == n:\n            chain.append(float(v))",
+      "        if True:\n            chain.append(float(v))",
+      ("test_report.py::test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency",),
+      "the route counts a doubling of any orbit as the next step of the 1P's chain"),
+    M("route-2p-stretch-too-long", "report/items.py",
+      "min(chain[:2]) <= f <= max(chain[:2])", "min(chain[:3]) <= f <= max(chain[:3])",
+      ("test_report.py::test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency",),
+      "the paper's 2P frequency counted on the 2P's stretch when it lies on the 4P's"),
 
 ]
 

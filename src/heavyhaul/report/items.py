@@ -239,7 +239,9 @@ def sections() -> list[Section]:
         Section("omega", "Figs. 6-9: over the forcing frequency at Ft = 5e5 N",
                 "Orbit diagrams over omega, every point from the preset's x0, with the "
                 "step check; then the paper's named frequencies one by one (Poincare "
-                "maps, phase planes).", _omega_runs, _omega_build),
+                "maps, phase planes); in the full report, the 1P orbit next to the paper's "
+                "2P continued with the gear's transitions located.", _omega_runs,
+                _omega_build),
         Section("amplitude", "Figs. 10-14: Ft = 4e5 N and Ft = 4e6 N",
                 "The same over omega at the paper's two other amplitudes.",
                 _amp_runs, _amp_build),
@@ -325,16 +327,21 @@ def _omega_runs(mode):
     named = [f for f, _ in PAPER_FREQS]
     grid_d = np.linspace(4.0, 5.7, Q(mode, 0, 8))
     grid_e = np.linspace(4.0, 5.7, Q(mode, 4, 35))
-    return [_orbit("omega_default", {}, "omega", np.union1d(grid_d, named),
+    runs = [_orbit("omega_default", {}, "omega", np.union1d(grid_d, named),
                    transient=Q(mode, 10, 50), record=Q(mode, 6, 30)),
             _orbit("omega_envelope", ENVELOPE, "omega", np.union1d(grid_e, named),
                    transient=Q(mode, 24, 150), record=Q(mode, 16, 60))]
+    if mode == "full":  # the route next to the paper's 2P, continued (docs/phenomena.md)
+        runs.append(Run("omega_located_branch", "continuation", EL, dict(
+            param="omega", start=ROUTE[0], stop=ROUTE[1], max_period=4, transient=150,
+            steps_per_period=ROUTE_STEPS, locate_tol=1e-5)))
+    return runs
 
 
 def _omega_build(runs, ctx):
     from .. import plot as P
 
-    od, oe = (r.result for r in runs)
+    od, oe = runs[0].result, runs[1].result
     figs = [Figure(ctx.figure("omega_default.png", lambda p: P.orbit(od, p, coord="V2")),
                    "Orbit diagram over omega, Ft = 5e5 N, defaults (smooth blend, Cc = 2e4)",
                    "The paper's named frequencies are among the values.", [runs[0]],
@@ -377,7 +384,57 @@ def _omega_build(runs, ctx):
         f"$E: 3P at {_list(threes)}" if threes else "$E: no converged 3P on this grid",
         "partly" if threes else "not reproduced",
         "the $E orbit diagram (docs/phenomena.md lists the 3P windows of finer sweeps)"))
+    if len(runs) > 2:
+        br = runs[2].result
+        figs.append(Figure(ctx.figure("omega_located_branch.png", lambda p: P.branch(br, p)),
+                           f"The 1P orbit from omega = {ROUTE[0]:g} continued up with the "
+                           "gear's transitions located, switching at each doubling",
+                           EL_NOTE, [runs[2]]))
+        finds.append(route_finding(br, 5.536))
     return figs, finds, []
+
+
+# The gear with its lock/clip transitions located as events ($E otherwise): its
+# numerical map is smooth between them, so continuation follows its orbits (with the
+# stepped gear the branch has corners as small as one step). The route continued from
+# the stable 1P at ROUTE[0] up towards ROUTE[1], on the RK4 grid of docs/phenomena.md's
+# located sweeps.
+EL = {**ENVELOPE, "gear_model": "envelope_located"}
+EL_NOTE = "$E with the gear's transitions located (gear_model = envelope_located)"
+ROUTE = (5.5325, 5.55)
+ROUTE_STEPS = 17066
+
+
+def route_finding(br, f: float) -> Finding:
+    """What the continuation from a 1P orbit finds of the paper's route by period
+    doubling: the chain of located doublings (1P -> 2P -> 4P ...) and where the
+    paper's frequency ``f`` (its 2P) lies. Reproduced where the chain reaches 4P and
+    ``f`` lies on the 2P's stretch; partly where it reaches 4P elsewhere; not
+    reproduced without two doublings in a row."""
+    kind = br["special_kind"].values.astype(str)
+    pd = kind == "period-doubling"
+    at = br["special_param"].values[pd]
+    per = br["special_period"].values[pd]
+    chain, n = [], 1  # the doublings in the order the branch met them, while they chain
+    for v, m in zip(at, per):
+        if m == n:
+            chain.append(float(v))
+            n *= 2
+    steps = [f"{2 ** k}P -> {2 ** (k + 1)}P at {v:.6g}" for k, v in enumerate(chain)]
+    lo, hi = sorted(float(x) for x in (br["param"].values[0], br["param"].values[-1]))
+    text = (f"continued from the 1P at {br.attrs['param']} = {br['param'].values[0]:g}: "
+            + ("; ".join(steps) if steps else "no period doubling of the 1P")
+            + f" (the branch stopped: {br.attrs.get('stopped', '?')})")
+    on_2p = len(chain) >= 2 and min(chain[:2]) <= f <= max(chain[:2])
+    text += (f"; {f:g} lies on the 2P's stretch" if on_2p else
+             f"; {f:g} lies outside the continued stretch [{lo:.6g}, {hi:.6g}]"
+             if not lo <= f <= hi else f"; {f:g} is not on the 2P's stretch")
+    verdict = ("reproduced" if on_2p and len(chain) >= 2 else "partly" if len(chain) >= 2
+               else "not reproduced")
+    return Finding(f"Sec. 3.1, Figs. 6-8: the multi-period orbits come from the 1P by period "
+                   f"doubling (1P -> 2P -> 4P ...), with a 2P at omega = {f:g}.",
+                   "$E, the gear's transitions located, " + text, verdict,
+                   "the continued branch (multipliers: its lower panel)")
 
 
 def _crisis(oe, f):

@@ -76,9 +76,11 @@ class Run:
             return (f"heavyhaul impact-test {pre}{sets} --v0 {speeds} --target "
                     f"{o.get('target', 'wagon')}").replace("  ", " ")
         if self.kind == "continuation":
+            extra = "".join(f" --{k.replace('_', '-')} {_num(o[k])}"
+                            for k in ("steps_per_period", "locate_tol") if k in o)
             return (f"heavyhaul continue {pre}{sets} --from {o['param']}={_num(o['start'])} "
                     f"--to {_num(o['stop'])} --switch --max-period {o['max_period']} "
-                    f"--transient {o['transient']}").replace("  ", " ")
+                    f"--transient {o['transient']}{extra}").replace("  ", " ")
         raise ValueError(self.kind)
 
     def model(self):
@@ -393,5 +395,6 @@ def _compute(run: Run, path: Path, progress) -> xr.Dataset:
     if run.kind == "continuation":
         return hh.continue_orbit(model, o["param"], o["start"], o["stop"], switch=True,
                                  max_period=o["max_period"], transient=o["transient"],
-                                 locate_tol=o.get("locate_tol", 1e-3))
+                                 locate_tol=o.get("locate_tol"),
+                                 steps_per_period=o.get("steps_per_period"))
     raise ValueError(run.kind)
