@@ -148,8 +148,9 @@ def test_a_continuations_printed_command_makes_the_call_the_report_made(monkeypa
 
 def test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency():
     """The located route's finding lists the doublings that chain from the 1P (a fold or
-    a doubling of another orbit breaks no chain and joins none) and says where the
-    paper's 2P frequency lies: on the 2P's stretch (reproduced), elsewhere (partly)."""
+    a doubling of another orbit breaks no chain and joins none), says that going up they
+    are inverse doublings as omega falls, and where the paper's 2P frequency lies: on the
+    2P's stretch (reproduced), elsewhere (partly)."""
     def branch(kinds, at, periods, ends=(5.5325, 5.535)):
         return xr.Dataset({"param": ("point", list(ends)),
                            "special_kind": ("special", kinds),
@@ -160,7 +161,8 @@ def test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency(
     br = branch(["fold", "period-doubling", "period-doubling", "period-doubling"],
                 [5.5324, 5.5337, 5.5347, 5.5349], [1, 1, 2, 4])
     f = I.route_finding(br, 5.536)
-    assert "1P -> 2P at 5.5337; 2P -> 4P at 5.5347; 4P -> 8P at 5.5349 (" in f.found
+    assert "up: 1P -> 2P at 5.5337; 2P -> 4P at 5.5347; 4P -> 8P at 5.5349 (" in f.found
+    assert "as omega falls, inverse doublings (periods halving)" in f.found
     assert f.verdict == "partly" and "5.536 lies outside the continued stretch" in f.found
     f = I.route_finding(br, 5.534)
     assert f.verdict == "reproduced" and "5.534 lies on the 2P's stretch" in f.found

@@ -406,11 +406,11 @@ ROUTE_STEPS = 17066
 
 
 def route_finding(br, f: float) -> Finding:
-    """What the continuation from a 1P orbit finds of the paper's route by period
-    doubling: the chain of located doublings (1P -> 2P -> 4P ...) and where the
-    paper's frequency ``f`` (its 2P) lies. Reproduced where the chain reaches 4P and
-    ``f`` lies on the 2P's stretch; partly where it reaches 4P elsewhere; not
-    reproduced without two doublings in a row."""
+    """What the continuation from a 1P orbit finds of the paper's inverse doubling at
+    ``f`` (as omega falls its 4P halves to a 2P there): the chain of located doublings
+    (1P -> 2P -> 4P ...) in the branch's direction, and where ``f`` lies. Reproduced
+    where the chain reaches 4P and ``f`` lies on the 2P's stretch; partly where it
+    reaches 4P elsewhere; not reproduced without two doublings in a row."""
     kind = br["special_kind"].values.astype(str)
     pd = kind == "period-doubling"
     at = br["special_param"].values[pd]
@@ -421,18 +421,22 @@ def route_finding(br, f: float) -> Finding:
             chain.append(float(v))
             n *= 2
     steps = [f"{2 ** k}P -> {2 ** (k + 1)}P at {v:.6g}" for k, v in enumerate(chain)]
-    lo, hi = sorted(float(x) for x in (br["param"].values[0], br["param"].values[-1]))
-    text = (f"continued from the 1P at {br.attrs['param']} = {br['param'].values[0]:g}: "
+    x = br["param"].values
+    lo, hi = sorted((float(x[0]), float(x[-1])))
+    up = x[-1] > x[0]
+    text = (f"continued from the 1P at {br.attrs['param']} = {x[0]:g} {'up' if up else 'down'}: "
             + ("; ".join(steps) if steps else "no period doubling of the 1P")
             + f" (the branch stopped: {br.attrs.get('stopped', '?')})")
+    if len(chain) >= 2:
+        text += (f"; as {br.attrs['param']} falls, "
+                 + ("inverse doublings (periods halving)" if up else "doublings"))
     on_2p = len(chain) >= 2 and min(chain[:2]) <= f <= max(chain[:2])
     text += (f"; {f:g} lies on the 2P's stretch" if on_2p else
              f"; {f:g} lies outside the continued stretch [{lo:.6g}, {hi:.6g}]"
              if not lo <= f <= hi else f"; {f:g} is not on the 2P's stretch")
-    verdict = ("reproduced" if on_2p and len(chain) >= 2 else "partly" if len(chain) >= 2
-               else "not reproduced")
-    return Finding(f"Sec. 3.1, Figs. 6-8: the multi-period orbits come from the 1P by period "
-                   f"doubling (1P -> 2P -> 4P ...), with a 2P at omega = {f:g}.",
+    verdict = ("reproduced" if on_2p else "partly" if len(chain) >= 2 else "not reproduced")
+    return Finding(f"Sec. 3.1, Figs. 6-7: inverse period doubling as omega falls: the 4P "
+                   f"halves to a 2P at omega = {f:g}.",
                    "$E, the gear's transitions located, " + text, verdict,
                    "the continued branch (multipliers: its lower panel)")
 
