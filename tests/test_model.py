@@ -66,10 +66,15 @@ def test_three_masses_with_slack_agree_with_the_reference():
     mdl = three_masses()
     ds = hh.simulate_model(mdl, t_end=1.5, dt=2e-4, integrator="rk4_event", save_every=250)
     assert ds.attrs["n_events"] > 10  # the slack closes and opens
-    log = []
-    ref = reference(mdl, ds["t"].values, log=log)
     sim = np.column_stack([ds[f"x_{m}"] for m in "abc"] + [ds[f"v_{m}"] for m in "abc"])
-    np.testing.assert_allclose(sim, ref, atol=1e-7)  # measured 1e-8
+    # At rtol = 1e-10 a restart's state lies on the surface it crossed by rounding on the
+    # outside (at the default it happens to lie inside): there the reference must still
+    # see the return across it within its first step (measured 2026-12-24: without that,
+    # 24 slack switches instead of 21 and the end state far off)
+    for tol in (dict(rtol=1e-10, atol=1e-12), {}):
+        log = []
+        ref = reference(mdl, ds["t"].values, log=log, **tol)
+        np.testing.assert_allclose(sim, ref, atol=1e-7, err_msg=str(tol))  # measured 1e-8
     # the slack opens at 0.9632 s and closes again 4.7 ms later, within the reference's
     # first step after the restart: the reference must not miss that return
     opens = [t for t, name, old, new, _ in log if name == "slack" and new == 0]
