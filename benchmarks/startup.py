@@ -21,7 +21,9 @@ calibration, which is remembered).
 
 Then the CPU time of the phases, in one fresh process, and the floor no Numba program
 goes below: a fresh process that imports numpy and numba and calls one trivial
-``@njit(cache=True)`` function from the cache.
+``@njit(cache=True)`` function from the cache. Last, with dask installed, xarray's
+import and first Dataset in fresh processes, with heavyhaul's lazy record of dask
+(``heavyhaul._lazydask``) and with xarray's own, which imports ``dask.array``.
 """
 
 from __future__ import annotations
@@ -92,7 +94,7 @@ from heavyhaul.analysis.orbit import orbit_diagram; lap("import heavyhaul.analys
 import warnings; warnings.simplefilter("ignore")
 v = [5.0] * 16
 orbit_diagram("paper", "omega", v, transient=0, record=2, steps_per_period=64)
-lap("a first tiny sweep (kernels, xarray, dask.array)")
+lap("a first tiny sweep (kernels, xarray)")
 ds = orbit_diagram("paper", "omega", v, transient=0, record=2, steps_per_period=64)
 lap("the same sweep again")
 from heavyhaul.results import save
@@ -138,6 +140,31 @@ def floor():
                    for _ in range(REPEAT))
 
 
+FIRST_DATASET = ("import time; t = time.perf_counter(); import xarray as xr; {before}"
+                 "import heavyhaul; xr.Dataset({{'a': ('x', [1.0])}}); "
+                 "print(time.perf_counter() - t)")
+# xarray's own record of dask made before heavyhaul's import: its first Dataset imports
+# dask.array, as before heavyhaul._lazydask
+EAGER = "from xarray.namedarray import pycompat; pycompat.array_type('dask'); "
+
+
+def lazy_dask():
+    """A fresh process's xarray import and first Dataset, with heavyhaul's lazy record of
+    dask and with xarray's own (which imports dask.array), alternated; best of REPEAT
+    each, timed in the process. None without dask."""
+    import importlib.util
+
+    if importlib.util.find_spec("dask") is None:
+        return None
+    best = {"lazy": float("inf"), "eager": float("inf")}
+    for _ in range(REPEAT):
+        for name, before in (("lazy", ""), ("eager", EAGER)):
+            r = subprocess.run([sys.executable, "-c", FIRST_DATASET.format(before=before)],
+                               check=True, capture_output=True, text=True)
+            best[name] = min(best[name], float(r.stdout))
+    return best
+
+
 def main():
     once(ARGS)  # fill the caches
     runs = [once(ARGS) for _ in range(REPEAT)]
@@ -157,6 +184,11 @@ def main():
     print("of which, CPU in one process:")
     for name, t in phases().items():
         print(f"  {name:48s} {t:7.3f} s")
+    ab = lazy_dask()
+    if ab is not None:
+        print(f"import xarray and its first Dataset, wall (best of {REPEAT}, alternated): "
+              f"{ab['lazy']:.3f} s; with xarray's own record of dask (it imports dask.array): "
+              f"{ab['eager']:.3f} s")
     return before["wall"]
 
 

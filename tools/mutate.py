@@ -1105,6 +1105,19 @@ MUTATIONS = [
       "min(chain[:2]) <= f <= max(chain[:2])", "min(chain[:3]) <= f <= max(chain[:3])",
       ("test_report.py::test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency",),
       "the paper's 2P frequency counted on the 2P's stretch when it lies on the 4P's"),
+    M("lazydask-no-type", "_lazydask.py",
+      '            return (m.Array,) if m is not None and hasattr(m, "Array") else ()',
+      "            return ()",
+      ("test_lazydask.py::test_xarray_knows_dask_arrays_once_dask_array_is_imported",),
+      "xarray's record of dask never gives the Array type, even once dask.array is imported"),
+    M("lazydask-no-watch", "_lazydask.py",
+      "        sys.meta_path.insert(0, _Watch())\n", "        pass\n",
+      ("test_lazydask.py::test_a_result_is_made_and_written_without_importing_dask_array",),
+      "the lazy record is never installed where xarray is imported after heavyhaul"),
+    M("lazydask-loader-swapped", "_lazydask.py",
+      "            module.__loader__ = self._loader\n", "            pass\n",
+      ("test_lazydask.py::test_a_result_is_made_and_written_without_importing_dask_array",),
+      "xarray's module keeps the watcher's loader wrapper as its __loader__"),
 
 ]
 

@@ -20,6 +20,9 @@ from importlib import import_module
 from ._simd import prefer_wide_vectors
 
 prefer_wide_vectors()  # before any @njit of the process (see heavyhaul._simd)
+from ._lazydask import watch as _watch_xarray
+
+_watch_xarray()  # xarray's first Dataset without importing dask.array (heavyhaul._lazydask)
 from .errors import (CoarseStepWarning as CoarseStepWarning, DivergenceError as DivergenceError,
                      FitWarning as FitWarning, HeavyhaulError as HeavyhaulError,
                      ModelWarning as ModelWarning, ParameterError as ParameterError)
