@@ -167,6 +167,9 @@ def test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency(
     f = I.route_finding(br, 5.534)
     assert f.verdict == "reproduced" and "5.534 lies on the 2P's stretch" in f.found
     assert I.route_finding(br, 5.5348).verdict == "partly"  # on the 4P's stretch
+    folded = branch(list(br["special_kind"].values), list(br["special_param"].values),
+                    list(br["special_period"].values), ends=(5.5325, 5.5322, 5.535))
+    assert "5.5323 is not on the 2P's stretch" in I.route_finding(folded, 5.5323).found
     lone = branch(["period-doubling", "period-doubling"], [5.5337, 5.5347], [1, 4])
     assert I.route_finding(lone, 5.534).verdict == "not reproduced"
     assert "no period doubling of the 1P" in I.route_finding(

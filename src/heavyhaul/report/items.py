@@ -422,7 +422,7 @@ def route_finding(br, f: float) -> Finding:
             n *= 2
     steps = [f"{2 ** k}P -> {2 ** (k + 1)}P at {v:.6g}" for k, v in enumerate(chain)]
     x = br["param"].values
-    lo, hi = sorted((float(x[0]), float(x[-1])))
+    lo, hi = float(np.nanmin(x)), float(np.nanmax(x))  # a fold turns it back past its start
     up = x[-1] > x[0]
     text = (f"continued from the 1P at {br.attrs['param']} = {x[0]:g} {'up' if up else 'down'}: "
             + ("; ".join(steps) if steps else "no period doubling of the 1P")
