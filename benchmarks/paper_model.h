@@ -37,13 +37,14 @@ static const Model paper_defaults = {415, 415, 0, 2.0e4, 0.010, 0.9775, 0,
                                      0.083, 5.0e8, 1.0e9, 0};
 
 /* as heavyhaul's _spow: e = 1 (the rate exponent r) skips the call, pow(x, 1) = x */
+/* branch(): as heavyhaul's lanemath.fexp_rate0, g2 = 0 (both presets) skips the second exp */
 HOT double spow(double x, double e) {
     if (e == 1.0) return x;
     return x >= 0 ? pow(x, e) : -pow(-x, e);
 }
 
 HOT double branch(const Branch *b, double s, double dyn) {
-    return b->F0 + b->F1 * exp(b->g1 * s) + b->F2 * exp(b->g2 * s) + b->F3 +
+    return b->F0 + b->F1 * exp(b->g1 * s) + b->F2 * (b->g2 == 0.0 ? 1.0 : exp(b->g2 * s)) + b->F3 +
            b->F4 * spow(s / b->xmax, b->p) * dyn;
 }
 

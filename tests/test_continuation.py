@@ -84,6 +84,20 @@ def test_each_bifurcation_names_the_branch_point_it_follows_and_is_drawn_there(c
     assert fig.axes[1].get_xlim() == (0.21, 0.26)
 
 
+def test_a_branch_point_with_a_stability_of_its_own_is_drawn(cascade):
+    """A segment of one point (here the last, made unstable) has no line to draw: it is
+    drawn as a marker, in the orbit panel and the multiplier panel."""
+    from heavyhaul import plot as P
+
+    br = cascade.copy(deep=True)
+    br["stable"].values[-1] = not br["stable"].values[-2]
+    last = br["param"].values[-1]
+    fig = P.branch(br)
+    for ax in fig.axes[:2]:
+        alone = [ln for ln in ax.get_lines() if list(ln.get_xdata()) == [last]]
+        assert alone and all(ln.get_marker() not in ("None", "", None) for ln in alone)
+
+
 def test_the_cascade_in_one_well_is_one_of_a_mirror_pair_all_along(cascade):
     """The double-well Duffing oscillator is odd: its in-well orbits are asymmetric, and
     each point's mirror image lies in the other well."""

@@ -116,7 +116,7 @@ def _mutations():
 
 def test_the_readme_states_the_mutation_count():
     # updated with tools/mutate.py's list; the wording is what one greps for
-    m = re.search(r"\((\d+) mutations, about \d+ minutes on 2 cores\)", README.read_text())
+    m = re.search(r"\((\d+) mutations, hours on 2 cores", README.read_text())
     assert m and int(m.group(1)) == len(_mutations())
 
 

@@ -5,11 +5,15 @@ import math
 import numpy as np
 import pytest
 
+import laws
+from numba import njit
+
 import heavyhaul as hh
 
 from heavyhaul.integrate import kernels as K
 from heavyhaul.models import elements as el
-from heavyhaul.models.chain import contact_block, eq8_block
+from heavyhaul.models.lanemath import fexp_rate0
+from heavyhaul.models.chain import contact_block, eq8_block, gear_element
 
 VMAX = 7 / 3.6
 NO_STATE = np.full(1, np.nan)
@@ -74,6 +78,29 @@ def test_eq8_smooth_blend_is_the_spec_formula(force_of):
         w = (1 + math.tanh(sx * V / 0.02)) / 2
         bl, bu = bracket_load(s, V), bracket_unload(s, V)
         assert force_of(el.EQ8, p, X, V, 0.0) == pytest.approx(sx * (bu + (bl - bu) * w), rel=1e-12)
+
+
+# a gear of its own with both brackets' second exponential (both presets' g2 is 0, where
+# the laws skip the call: lanemath.fexp_rate0)
+G2 = {"buffer.loading.F2": 2e3, "buffer.loading.g2": 5.0,
+      "buffer.unloading.F2": -1e3, "buffer.unloading.g2": -3.0}
+
+
+@ROUTES
+@pytest.mark.parametrize("switch", ["sharp", "smooth"])
+def test_a_nonzero_second_exponential_is_read(force_of, switch):
+    P = hh.preset("paper", branch_switch=switch, **G2)
+    for X, V in [(0.05, 0.5), (0.05, -0.5), (-0.08, 0.004), (-0.12, -0.3)]:
+        assert force_of(el.EQ8, gear(switch, **G2), X, V, 0.0) == pytest.approx(
+            float(laws.eq8(P, X, V)), rel=1e-12)
+
+
+def test_a_nonzero_second_exponential_bounds_the_envelope():
+    P = hh.preset("paper", gear_model="envelope", **G2)
+    p = np.array(gear_element(P)[1])
+    for u, w in [(0.05, 0.5), (-0.07, 0.2)]:
+        lo, hi = laws.envelope_bounds(P, u, w)
+        assert el.envelope_bounds(p, 0, u, w) == pytest.approx((float(lo), float(hi)), rel=1e-12)
 
 
 def contact(**kw):
@@ -175,3 +202,17 @@ def test_power_of_one_shortcut_is_exact(x, e):
     # changes no trajectory.
     got, ref = np.float64(el._spow(np.zeros(1), x, e)), np.float64(_spow_by_pow(x, e))
     assert got.tobytes() == ref.tobytes()
+
+
+@settings(max_examples=200, deadline=None)
+@given(s=st.floats(0.0, 1e3, allow_nan=False))
+@example(s=0.0)
+def test_the_skipped_exponential_is_the_librarys_one(s):
+    # e^(0 s) skipped (g = 0) is 1, the library's value for every finite s, to the bit
+    assert _rate0(0.0, s) == math.exp(0.0 * s) == 1.0
+    assert _rate0(0.7, s) == math.exp(0.7 * s)
+
+
+@njit
+def _rate0(g, s):
+    return fexp_rate0(NO_STATE, g, s)

@@ -472,6 +472,30 @@ def test_the_second_process_computed_its_runs_without_an_error(report):
     assert not list((out / "runs").glob(".claims-*"))  # and its claims
 
 
+def test_the_sections_built_in_a_second_process_are_the_ones_built_here(
+        report, tmp_path, monkeypatch):
+    import heavyhaul.report as rep
+
+    out, _, _ = report
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: no second process")
+    assert (out / "runs" / "build.log").read_text() == ""  # it built its sections
+    assert not list((out / "runs").glob(".build-*"))  # and what it sent was taken
+    here = tmp_path / "here"
+    shutil.copytree(out / "runs", here / "runs")
+    monkeypatch.setattr(rep, "APART", ())  # every section built in this process
+    rep.reproduce(here, "quick")
+    # all but the line with the report's time, and the runs (all loaded here) as computed
+    a, b = ((d / "index.md").read_text().replace(" (cached)", "").splitlines()
+            for d in (out, here))
+    assert a[:2] + a[3:] == b[:2] + b[3:]
+    for sub in ("img", "data"):
+        files = sorted(p.name for p in (out / sub).iterdir())
+        assert files == sorted(p.name for p in (here / sub).iterdir())
+        for f in files:
+            assert (out / sub / f).read_bytes() == (here / sub / f).read_bytes(), f
+
+
 def test_the_warming_process_runs(report):
     # after the quick report the kernels are cached: this is its code, run as it is run
     r = subprocess.run([sys.executable, "-c", "from heavyhaul.report.runs import "

@@ -530,12 +530,13 @@ def branch(br: xr.Dataset, path: str | Path | None = None, coord: str | None = N
         st = bool(stable[seg[0]])
         n = int(br["period"].values[seg[0]])
         style = "-" if st else "--"
+        one = dict(marker="o", ms=3.5) if seg.size == 1 else {}  # a point: no line to draw
         lab = f"{n}P {'stable' if st else 'unstable'}"
         for k in range(n):
             ax.plot(p[seg], vals[seg, k], style, color=f"C{(n.bit_length() - 1) % 10}", lw=1.4,
-                    label=lab if (lab not in drawn and k == 0) else None, zorder=3)
+                    label=lab if (lab not in drawn and k == 0) else None, zorder=3, **one)
         drawn.add(lab)
-        am.plot(p[seg], mu[seg], style, color=f"C{(n.bit_length() - 1) % 10}", lw=1.2)
+        am.plot(p[seg], mu[seg], style, color=f"C{(n.bit_length() - 1) % 10}", lw=1.2, **one)
     after = br["special_point"].values if "special_point" in br else [None] * br.sizes["special"]
     for kind, ps, i in zip(br["special_kind"].values, br["special_param"].values, after):
         m, c = SPECIAL_MARKERS.get(str(kind), ("o", "k"))

@@ -25,7 +25,7 @@ import re
 from typing import Callable, NamedTuple
 
 from numba import njit
-from .lanemath import fexp, fexp_rate, fpow, fpowexp, ftanh
+from .lanemath import fexp, fexp_rate, fexp_rate0, fpow, fpowexp, ftanh
 
 SPRING = 0  # spring-damper, optionally cubic (Duffing): [k, c, k3]
 CONTACT = 1  # coupler slack contact, paper Eqs. 4-7
@@ -95,7 +95,7 @@ def _branch(p, q, s, dyn, y):
     return (
         p[q + B_F0]
         + p[q + B_F1] * fexp_rate(p, p[q + B_G1], s)
-        + p[q + B_F2] * fexp_rate(p, p[q + B_G2], s)
+        + p[q + B_F2] * fexp_rate0(p, p[q + B_G2], s)
         + p[q + B_F3]
         + fpowexp(p, p[q + B_F4], s / p[q + B_XMAX], p[q + B_P], dyn, y)
     )
@@ -116,7 +116,7 @@ def _branch_either(p, c, ql, qu, s, dyn, y):
     g2 = p[ql + B_G2] if c else p[qu + B_G2]
     xmax = p[ql + B_XMAX] if c else p[qu + B_XMAX]
     e = p[ql + B_P] if c else p[qu + B_P]
-    return (f0 + f1 * fexp_rate(p, g1, s) + f2 * fexp_rate(p, g2, s) + f3
+    return (f0 + f1 * fexp_rate(p, g1, s) + f2 * fexp_rate0(p, g2, s) + f3
             + fpowexp(p, f4, s / xmax, e, dyn, y))
 
 

@@ -29,11 +29,12 @@ ranges the model visits and beyond):
     (``expm1(2b) = e (e + 2)``), so that small arguments keep their relative
     accuracy. Within 4 ulp.
 
-The element laws call ``fexp(p, x)``, ``fexp_rate(p, g, s)``, ``ftanh(p, x)``,
-``fpow(p, x, e)`` and ``fpowexp(p, f, x, e, ex, y)``: for a parameter array ``p`` they
-are ``math.exp``, ``math.exp(g * s)``, ``math.tanh``, ``math.pow`` (in Numba the same
-code as ``x ** e``) and the product ``f * spow(x, e) * ex`` in that order, so the scalar
-path computes what it always did, to the bit;
+The element laws call ``fexp(p, x)``, ``fexp_rate(p, g, s)``, ``fexp_rate0(p, g, s)``,
+``ftanh(p, x)``, ``fpow(p, x, e)`` and ``fpowexp(p, f, x, e, ex, y)``: for a parameter
+array ``p`` they are ``math.exp``, ``math.exp(g * s)``, the same or 1 where ``g = 0``,
+``math.tanh``, ``math.pow`` (in Numba the same code as ``x ** e``) and the product
+``f * spow(x, e) * ex`` in that order, so the scalar path computes what it always did,
+to the bit;
 for a :class:`Lane` (one lane's column of a block of lanes) they are the functions above. One
 source of the laws serves both paths, and the CUDA kernels too
 (:mod:`heavyhaul.integrate.gpu`, where they are libdevice's).
@@ -315,6 +316,15 @@ def fexp_rate(p, g, s):
     return math.exp(g * s)
 
 
+def fexp_rate0(p, g, s):
+    """``fexp_rate`` with the scalar path's call skipped where ``g = 0``: 1, the value
+    of ``math.exp(0 * s)`` for a finite ``s``. For the bracket's second exponential (both
+    gear presets' g2 is 0: two of an Eq. 8 evaluation's five exponentials); the first
+    keeps ``fexp_rate``, as a choice there would move its multiply-add (the generated
+    kernel contracts ``F0 + F1 e^(g1 s)`` into one) and so its last bit."""
+    return 1.0 if g == 0.0 else math.exp(g * s)
+
+
 def fpowexp(p, f, x, e, ex, y):
     """``f sgn(x) |x|^e e^y`` with ``ex = e^y`` given: for an array the scalar path's own
     product ``f * spow(x, e) * ex`` (``e = 1`` skips the power), for a :class:`Lane` one
@@ -328,7 +338,7 @@ def fpowexp(p, f, x, e, ex, y):
 # user's code. (A block that records every warning would show them again:
 # heavyhaul.errors.recorded_warnings keeps them out.)
 warnings.filterwarnings("ignore", category=NumbaIRAssumptionWarning,
-                        message=r".*_f(exp|tanh|pow|powexp|exp_rate)__locals__(lane|scalar)")
+                        message=r".*_f(exp|tanh|pow|powexp|exp_rate0?)__locals__(lane|scalar)")
 
 
 def _is_lane(t):
@@ -390,6 +400,18 @@ def _fexp_rate(p, g, s):
     return scalar
 
 
+@overload(fexp_rate0, inline="always", target="cpu")
+def _fexp_rate0(p, g, s):
+    if _is_lane(p):
+        def lane(p, g, s):  # fexp_rate's own
+            return 1.0 if g == 0.0 else vexp(g * s)
+        return lane
+
+    def scalar(p, g, s):
+        return 1.0 if g == 0.0 else math.exp(g * s)
+    return scalar
+
+
 @overload(fpowexp, inline="always", target="cpu")
 def _fpowexp(p, f, x, e, ex, y):
     if _is_lane(p):
@@ -407,6 +429,13 @@ def _fpowexp(p, f, x, e, ex, y):
 # binary operator on an inlined overload's arguments (see ``_fpow``).
 @overload(fexp_rate, target="cuda")
 def _fexp_rate_cuda(p, g, s):
+    def scalar(p, g, s):
+        return math.exp(g * s)
+    return scalar
+
+
+@overload(fexp_rate0, target="cuda")
+def _fexp_rate0_cuda(p, g, s):
     def scalar(p, g, s):
         return math.exp(g * s)
     return scalar

@@ -229,12 +229,95 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
     if second is not None:
         stop_beside(second, interrupted=False)
     runs_of = {s.key: [r for s2, r in plan if s2 is s] for s in secs}
-    # the cascade's continuation marks the omega x Cc map: build it first
-    order = sorted(secs, key=lambda s: s.key != "cascade")
-    for s in order:
-        s.figures, s.findings, s.tables = s.build(runs_of[s.key], ctx)
-        s.ran = runs_of[s.key]
+    build(secs, runs_of, ctx, mode)
     return write(out, mode, secs, time.perf_counter() - t0)
 
 
-__all__ = ["reproduce", "MODES", "Figure"]
+# The sections a second process builds while this one builds the others: the omega
+# section draws about half the figures (13 of the quick report's 31; alone 15 s of the
+# 30 s of drawing under cProfile, a report with every run cached).
+APART = ("omega",)
+BUILD = """
+import sys
+from heavyhaul.report import build_apart
+build_apart(sys.argv[1:])
+"""
+
+
+def build(secs, runs_of, ctx, mode) -> list[str]:
+    """Each section's figures, findings and tables (its build step), the cascade first (its
+    continuation marks the omega x Cc map). With two CPUs or more the sections of
+    :data:`APART` are built at the same time in a second process (:func:`build_apart`,
+    from the runs as kept under ``runs``), where this process builds others too; one it did
+    not build (its errors in ``runs/build.log``) is built here. Returns the keys built
+    apart."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    order = sorted(secs, key=lambda s: s.key != "cascade")
+    apart = [s for s in order if s.key in APART] if (os.cpu_count() or 1) >= 2 else []
+    if len(apart) == len(order):
+        apart = []  # nothing to build here beside it
+    done = []
+    proc = None
+    got = ctx.out / "runs" / f".build-{os.getpid()}.pkl"
+    if apart:
+        got.parent.mkdir(parents=True, exist_ok=True)
+        got.unlink(missing_ok=True)
+        with open(ctx.out / "runs" / "build.log", "w") as log:
+            proc = subprocess.Popen([sys.executable, "-c", BUILD, mode, str(ctx.out), str(got),
+                                     *[s.key for s in apart]],
+                                    stdout=subprocess.DEVNULL, stderr=log)
+    try:
+        for s in order:
+            if s not in apart:
+                s.figures, s.findings, s.tables = s.build(runs_of[s.key], ctx)
+                s.ran = runs_of[s.key]
+        if proc is not None:
+            parts = pickle.loads(got.read_bytes()) if proc.wait() == 0 and got.exists() else {}
+        for s in apart:
+            if s.key in parts:  # its figures name this process's runs again
+                s.figures, s.findings, s.tables = parts[s.key]
+                for f in s.figures:
+                    f.runs = [runs_of[s.key][i] for i in f.runs]
+                done.append(s.key)
+            else:
+                s.figures, s.findings, s.tables = s.build(runs_of[s.key], ctx)
+            s.ran = runs_of[s.key]
+    finally:
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        got.unlink(missing_ok=True)
+    return done
+
+
+def build_apart(argv: list[str]) -> None:
+    """The second process of :func:`build`: ``mode out file key ...``. It loads each
+    section's runs (all computed: one that is not ends it, and this process builds that
+    section), builds it, and pickles ``{key: (figures, findings, tables)}`` to ``file``,
+    a figure's runs given as their places in the section's runs."""
+    import pickle
+
+    mode, out, file, *keys = argv
+    out = Path(out)
+    ctx = Context(out)
+    parts = {}
+    for s in sections():
+        if s.key not in keys:
+            continue
+        runs = s.runs(mode)
+        for r in runs:
+            if not computed(r, out / "runs"):
+                raise SystemExit(f"build_apart: run {r.name} of section {s.key} is not computed")
+            execute(r, out / "runs")
+        figs, finds, tables = s.build(runs, ctx)
+        for f in figs:
+            f.runs = [next(i for i, r in enumerate(runs) if r is q) for q in f.runs]
+        parts[s.key] = (figs, finds, tables)
+    Path(file).write_bytes(pickle.dumps(parts))
+
+
+__all__ = ["reproduce", "build", "MODES", "Figure"]
