@@ -40,8 +40,9 @@ numba.set_num_threads(1)
 for name, kw, integ in configs:
     P = hh.preset("paper", **kw)
     if name.endswith("sweep"):
-        vals = sw.pop("values")
-        call = lambda: hh.orbit_diagram(P, "omega", vals, integrator=integ, kernel="core", **sw)
+        vals = sw["values"]
+        opts = {k: v for k, v in sw.items() if k != "values"}
+        call = lambda: hh.orbit_diagram(P, "omega", vals, integrator=integ, kernel="core", **opts)
         steps = len(vals) * (sw["transient"] + sw["record"]) * sw["steps_per_period"]
     else:
         hh.simulate(P, t_end=0.01, dt=DT, integrator=integ)

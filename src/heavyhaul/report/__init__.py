@@ -234,7 +234,7 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
 
 
 # The sections a second process builds while this one builds the others: the omega
-# section draws about half the figures (13 of the quick report's 31; alone 15 s of the
+# section draws about half the figures (14 of the quick report's 31; alone 15 s of the
 # 30 s of drawing under cProfile, a report with every run cached).
 APART = ("omega",)
 BUILD = """
@@ -244,13 +244,12 @@ build_apart(sys.argv[1:])
 """
 
 
-def build(secs, runs_of, ctx, mode) -> list[str]:
+def build(secs, runs_of, ctx, mode) -> None:
     """Each section's figures, findings and tables (its build step), the cascade first (its
     continuation marks the omega x Cc map). With two CPUs or more the sections of
     :data:`APART` are built at the same time in a second process (:func:`build_apart`,
     from the runs as kept under ``runs``), where this process builds others too; one it did
-    not build (its errors in ``runs/build.log``) is built here. Returns the keys built
-    apart."""
+    not build (its errors in ``runs/build.log``) is built here."""
     import os
     import pickle
     import subprocess
@@ -260,7 +259,6 @@ def build(secs, runs_of, ctx, mode) -> list[str]:
     apart = [s for s in order if s.key in APART] if (os.cpu_count() or 1) >= 2 else []
     if len(apart) == len(order):
         apart = []  # nothing to build here beside it
-    done = []
     proc = None
     got = ctx.out / "runs" / f".build-{os.getpid()}.pkl"
     if apart:
@@ -282,7 +280,6 @@ def build(secs, runs_of, ctx, mode) -> list[str]:
                 s.figures, s.findings, s.tables = parts[s.key]
                 for f in s.figures:
                     f.runs = [runs_of[s.key][i] for i in f.runs]
-                done.append(s.key)
             else:
                 s.figures, s.findings, s.tables = s.build(runs_of[s.key], ctx)
             s.ran = runs_of[s.key]
@@ -291,7 +288,6 @@ def build(secs, runs_of, ctx, mode) -> list[str]:
             proc.kill()
             proc.wait()
         got.unlink(missing_ok=True)
-    return done
 
 
 def build_apart(argv: list[str]) -> None:
