@@ -496,6 +496,25 @@ def test_the_sections_built_in_a_second_process_are_the_ones_built_here(
             assert (out / sub / f).read_bytes() == (here / sub / f).read_bytes(), f
 
 
+def test_a_second_build_process_that_hangs_is_stopped_and_its_sections_built_here(
+        report, tmp_path, monkeypatch):
+    import heavyhaul.report as rep
+
+    out, _, _ = report
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: no second process")
+    here = tmp_path / "hang"
+    shutil.copytree(out / "runs", here / "runs")
+    monkeypatch.setattr(rep, "BUILD", "import time\ntime.sleep(120)\n")  # it never answers
+    monkeypatch.setattr(rep, "BUILD_WAIT_S", 1.0)
+    rep.reproduce(here, "quick")
+    assert "stopped, its sections built here" in (here / "runs" / "build.log").read_text()
+    a, b = ((d / "index.md").read_text().replace(" (cached)", "").splitlines()
+            for d in (out, here))
+    assert a[:2] + a[3:] == b[:2] + b[3:]  # the same report, every section built here
+    assert not list((here / "runs").glob(".build-*"))
+
+
 def test_the_warming_process_runs(report):
     # after the quick report the kernels are cached: this is its code, run as it is run
     r = subprocess.run([sys.executable, "-c", "from heavyhaul.report.runs import "

@@ -1144,6 +1144,10 @@ MUTATIONS = [
       'one = dict(marker="o", ms=3.5) if seg.size == 1 else {}', "one = {}",
       ("test_continuation.py::test_a_branch_point_with_a_stability_of_its_own_is_drawn",),
       "a branch segment of one point drawn as a line of one point: nothing shows"),
+    M("report-build-waits-forever", "report/__init__.py",
+      "return proc.wait(timeout=BUILD_WAIT_S) == 0", "return proc.wait() == 0",
+      ("test_report.py::test_a_second_build_process_that_hangs_is_stopped_and_its_sections_built_here",),
+      "a second build process that hangs holds the report until it ends by itself"),
 
 ]
 

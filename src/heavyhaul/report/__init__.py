@@ -244,12 +244,32 @@ build_apart(sys.argv[1:])
 """
 
 
+BUILD_WAIT_S = 600.0  # the longest this process waits for the second once its own are built
+
+
+def _waited(proc, ctx) -> bool:
+    """Whether the second process of :func:`build` ended well within ``BUILD_WAIT_S``
+    of this one's end; one that did not is stopped (and said so in ``runs/build.log``)."""
+    import subprocess
+
+    try:
+        return proc.wait(timeout=BUILD_WAIT_S) == 0
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        with open(ctx.out / "runs" / "build.log", "a") as log:
+            log.write(f"the second process had not finished {BUILD_WAIT_S:g} s after this "
+                      "one's sections: stopped, its sections built here\n")
+        return False
+
+
 def build(secs, runs_of, ctx, mode) -> None:
     """Each section's figures, findings and tables (its build step), the cascade first (its
     continuation marks the omega x Cc map). With two CPUs or more the sections of
     :data:`APART` are built at the same time in a second process (:func:`build_apart`,
     from the runs as kept under ``runs``), where this process builds others too; one it did
-    not build (its errors in ``runs/build.log``) is built here."""
+    not build (its errors in ``runs/build.log``; it is stopped ``BUILD_WAIT_S`` after this
+    process has built its own) is built here."""
     import os
     import pickle
     import subprocess
@@ -274,7 +294,7 @@ def build(secs, runs_of, ctx, mode) -> None:
                 s.figures, s.findings, s.tables = s.build(runs_of[s.key], ctx)
                 s.ran = runs_of[s.key]
         if proc is not None:
-            parts = pickle.loads(got.read_bytes()) if proc.wait() == 0 and got.exists() else {}
+            parts = pickle.loads(got.read_bytes()) if _waited(proc, ctx) and got.exists() else {}
         for s in apart:
             if s.key in parts:  # its figures name this process's runs again
                 s.figures, s.findings, s.tables = parts[s.key]
