@@ -505,7 +505,7 @@ def test_a_second_build_process_that_hangs_is_stopped_and_its_sections_built_her
         pytest.skip("one CPU: no second process")
     here = tmp_path / "hang"
     shutil.copytree(out / "runs", here / "runs")
-    monkeypatch.setattr(rep, "BUILD", "import time\ntime.sleep(120)\n")  # it never answers
+    monkeypatch.setattr(rep, "BUILD", "import time\ntime.sleep(120)\n")  # no answer in time
     monkeypatch.setattr(rep, "BUILD_WAIT_S", 1.0)
     rep.reproduce(here, "quick")
     assert "stopped, its sections built here" in (here / "runs" / "build.log").read_text()

@@ -248,8 +248,9 @@ BUILD_WAIT_S = 600.0  # the longest this process waits for the second once its o
 
 
 def _waited(proc, ctx) -> bool:
-    """Whether the second process of :func:`build` ended well within ``BUILD_WAIT_S``
-    of this one's end; one that did not is stopped (and said so in ``runs/build.log``)."""
+    """Whether the second process of :func:`build` ended with status 0 within
+    ``BUILD_WAIT_S`` of this one's end; one still running then is stopped (and said so in
+    ``runs/build.log``)."""
     import subprocess
 
     try:
