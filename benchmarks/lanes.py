@@ -10,7 +10,14 @@ of each gear's lane module, driven 200,000 times from a compiled loop over a blo
 16 lanes at the preset's x0 and parameters), ns per lane and step, compiled 8 doubles
 wide (``heavyhaul._simd``) and 4 wide (``HEAVYHAUL_VECTOR_BITS=256``, LLVM's own
 choice on this CPU), each in its own process. The first run of each width compiles
-(minutes)."""
+(minutes).
+
+``python benchmarks/lanes.py fill``: a lane block's cost against how many of its lanes
+hold points: the envelope gear with the report's ``$E`` settings, ``rk4_event``, 1, 2,
+4, 8 and 16 values of omega in [5.0, 5.1] run on the lanes whatever their number (the
+sweep's internal ``lane_min = 1``) and on the scalar path, 4 + 4 periods, one Numba
+thread, with and without the Lyapunov twin (a block holds 8 points and their twins, or
+16 points); seconds per point, the second of two runs of each."""
 
 import os
 import subprocess
@@ -104,10 +111,40 @@ def steps():
               f"{res[name, '256'] / res[name, '512']:.2f}x")
 
 
+def fill():
+    from heavyhaul.analysis.orbit import _orbit
+    from heavyhaul.model import as_model
+
+    warnings.simplefilter("ignore")
+    numba.set_num_threads(1)
+    m = as_model(hh.preset("paper", gear_model="envelope", **{"buffer.travel": 1.0,
+                                                              "Cc": 2e3}))
+    kw = dict(transient=4, record=4, seed="fixed", direction="up", integrator="rk4_event",
+              phi0=0.0, x0=None, d0=1e-8, tol=1e-6, max_period=32, lyap_tol=0.02,
+              max_impacts_per_period=16, u_bound=1.0)
+    print("lane block fill: envelope gear ($E), rk4_event, omega in [5.0, 5.1], 4 + 4 "
+          "periods, one thread; s per point, second of two runs")
+    print(f"{'twin':5s} {'points':>6s} {'lanes':>8s} {'scalar':>8s}  lanes faster by")
+    for twin in (True, False):
+        for n in (1, 2, 4, 8, 16):
+            vals = np.linspace(5.0, 5.1, n)
+            t = {}
+            for _ in range(2):
+                for kernel in ("lanes", "scalar"):
+                    t0 = time.perf_counter()
+                    _orbit(m, "omega", vals, None, None, lyapunov=twin, kernel=kernel,
+                           lane_min=1, **kw)
+                    t[kernel] = (time.perf_counter() - t0) / n
+            print(f"{'on' if twin else 'off':5s} {n:6d} {t['lanes']:8.3f} {t['scalar']:8.3f}"
+                  f"  {t['scalar'] / t['lanes']:.2f}x", flush=True)
+
+
 if __name__ == "__main__":
     arg = sys.argv[1:]
     if arg == ["steps"]:
         steps()
+    elif arg == ["fill"]:
+        fill()
     elif arg == ["steps-child"]:
         warnings.simplefilter("ignore")
         steps_child()

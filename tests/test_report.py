@@ -496,15 +496,21 @@ def test_the_sections_built_in_a_second_process_are_the_ones_built_here(
             assert (out / sub / f).read_bytes() == (here / sub / f).read_bytes(), f
 
 
+def _runs_copy(report, here):
+    """The quick report's folder, and ``here`` with a copy of its runs (skipped with one
+    CPU: no second process)."""
+    out, _, _ = report
+    if (os.cpu_count() or 1) < 2:
+        pytest.skip("one CPU: no second process")
+    shutil.copytree(out / "runs", here / "runs")
+    return out, here
+
+
 def test_a_second_build_process_that_hangs_is_stopped_and_its_sections_built_here(
         report, tmp_path, monkeypatch):
     import heavyhaul.report as rep
 
-    out, _, _ = report
-    if (os.cpu_count() or 1) < 2:
-        pytest.skip("one CPU: no second process")
-    here = tmp_path / "hang"
-    shutil.copytree(out / "runs", here / "runs")
+    out, here = _runs_copy(report, tmp_path / "hang")
     monkeypatch.setattr(rep, "BUILD", "import time\ntime.sleep(120)\n")  # no answer in time
     monkeypatch.setattr(rep, "BUILD_WAIT_S", 1.0)
     rep.reproduce(here, "quick")
@@ -513,6 +519,28 @@ def test_a_second_build_process_that_hangs_is_stopped_and_its_sections_built_her
             for d in (out, here))
     assert a[:2] + a[3:] == b[:2] + b[3:]  # the same report, every section built here
     assert not list((here / "runs").glob(".build-*"))
+
+
+def test_a_second_runs_process_that_writes_nothing_is_stopped_and_its_runs_computed_here(
+        report, tmp_path, monkeypatch):
+    import heavyhaul.report as rep
+    from heavyhaul.report import runs as R
+
+    out, here = _runs_copy(report, tmp_path / "stall")
+    for name in ("impact_mt2", "procedure_4e5"):  # the second process takes procedure_4e5
+        for f in (here / "runs").glob(f"{name}-*.nc"):
+            f.unlink()
+    # it says its kernels are ready, then hangs
+    monkeypatch.setattr(R, "BESIDE", "import pathlib, sys, time\n"
+                        "pathlib.Path(sys.argv[3]).touch()\ntime.sleep(120)\n")
+    monkeypatch.setattr(rep, "RUNS_STALL_S", 1.0)
+    rep.reproduce(here, "quick")
+    log = (here / "runs" / "beside.log").read_text()
+    assert "stopped, its runs not finished computed here" in log, log
+    a, b = (re.sub(r"\b\d+ s( \(cached\))?", "N s", (d / "index.md").read_text()).splitlines()
+            for d in (out, here))
+    assert a[:2] + a[3:] == b[:2] + b[3:]  # the same report but its times: runs computed here
+    assert not list((here / "runs").glob(".claims-*"))
 
 
 def test_the_warming_process_runs(report):

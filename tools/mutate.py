@@ -1148,6 +1148,11 @@ MUTATIONS = [
       "return proc.wait(timeout=BUILD_WAIT_S) == 0", "return proc.wait() == 0",
       ("test_report.py::test_a_second_build_process_that_hangs_is_stopped_and_its_sections_built_here",),
       "a second build process that hangs holds the report until it ends by itself"),
+    M("report-runs-wait-forever", "report/__init__.py",
+      "elif time.monotonic() - since > RUNS_STALL_S:", "elif False:",
+      ("test_report.py::test_a_second_runs_process_that_writes_nothing_is_stopped_and_its_runs_"
+       "computed_here",),
+      "a second runs process that hangs holds the report until it ends by itself"),
 
 ]
 

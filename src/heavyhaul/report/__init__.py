@@ -154,12 +154,42 @@ class _Share:
         numba.set_num_threads(self.all)
 
 
+# the second process is stopped once nothing under runs/ has changed for this long: its
+# sweeps keep a checkpoint there after every batch (a continued sweep after every point),
+# and the longest run without one, the full report's continuation, took 119 s on a slow day
+RUNS_STALL_S = 1800.0
+
+
+def _newest(folder: Path) -> int:
+    """The newest modification time (ns) among the entries of ``folder``."""
+    times = [0]
+    for p in folder.iterdir():
+        try:
+            times.append(p.stat().st_mtime_ns)
+        except FileNotFoundError:  # a checkpoint's temporary file, replaced meanwhile
+            pass
+    return max(times)
+
+
 def _await(proc, beside: list[Run], folder: Path, progress) -> None:
-    """Wait for the second process, saying how many of its runs are done."""
+    """Wait for the second process, saying how many of its runs are done. One that has
+    written nothing under ``folder`` for ``RUNS_STALL_S`` is stopped (said in
+    ``folder/beside.log``); its runs not finished are then computed here."""
     name = SECOND + " (" + ", ".join(r.name for r in beside) + ")"
+    seen, since = _newest(folder), time.monotonic()
     while proc.poll() is None:
         if progress:
             progress(name, sum(computed(r, folder) for r in beside), len(beside))
+        now = _newest(folder)
+        if now != seen:
+            seen, since = now, time.monotonic()
+        elif time.monotonic() - since > RUNS_STALL_S:
+            proc.kill()
+            proc.wait()
+            with open(folder / "beside.log", "a") as log:
+                log.write(f"the second process had written nothing here for {RUNS_STALL_S:g}"
+                          " s: stopped, its runs not finished computed here\n")
+            return
         time.sleep(1.0)
 
 
