@@ -114,11 +114,11 @@ def steps():
 def fill():
     from heavyhaul.analysis.orbit import _orbit
     from heavyhaul.model import as_model
+    from heavyhaul.report.runs import ENVELOPE
 
     warnings.simplefilter("ignore")
     numba.set_num_threads(1)
-    m = as_model(hh.preset("paper", gear_model="envelope", **{"buffer.travel": 1.0,
-                                                              "Cc": 2e3}))
+    m = as_model(hh.preset("paper", **ENVELOPE))
     kw = dict(transient=4, record=4, seed="fixed", direction="up", integrator="rk4_event",
               phi0=0.0, x0=None, d0=1e-8, tol=1e-6, max_period=32, lyap_tol=0.02,
               max_impacts_per_period=16, u_bound=1.0)

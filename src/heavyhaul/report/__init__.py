@@ -171,21 +171,21 @@ def _newest(folder: Path) -> int:
     return max(times)
 
 
-def _await(proc, beside: list[Run], folder: Path, progress) -> None:
-    """Wait for the second process, saying how many of its runs are done. One that has
-    written nothing under ``folder`` for ``RUNS_STALL_S`` is stopped (said in
-    ``folder/beside.log``); its runs not finished are then computed here."""
+def _await(second, beside: list[Run], folder: Path, progress) -> None:
+    """Wait for the second process (:func:`start_beside`'s ``second``), saying how many of
+    its runs are done. One that has written nothing under ``folder`` for ``RUNS_STALL_S``
+    is stopped (said in ``folder/beside.log``); its runs not finished are then computed
+    here."""
     name = SECOND + " (" + ", ".join(r.name for r in beside) + ")"
     seen, since = _newest(folder), time.monotonic()
-    while proc.poll() is None:
+    while second[0].poll() is None:
         if progress:
             progress(name, sum(computed(r, folder) for r in beside), len(beside))
         now = _newest(folder)
         if now != seen:
             seen, since = now, time.monotonic()
         elif time.monotonic() - since > RUNS_STALL_S:
-            proc.kill()
-            proc.wait()
+            stop_beside(second, interrupted=False)
             with open(folder / "beside.log", "a") as log:
                 log.write(f"the second process had written nothing here for {RUNS_STALL_S:g}"
                           " s: stopped, its runs not finished computed here\n")
@@ -244,7 +244,7 @@ def reproduce(out: str | Path = "report", mode: str = "quick",
         left = [r for _, r in plan if r.result is None]  # the second process's runs
         if second is not None:
             done_here(second[2])  # nothing left here: it may take every core
-            _await(second[0], left, out / "runs", progress)
+            _await(second, left, out / "runs", progress)
         for r in left:  # loaded; computed here where the second process did not finish one
             execute(r, out / "runs",
                     (lambda d, n, r=r: progress(r.name, d, n)) if progress else None)
