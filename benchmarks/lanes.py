@@ -17,7 +17,12 @@ hold points: the envelope gear with the report's ``$E`` settings, ``rk4_event``,
 4, 8 and 16 values of omega in [5.0, 5.1] run on the lanes whatever their number (the
 sweep's internal ``lane_min = 1``) and on the scalar path, 4 + 4 periods, one Numba
 thread, with and without the Lyapunov twin (a block holds 8 points and their twins, or
-16 points); seconds per point, the second of two runs of each."""
+16 points); seconds per point, the second of two runs of each.
+
+``python benchmarks/lanes.py report``: the quick report's orbit sweeps (with their step
+check and views, through the report's own code) on the lanes with ``lane_min = 1`` and
+on the scalar path, one Numba thread, one run each, lanes first (their modules
+compiled by ``heavyhaul compile``); whether their labels agree."""
 
 import os
 import subprocess
@@ -139,12 +144,42 @@ def fill():
                   f"  {t['scalar'] / t['lanes']:.2f}x", flush=True)
 
 
+def report():
+    import tempfile
+    from pathlib import Path
+
+    from heavyhaul.report.items import sections
+    from heavyhaul.report.runs import _compute
+
+    warnings.simplefilter("ignore")
+    numba.set_num_threads(1)
+    runs = {r.name: r for s in sections() for r in s.runs("quick")}
+    folder = Path(tempfile.mkdtemp())
+    print("the quick report's orbit sweeps, step check and views, one thread, one run each")
+    print(f"{'run':16s} {'points':>6s} {'lanes (s)':>9s} {'scalar (s)':>10s}  lanes faster by"
+          "  labels")
+    for name in ("omega_default", "omega_envelope", "ft4e5_envelope", "ft4e6_envelope"):
+        t, lab = {}, {}
+        for lane_min in (1, None):
+            run = runs[name]
+            run.options["lane_min"] = lane_min
+            t0 = time.perf_counter()
+            ds = _compute(run, folder / f"{name}-{lane_min}.nc", None)
+            t[lane_min] = time.perf_counter() - t0
+            lab[lane_min] = (list(ds["label"].values), list(ds["label_changed"].values))
+        print(f"{name:16s} {len(run.options['values']):6d} {t[1]:9.1f} {t[None]:10.1f}  "
+              f"{t[None] / t[1]:.2f}x           "
+              f"{'the same' if lab[1] == lab[None] else 'differ'}", flush=True)
+
+
 if __name__ == "__main__":
     arg = sys.argv[1:]
     if arg == ["steps"]:
         steps()
     elif arg == ["fill"]:
         fill()
+    elif arg == ["report"]:
+        report()
     elif arg == ["steps-child"]:
         warnings.simplefilter("ignore")
         steps_child()

@@ -270,3 +270,30 @@ def test_the_step_checks_half_step_pass_runs_the_twin_only_where_a_label_needs_i
     assert np.where(np.isin(full[~need], O.TWIN_LABELS), half[~need] == O.LABEL_APERIODIC,
                     half[~need] == full[~need]).all()
     assert (ds["label_half_step"].values == [O.label_text(p) for p in half]).all()
+
+
+def test_lane_min_runs_a_small_sweep_and_its_step_check_on_the_lanes():
+    # lane_min = 1 (the quick report's omega sweeps): 3 points and their half-step pass
+    # on the lanes, which leave the same sweep to the scalar path by default
+    P = hh.preset("paper", Ft=1e5)
+    kw = dict(transient=2, record=2, integrator="rk4_event", steps_per_period=1000,
+              x0=np.zeros(4), check_step=True)
+    vals = [5.0, 5.05, 5.1]
+    with warnings.catch_warnings(), pytest.MonkeyPatch.context() as mp:
+        warnings.simplefilter("ignore")
+        ran = counting_lanes(mp)
+        a = hh.orbit_diagram(P, "omega", vals, lane_min=1, **kw)
+        on, ran[:] = list(ran), []
+        b = hh.orbit_diagram(P, "omega", vals, **kw)
+    assert on[0] == 3 and sum(on) == 6 and sum(ran) == 0
+    scale = np.abs(b["strobe"].values).max(axis=(0, 1))
+    # (a start from rest: rounding grows in its transient, to about 1e-7 of the state here)
+    assert (np.abs(a["strobe"].values - b["strobe"].values).max(axis=(0, 1)) < 1e-5 * scale).all()
+    assert not np.array_equal(a["strobe"].values, b["strobe"].values)  # the lanes' last bits
+
+
+def test_lane_min_below_one_is_refused_by_name():
+    from heavyhaul.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="lane_min.*integer >= 1"):
+        hh.orbit_diagram("paper", "omega", [5.0], transient=0, record=2, lane_min=0)

@@ -7,7 +7,10 @@ import sys
 # of the quick report at a tiny resolution through the report's own code, and list each
 # compiled function that gained a signature after the compile step: one the report would
 # still compile on its first run. Whether the disk cache is warm does not matter, a
-# function loaded from it gains its signature as one compiled does.
+# function loaded from it gains its signature as one compiled does. The lane modules
+# (generated, one per law form) compile in processes of their own: one whose function
+# gains a signature counts as precompiled only if it is one of those the compile step
+# builds (that it leaves them in the cache: the next test).
 SCRIPT = r"""
 import sys, tempfile, warnings
 from pathlib import Path
@@ -26,8 +29,15 @@ def signatures():
     return out
 
 compile_kernels(say=lambda s: None)
+from heavyhaul import precompile
+from heavyhaul.integrate import kernels as K, lanes
 from heavyhaul.report.items import sections
 from heavyhaul.report.runs import _compute
+lane_entries = set()
+for _, params in precompile.LANE_MODELS:
+    pk = precompile._lane_model(params).chain.pack()
+    mod = lanes.module(pk, dict(lanes.form(pk, pk.p)), K.RK4_EVENT)
+    lane_entries.add(mod.__name__.split(".")[1])
 before = signatures()
 folder = Path(tempfile.mkdtemp())
 with warnings.catch_warnings():
@@ -51,10 +61,15 @@ with warnings.catch_warnings():
                 o["v0"] = list(o["v0"])[:1]
             _compute(run, folder / f"{run.name}.nc", None)
 after = signatures()
+lanes_used = set()
 for name in sorted(after):
     new = after[name] - before.get(name, set())
-    if new:
+    stem = name.split(".")[1] if name.startswith("heavyhaul_kernels.lanes_") else None
+    if new and stem:
+        lanes_used.add(stem)
+    if new and stem not in lane_entries:
         print("NOT PRECOMPILED", name, sorted(new))
+print("lane modules", len(lanes_used))
 print("kinds", sorted({r.kind for s in sections() for r in s.runs("quick")}))
 """
 
@@ -68,6 +83,7 @@ def test_heavyhaul_compile_leaves_nothing_for_the_quick_report_to_compile():
     assert "NOT PRECOMPILED" not in r.stdout, r.stdout
     kinds = r.stdout.split("kinds", 1)[1]
     assert "orbit" in kinds and "regime" in kinds and "impact" in kinds  # all were run
+    assert "lane modules 2" in r.stdout  # the two omega sweeps ran on the lanes
 
 
 def test_the_command_says_what_it_compiles_or_loads(tmp_path, monkeypatch):
@@ -77,12 +93,15 @@ def test_the_command_says_what_it_compiles_or_loads(tmp_path, monkeypatch):
 
     said = []
     done = precompile.compile_kernels(say=said.append)  # cached by now: loads
-    assert [w for w, _ in done] == [w for w, *_ in precompile.STEPS]
+    whats = [w for w, *_ in precompile.STEPS] + [precompile.LANES_WHAT]
+    assert [w for w, _ in done] == whats
     assert all(any(line.startswith(f"{verb} {w}") for line in said
-                   for verb in ("compiling", "loading")) for w, *_ in precompile.STEPS)
+                   for verb in ("compiling", "loading")) for w in whats)
     assert all(precompile.cached(m, f) for _, _, m, f in precompile.STEPS)
+    assert precompile.lanes_cached()
     monkeypatch.setattr(config, "CACHE_DIR", str(tmp_path))  # an empty cache
     assert not any(precompile.cached(m, f) for _, _, m, f in precompile.STEPS)
+    assert not precompile.lanes_cached()
 
 
 def test_the_cli_runs_it():
@@ -100,8 +119,27 @@ def test_a_cache_it_cannot_write_is_said(monkeypatch):
     before = _cache._said
     monkeypatch.setattr(precompile, "STEPS", (("a kernel", lambda: None, "kernels", "x"),))
     monkeypatch.setattr(precompile, "cached", lambda module, function: False)
+    monkeypatch.setattr(precompile, "lanes_cached", lambda: True)
     said = []
     precompile.compile_kernels(say=said.append)
-    assert said[0] == "compiling a kernel"
-    assert "not cached" in said[-1] and "NUMBA_CACHE_DIR" in said[-1]
+    i = said.index("compiling a kernel")
+    assert "not cached" in said[i + 2] and "NUMBA_CACHE_DIR" in said[i + 2]
     assert _cache._said == before  # the first run's note is left as it was
+
+
+def test_lane_modules_that_fail_to_compile_are_said_and_left_to_their_first_use(monkeypatch):
+    from heavyhaul import precompile
+
+    popen = subprocess.Popen
+
+    def failing(args, **kw):  # each lane process dies with its own message
+        return popen([sys.executable, "-c", "import sys; sys.exit('no memory for LLVM')"], **kw)
+
+    monkeypatch.setattr(precompile, "STEPS", ())
+    monkeypatch.setattr(precompile, "lanes_cached", lambda: False)
+    monkeypatch.setattr(precompile.subprocess, "Popen", failing)
+    said = []
+    done = precompile.compile_kernels(say=said.append)
+    assert said[0] == f"compiling {precompile.LANES_WHAT}"
+    assert "not compiled (they compile on their first use instead): no memory for LLVM" in said[-2]
+    assert [w for w, _ in done] == [precompile.LANES_WHAT]

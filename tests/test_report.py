@@ -146,6 +146,43 @@ def test_a_continuations_printed_command_makes_the_call_the_report_made(monkeypa
     assert len(calls) == 2 and calls[0] == calls[1], calls
 
 
+def test_an_omega_sweeps_printed_command_makes_the_call_the_report_made(monkeypatch):
+    """The quick report's omega sweeps run on the SIMD lanes (``lane_min`` 1, their lane
+    modules compiled by ``heavyhaul compile``), and the command under their figures says
+    so: run, it calls ``orbit_diagram`` with the report's options."""
+    import shlex
+
+    from typer.testing import CliRunner
+
+    import heavyhaul as hh
+    from heavyhaul.analysis import orbit as O
+    from heavyhaul.cli import app
+
+    calls = []
+
+    def fake(model, param, values, **kw):
+        keep = ("transient", "record", "check_step", "integrator", "lane_min")
+        calls.append((param, [float(v) for v in values], {k: kw.get(k) for k in keep}))
+        raise KeyboardInterrupt  # nothing to compute: the call is what is checked
+
+    runs = {r.name: r for s in I.sections() for r in s.runs("quick")}
+    for name in ("omega_default", "omega_envelope"):
+        run = runs[name]
+        assert run.options["lane_min"] == 1 and "--lane-min 1" in run.command()
+        monkeypatch.setattr(hh, "orbit_diagram", fake)
+        monkeypatch.setattr(O, "orbit_diagram", fake)
+        monkeypatch.setattr(O, "estimate_time", lambda *a, **k: dict(
+            seconds=1.0, threads=1, remembered=None, per_step=1e-6, calibrated_at=5.0,
+            lanes=True))
+        calls.clear()
+        with pytest.raises(KeyboardInterrupt):
+            R._compute(run, Path("unused.nc"), None)
+        CliRunner().invoke(app, shlex.split(run.command())[1:])
+        assert len(calls) == 2 and calls[0] == calls[1], calls
+    full = {r.name: r for s in I.sections() for r in s.runs("full")}
+    assert "lane_min" not in full["omega_envelope"].options  # the full report's 16
+
+
 def test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency():
     """The located route's finding lists the doublings that chain from the 1P (a fold or
     a doubling of another orbit breaks no chain and joins none), says that going up they

@@ -6,17 +6,25 @@ what a first run would otherwise do on its way: Numba compiles the core kernels
 (:mod:`heavyhaul.integrate.sections`) once per installation and keeps their machine code
 in its cache, from where every later run loads it. Each kernel takes the chain, its
 parameters and its laws as run-time arrays, so one compile serves every preset, gear and
-parameter value; only the SIMD lane modules (one per chain, law form and method, used by
-sweeps of 16 points or more) and the plain-RK4 accelerators of small chains compile on
-their first use. Kernels already cached are loaded, not compiled again.
+parameter value. The SIMD lane modules are one per chain, law form and method: it
+compiles two of them with ``rk4_event`` (:data:`LANE_MODELS`: the paper preset's gear,
+which a default orbit diagram of 16 points or more runs on, and the envelope gear with
+the report's settings), each in a process of its own beside the core kernels' compile.
+Other lane modules and the plain-RK4 accelerators of small
+chains compile on their first use. Kernels already cached are loaded, not compiled again.
 """
 
 from __future__ import annotations
 
+import subprocess
+import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
 from typing import Callable
+
+from .report.runs import ENVELOPE
 
 
 def sweep_kernels() -> None:
@@ -45,6 +53,50 @@ STEPS: tuple[tuple[str, Callable[[], None], str, str], ...] = (
 )
 
 
+# (what, the paper preset's parameters set) of each lane module compiled beside the core:
+# the quick report's two omega sweeps run on them (heavyhaul.report.items)
+LANE_MODELS: tuple[tuple[str, dict], ...] = (
+    ("the paper preset's gear", {}),
+    ("the envelope gear with the report's settings", ENVELOPE),
+)
+LANES_WHAT = ("the SIMD lane modules of " + " and of ".join(w for w, _ in LANE_MODELS)
+              + " (rk4_event, integrate/lanes.py), a process each")
+
+
+def _lane_model(params: dict):
+    from .model import as_model
+    from .params import Params
+
+    return as_model(Params("paper", {k: str(v) for k, v in params.items()}))
+
+
+def lane_kernel(i: int) -> None:
+    """A one-point sweep on the lanes (``lane_min`` 1) of model ``i`` of
+    :data:`LANE_MODELS`: its lane module compiles (or loads)."""
+    from .analysis.orbit import orbit_diagram
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the coarse step's warning
+        orbit_diagram(_lane_model(LANE_MODELS[i][1]), "omega", [5.0], transient=0, record=2,
+                      steps_per_period=400, lane_min=1)
+
+
+def lanes_cached() -> bool:
+    """Whether Numba's cache holds the lane module of every model of :data:`LANE_MODELS`."""
+    from .integrate import kernels as K
+    from .integrate import lanes
+
+    lanes.LOG.disabled = True  # module()'s note that it compiles: not here, it only looks
+    try:
+        for _, params in LANE_MODELS:
+            pk = _lane_model(params).chain.pack()
+            if lanes.cold(lanes.module(pk, dict(lanes.form(pk, pk.p)), K.RK4_EVENT).__file__):
+                return False
+        return True
+    finally:
+        lanes.LOG.disabled = False
+
+
 def cached(module: str, function: str) -> bool:
     """Whether Numba's cache holds an entry of ``module.function`` (of heavyhaul.integrate)."""
     import importlib
@@ -63,6 +115,15 @@ def compile_kernels(say: Callable[[str], None] = print) -> list[tuple[str, float
 
     said, _cache._said = _cache._said, True  # its lines say what compiles: no logger note
     done = []
+    t_lanes, beside = time.perf_counter(), []
+    if lanes_cached():
+        say(f"loading {LANES_WHAT} (cached)")
+    else:  # beside this process, which compiles the core meanwhile
+        say(f"compiling {LANES_WHAT}")
+        beside = [(subprocess.Popen(
+            [sys.executable, "-c", f"from heavyhaul.precompile import lane_kernel; "
+             f"lane_kernel({i})"], stdout=subprocess.DEVNULL, stderr=err), err)
+            for i, err in ((i, tempfile.TemporaryFile()) for i in range(len(LANE_MODELS)))]
     try:
         for what, step, module, function in STEPS:
             say(f"loading {what} (cached)" if cached(module, function) else f"compiling {what}")
@@ -75,6 +136,24 @@ def compile_kernels(say: Callable[[str], None] = print) -> list[tuple[str, float
             if not cached(module, function):
                 say(f"  not cached: Numba could not write its cache beside {module}.py; set "
                     "NUMBA_CACHE_DIR to a writable folder, or each run compiles again")
+        if beside:
+            say(f"waiting for {LANES_WHAT}")
+            failed = []
+            for p, err in beside:  # (its errors in a file: a full pipe would block it)
+                if p.wait() != 0:
+                    err.seek(0)
+                    lines = err.read().decode(errors="replace").strip().splitlines()
+                    failed.append(lines[-1] if lines else "no error printed")
+                err.close()
+            beside = []
+            if failed or not lanes_cached():
+                say("  not compiled (they compile on their first use instead): "
+                    + "; ".join(failed))
+        done.append((LANES_WHAT, time.perf_counter() - t_lanes))
+        say(f"  {done[-1][1]:.1f} s")
     finally:
+        for p, err in beside:  # Ctrl-C here: the other processes go too
+            p.kill()
+            err.close()
         _cache._said = said
     return done

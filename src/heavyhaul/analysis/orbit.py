@@ -101,7 +101,7 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
                   checkpoint: Callable[[xr.Dataset], None] | None = None,
                   resume: xr.Dataset | None = None, client=None,
                   kernel: str = "lanes", device: str = "auto",
-                  rtol: float = 1e-7) -> xr.Dataset:
+                  rtol: float = 1e-7, lane_min: int | None = None) -> xr.Dataset:
     """Stroboscopic and impact sections, Lyapunov exponent and label per parameter value.
 
     Parameters
@@ -163,6 +163,15 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
         parameters that choose a law's form (a gear's branch switch, the friction
         law). ``"scalar"``: one point at a time always; ``"core"``: the generic
         kernel only.
+    lane_min
+        with ``kernel = "lanes"``: the fewest points sharing a law's form that run on
+        the lanes (default ``None``: 16, so that a few points do not wait for a lane
+        module to compile). Lower it where that module is compiled already
+        (``heavyhaul compile`` builds the paper preset's and the report's envelope
+        gear's, with ``rk4_event``) and the points lie close in steps per period: a
+        lane block costs about the same however few of its lanes hold points, and
+        runs as long as its longest lane (docs/speed.md). The numbers differ from the
+        scalar path's in their last bits.
     device
         ``"auto"`` (default): the CUDA path (:mod:`heavyhaul.integrate.gpu`, one GPU
         thread per point, float64) where numba-cuda finds a GPU and the points run
@@ -209,11 +218,14 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     dp = integrator == "dp5"
     if dp:
         _dp5_allowed(model, steps_per_period, rtol, client, device)
+    if lane_min is not None:
+        _check_int("lane_min", lane_min, 1, "e.g. lane_min=4, or leave it out (16)")
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
               max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel,
-              device=device, rtol=float(rtol) if dp else None)
+              device=device, rtol=float(rtol) if dp else None,
+              lane_min=LN.MIN_POINTS if lane_min is None else int(lane_min))
     beside = (_check_beside(model, param, values, steps_per_period, resume, kw)
               if check_step and seed == "continue" and not dp and client is None else None)
     try:
@@ -269,11 +281,12 @@ def _half_step(model, param, values, nper, period, progress, client, kw):
     need = np.isin(period, TWIN_LABELS)
     values = np.asarray(values, dtype=np.float64).ravel()
     pk = model.at(param, float(values[0])).chain.pack()
-    on_lanes = LN.takes(kw["kernel"], pk, K.METHODS[kw["integrator"]], len(values))
+    on_lanes = LN.takes(kw["kernel"], pk, K.METHODS[kw["integrator"]], len(values),
+                        kw["lane_min"])
     if (kw["seed"] != "fixed" or not kw["lyapunov"] or client is not None
             or not _split_pays(int((~need).sum()), int(need.sum()), on_lanes)):
         return _orbit(model, param, values, nper, progress, client=client, **kw)
-    lane_min = 1 if on_lanes else LN.MIN_POINTS
+    lane_min = 1 if on_lanes else kw["lane_min"]
     label = np.empty(len(values), dtype=object)
     code = np.zeros(len(values), dtype=np.int64)
     complete, attrs, base = 1, {}, 0
@@ -283,7 +296,7 @@ def _half_step(model, param, values, nper, period, progress, client, kw):
         part = _orbit(model, param, values[idx], nper[idx],
                       None if progress is None else
                       (lambda d, n, b=base: progress(b + d, len(values))),
-                      client=client, lane_min=lane_min, **{**kw, "lyapunov": twin})
+                      client=client, **{**kw, "lyapunov": twin, "lane_min": lane_min})
         label[idx], code[idx] = part["label"].values, part["period"].values
         complete &= int(part.attrs["complete"])
         attrs = part["period"].attrs

@@ -10,10 +10,11 @@ from . import app
 @app.command("compile")
 def compile_cmd():
     """Compile the integration kernels into Numba's cache (make setup runs this once the
-    package is installed): what the first run would otherwise compile on its way, 1.5-2
-    minutes on 2 cores, once per installation. Cached kernels are loaded, not
-    compiled again. The SIMD lane modules (sweeps of 16 points or more) compile on their
-    first use, and say so."""
+    package is installed): what the first run would otherwise compile on its way, once
+    per installation, and the SIMD lane modules (rk4_event) of the paper preset's gear
+    and of the envelope gear with the report's settings, each in a process of its own
+    beside it: 4-5 minutes on 2 cores. Cached kernels are loaded, not compiled again.
+    Other lane modules compile on their first use, and say so."""
     from ..precompile import compile_kernels
 
     done = compile_kernels(say=typer.echo)

@@ -119,6 +119,12 @@ def orbit_cmd(
     kernel: str = typer.Option("lanes", "--kernel", help="lanes (SIMD blocks of 16 points "
                                "where 16 or more share a law's form), scalar (one point at a "
                                "time) or core (the generic kernel)"),
+    lane_min: int = typer.Option(None, "--lane-min", help="with --kernel lanes: the fewest "
+                                 "points sharing a law's form that run on the lanes "
+                                 "[default: 16]; lower where the lane module is compiled "
+                                 "(heavyhaul compile builds the paper preset's and the "
+                                 "envelope gear's, rk4_event) and the points lie close in "
+                                 "steps per period"),
     device: str = typer.Option("auto", "--device", help="auto (a GPU where numba-cuda finds "
                                "one), cpu or cuda"),
 ):
@@ -147,7 +153,7 @@ def orbit_cmd(
     kw = dict(transient=transient, record=record, seed=seed, direction=direction, x0=x0v,
               integrator=integrator, steps_per_period=steps, phi0=phi0, lyapunov=not no_lyap,
               tol=tol, max_period=max_period, check_step=check_step, kernel=kernel, device=device,
-              rtol=rtol)
+              rtol=rtol, lane_min=lane_min)
     if dask and integrator == "dp5":
         raise ParameterError("--dask", "is not taken by --integrator dp5: its points run on "
                              "this machine's Numba threads", dask,

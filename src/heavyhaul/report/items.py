@@ -204,11 +204,13 @@ def verdict_kinds(want: set[str], found: set[str]) -> str:
 
 def _orbit(name, params, param, values, *, transient, record, check=True,
            preset="paper", steps=None, integrator="rk4_event", seed="fixed",
-           direction="up", views=2, kernel=None):
+           direction="up", views=2, kernel=None, lane_min=None):
     opts = dict(param=param, values=[float(v) for v in values], transient=transient,
                 record=record, check_step=check, integrator=integrator, views=views)
     if kernel is not None:
         opts["kernel"] = kernel
+    if lane_min is not None:
+        opts["lane_min"] = lane_min
     if steps is not None:
         opts["steps_per_period"] = steps
     if seed != "fixed":
@@ -323,14 +325,18 @@ def _gear_build(runs, ctx):
 
 def _omega_runs(mode):
     """Each gear over omega on [4, 5.7] with the paper's named frequencies among the
-    values (one run each: the points run in parallel)."""
+    values (one run each: the points run in parallel). The quick sweeps' 6 and 10
+    points run on the SIMD lanes (``lane_min`` 1; ``heavyhaul compile`` builds both
+    lane modules): at nearby steps per period they share blocks, in about half the
+    scalar time (``python benchmarks/lanes.py report``, docs/speed.md)."""
     named = [f for f, _ in PAPER_FREQS]
     grid_d = np.linspace(4.0, 5.7, Q(mode, 0, 8))
     grid_e = np.linspace(4.0, 5.7, Q(mode, 4, 35))
+    lane_min = Q(mode, 1, None)
     runs = [_orbit("omega_default", {}, "omega", np.union1d(grid_d, named),
-                   transient=Q(mode, 10, 50), record=Q(mode, 6, 30)),
+                   transient=Q(mode, 10, 50), record=Q(mode, 6, 30), lane_min=lane_min),
             _orbit("omega_envelope", ENVELOPE, "omega", np.union1d(grid_e, named),
-                   transient=Q(mode, 24, 150), record=Q(mode, 16, 60))]
+                   transient=Q(mode, 24, 150), record=Q(mode, 16, 60), lane_min=lane_min)]
     if mode == "full":  # the route next to the paper's 2P, continued (docs/phenomena.md)
         runs.append(Run("omega_located_branch", "continuation", EL, dict(
             param="omega", start=ROUTE[0], stop=ROUTE[1], max_period=4, transient=150,

@@ -61,6 +61,7 @@ class Run:
             span = _span(vals)
             extra = " --check-step" if o.get("check_step") else ""
             extra += f" --kernel {o['kernel']}" if o.get("kernel") else ""
+            extra += f" --lane-min {o['lane_min']}" if o.get("lane_min") else ""
             extra += f" --x0 {','.join(_num(v) for v in o['x0'])}" if o.get("x0") else ""
             extra += f" --seed {o['seed']} --direction {o.get('direction', 'up')}" \
                 if o.get("seed", "fixed") != "fixed" else ""
@@ -91,7 +92,12 @@ class Run:
 
 
 def _num(v) -> str:
-    return v if isinstance(v, str) else f"{float(v):g}"
+    """``v`` as short as it reads back exactly (4.5666... whole: the command reruns the
+    run's own values)."""
+    if isinstance(v, str):
+        return v
+    short = f"{float(v):g}"
+    return short if float(short) == float(v) else repr(float(v))
 
 
 def _span(vals) -> str:
