@@ -10,7 +10,8 @@ import sys
 # function loaded from it gains its signature as one compiled does. The lane modules
 # (generated, one per law form) compile in processes of their own: one whose function
 # gains a signature counts as precompiled only if it is one of those the compile step
-# builds (that it leaves them in the cache: the next test).
+# builds, and only if it was loaded from the cache, not compiled here (that the compile
+# step puts them there: the next tests).
 SCRIPT = r"""
 import sys, tempfile, warnings
 from pathlib import Path
@@ -69,6 +70,11 @@ for name in sorted(after):
         lanes_used.add(stem)
     if new and stem not in lane_entries:
         print("NOT PRECOMPILED", name, sorted(new))
+for name, mod in list(sys.modules.items()):  # a lane module this process had to compile
+    if name.startswith("heavyhaul_kernels.lanes_"):
+        for attr, f in list(vars(mod).items()):
+            if isinstance(f, Dispatcher) and sum(f.stats.cache_misses.values()):
+                print("NOT PRECOMPILED (compiled in the report)", name, attr)
 print("lane modules", len(lanes_used))
 print("kinds", sorted({r.kind for s in sections() for r in s.runs("quick")}))
 """
@@ -119,7 +125,7 @@ def test_a_cache_it_cannot_write_is_said(monkeypatch):
     before = _cache._said
     monkeypatch.setattr(precompile, "STEPS", (("a kernel", lambda: None, "kernels", "x"),))
     monkeypatch.setattr(precompile, "cached", lambda module, function: False)
-    monkeypatch.setattr(precompile, "lanes_cached", lambda: True)
+    monkeypatch.setattr(precompile, "lane_module_cold", lambda i: False)
     said = []
     precompile.compile_kernels(say=said.append)
     i = said.index("compiling a kernel")
@@ -136,10 +142,44 @@ def test_lane_modules_that_fail_to_compile_are_said_and_left_to_their_first_use(
         return popen([sys.executable, "-c", "import sys; sys.exit('no memory for LLVM')"], **kw)
 
     monkeypatch.setattr(precompile, "STEPS", ())
-    monkeypatch.setattr(precompile, "lanes_cached", lambda: False)
+    monkeypatch.setattr(precompile, "lane_module_cold", lambda i: True)
     monkeypatch.setattr(precompile.subprocess, "Popen", failing)
     said = []
     done = precompile.compile_kernels(say=said.append)
     assert said[0] == f"compiling {precompile.LANES_WHAT}"
     assert "not compiled (they compile on their first use instead): no memory for LLVM" in said[-2]
     assert [w for w, _ in done] == [precompile.LANES_WHAT]
+
+
+def test_each_lane_kernel_runs_its_point_on_its_lane_module(monkeypatch):
+    # the compile step's child processes: each runs one point on the lanes of its model
+    from heavyhaul import precompile
+    from heavyhaul.integrate import lanes
+
+    ran, sweep = [], lanes.sweep
+
+    def counted(*args):
+        done = sweep(*args)
+        ran.append(int(done.sum()))
+        return done
+
+    monkeypatch.setattr(lanes, "sweep", counted)
+    for i in range(len(precompile.LANE_MODELS)):
+        ran.clear()
+        precompile.lane_kernel(i)
+        assert ran == [1]
+
+
+def test_lane_modules_compiled_but_not_cached_are_said(monkeypatch):
+    # the children succeed, yet the cache holds nothing (a read-only cache folder)
+    from heavyhaul import precompile
+
+    popen = subprocess.Popen
+    monkeypatch.setattr(precompile, "STEPS", ())
+    monkeypatch.setattr(precompile, "lane_module_cold", lambda i: True)
+    monkeypatch.setattr(precompile, "lanes_cached", lambda: False)
+    monkeypatch.setattr(precompile.subprocess, "Popen",
+                        lambda args, **kw: popen([sys.executable, "-c", "pass"], **kw))
+    said = []
+    precompile.compile_kernels(say=said.append)
+    assert "not cached" in said[-2] and "NUMBA_CACHE_DIR" in said[-2]

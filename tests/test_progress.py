@@ -115,3 +115,18 @@ def test_the_estimate_counts_the_check_beside_a_continued_sweep(monkeypatch):
     monkeypatch.setattr(O, "BESIDE_MIN_STEPS", 1e30)  # too short: the check after it
     assert estimate_time("paper", "omega", vals, check_step=True, **kw)["seconds"] == \
         pytest.approx(3 * plain)
+
+
+def test_the_estimate_of_a_small_lane_sweep_charges_whole_blocks():
+    # lane_min = 1 puts 3 points on the lanes: one block of 8 with the twin, on one thread,
+    # at the calibrated cost of 8 points' steps (a block costs its width however filled)
+    from heavyhaul.integrate import lanes as LN
+
+    vals = np.linspace(5.0, 5.1, 3)
+    kw = dict(transient=3, record=3, integrator="rk4_event", steps_per_period=1000)
+    e = estimate_time("paper", "omega", vals, lane_min=1, **kw)
+    assert e["lanes"] and e["threads"] == 1
+    assert e["seconds"] == pytest.approx(e["per_step"] * 1000 * 6 * (LN.NL // 2), rel=1e-9)
+    assert not estimate_time("paper", "omega", vals, **kw)["lanes"]  # 16 by default
+    with pytest.raises(Exception, match="lane_min"):
+        estimate_time("paper", "omega", vals, lane_min=0, **kw)

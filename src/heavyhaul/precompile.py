@@ -78,23 +78,26 @@ def lane_kernel(i: int) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the coarse step's warning
         orbit_diagram(_lane_model(LANE_MODELS[i][1]), "omega", [5.0], transient=0, record=2,
-                      steps_per_period=400, lane_min=1)
+                      steps_per_period=400, integrator="rk4_event", kernel="lanes",
+                      lane_min=1, device="cpu")
+
+
+def lane_module_cold(i: int) -> bool:
+    """Whether Numba's cache lacks the lane module of model ``i`` of :data:`LANE_MODELS`."""
+    from .integrate import kernels as K
+    from .integrate import lanes
+
+    pk = _lane_model(LANE_MODELS[i][1]).chain.pack()
+    known = set(lanes._noted)
+    mod = lanes.module(pk, dict(lanes.form(pk, pk.p)), K.RK4_EVENT)  # loads, compiles nothing
+    if mod not in known:  # its first use in this process still says it compiles, if it does
+        lanes._noted.discard(mod)
+    return lanes.cold(mod.__file__)
 
 
 def lanes_cached() -> bool:
     """Whether Numba's cache holds the lane module of every model of :data:`LANE_MODELS`."""
-    from .integrate import kernels as K
-    from .integrate import lanes
-
-    lanes.LOG.disabled = True  # module()'s note that it compiles: not here, it only looks
-    try:
-        for _, params in LANE_MODELS:
-            pk = _lane_model(params).chain.pack()
-            if lanes.cold(lanes.module(pk, dict(lanes.form(pk, pk.p)), K.RK4_EVENT).__file__):
-                return False
-        return True
-    finally:
-        lanes.LOG.disabled = False
+    return not any(lane_module_cold(i) for i in range(len(LANE_MODELS)))
 
 
 def cached(module: str, function: str) -> bool:
@@ -116,15 +119,14 @@ def compile_kernels(say: Callable[[str], None] = print) -> list[tuple[str, float
     said, _cache._said = _cache._said, True  # its lines say what compiles: no logger note
     done = []
     t_lanes, beside = time.perf_counter(), []
-    if lanes_cached():
-        say(f"loading {LANES_WHAT} (cached)")
-    else:  # beside this process, which compiles the core meanwhile
-        say(f"compiling {LANES_WHAT}")
-        beside = [(subprocess.Popen(
-            [sys.executable, "-c", f"from heavyhaul.precompile import lane_kernel; "
-             f"lane_kernel({i})"], stdout=subprocess.DEVNULL, stderr=err), err)
-            for i, err in ((i, tempfile.TemporaryFile()) for i in range(len(LANE_MODELS)))]
     try:
+        cold = [i for i in range(len(LANE_MODELS)) if lane_module_cold(i)]
+        say(f"compiling {LANES_WHAT}" if cold else f"loading {LANES_WHAT} (cached)")
+        for i in cold:  # beside this process, which compiles the core meanwhile
+            err = tempfile.TemporaryFile()  # (a file: a full pipe would block the child)
+            beside.append((subprocess.Popen(
+                [sys.executable, "-c", f"from heavyhaul.precompile import lane_kernel; "
+                 f"lane_kernel({i})"], stdout=subprocess.DEVNULL, stderr=err), err))
         for what, step, module, function in STEPS:
             say(f"loading {what} (cached)" if cached(module, function) else f"compiling {what}")
             t0 = time.perf_counter()
@@ -139,21 +141,25 @@ def compile_kernels(say: Callable[[str], None] = print) -> list[tuple[str, float
         if beside:
             say(f"waiting for {LANES_WHAT}")
             failed = []
-            for p, err in beside:  # (its errors in a file: a full pipe would block it)
+            for p, err in beside:
                 if p.wait() != 0:
                     err.seek(0)
                     lines = err.read().decode(errors="replace").strip().splitlines()
                     failed.append(lines[-1] if lines else "no error printed")
                 err.close()
             beside = []
-            if failed or not lanes_cached():
+            if failed:
                 say("  not compiled (they compile on their first use instead): "
                     + "; ".join(failed))
+            elif not lanes_cached():
+                say("  not cached: Numba could not write their cache; set NUMBA_CACHE_DIR to "
+                    "a writable folder, or each first use compiles them again")
         done.append((LANES_WHAT, time.perf_counter() - t_lanes))
         say(f"  {done[-1][1]:.1f} s")
     finally:
         for p, err in beside:  # Ctrl-C here: the other processes go too
             p.kill()
+            p.wait()
             err.close()
         _cache._said = said
     return done

@@ -416,14 +416,17 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
                   record: int = 100, integrator: str = "rk4_event",
                   steps_per_period=None, lyapunov: bool = True, check_step: bool = False,
                   seed: str = "fixed", calibration: int = 2, kernel: str = "lanes",
-                  rtol: float = 1e-7, recalibrate: bool = False) -> dict:
+                  rtol: float = 1e-7, recalibrate: bool = False,
+                  lane_min: int | None = None) -> dict:
     """How long :func:`orbit_diagram` with these arguments will take here, in s: the
     middle value is run for ``calibration`` forcing periods, as one point or, where the
     sweep will run on the SIMD lanes, as a lane group of 16 (after a first call at 64
     steps per period that loads the compiled kernels, which the sweep would do anyway),
     and its time per point and RK4 step is scaled by every point's steps, the periods,
     the Numba threads the points share (``seed = "fixed"``; one after another with
-    ``"continue"``) and the half-step rerun of ``check_step`` (twice the steps, the
+    ``"continue"``; on the lanes whole blocks of 8 points with the twin or 16 without,
+    however few of their lanes hold points, ``lane_min`` as :func:`orbit_diagram`'s) and
+    the half-step rerun of ``check_step`` (twice the steps, the
     twin taken to run everywhere: at most that, since the rerun leaves it out at points
     that do not need it; with ``"continue"`` it runs beside the first pass, in another
     process). Returns
@@ -458,8 +461,11 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
     used = min(threads, len(values))
     pk = model.chain.pack()
+    if lane_min is not None:
+        _check_int("lane_min", lane_min, 1, "e.g. lane_min=4, or leave it out (16)")
     on_lanes = (integrator != "dp5" and seed == "fixed"
-                and LN.takes(kernel, pk, K.METHODS.get(integrator, -1), len(values)))
+                and LN.takes(kernel, pk, K.METHODS.get(integrator, -1), len(values),
+                             LN.MIN_POINTS if lane_min is None else int(lane_min)))
     key = _rate_key(pk, param, integrator, on_lanes, lyapunov, kernel, steps_per_period, rtol)
     old = None if recalibrate else _rates().get(key)
     if integrator == "dp5":
@@ -500,6 +506,11 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     if steps is None:  # every point at the calibrated step (s), for its own period
         steps = np.array([_period(model, param, float(x)) for x in values]) / old["h"]
     work = float(np.sum(steps)) * (transient + record)
+    if on_lanes:  # a lane block costs its whole width, however few of its lanes hold points
+        width = LN.NL // 2 if lyapunov else LN.NL
+        blocks = -(-len(values) // width)
+        work *= blocks * width / len(values)
+        used = min(threads, blocks)
     # the half-step rerun: twice the steps, beside the first pass where that runs on one core
     beside = (seed == "continue" and integrator != "dp5" and numba.get_num_threads() > 1
               and 2 * work >= BESIDE_MIN_STEPS)

@@ -15,7 +15,10 @@ def compile_cmd():
     and of the envelope gear with the report's settings, each in a process of its own
     beside it: 4-5 minutes on 2 cores. Cached kernels are loaded, not compiled again.
     Other lane modules compile on their first use, and say so."""
+    import time
+
     from ..precompile import compile_kernels
 
-    done = compile_kernels(say=typer.echo)
-    typer.echo(f"compile: {sum(s for _, s in done):.0f} s; later runs load these kernels")
+    t0 = time.perf_counter()
+    compile_kernels(say=typer.echo)  # (the lane modules' time overlaps the others')
+    typer.echo(f"compile: {time.perf_counter() - t0:.0f} s; later runs load these kernels")

@@ -162,7 +162,7 @@ def orbit_cmd(
     seconds = None if dask else _estimate(
         P, param, vals, n2, out if resume else None, transient=transient, record=record,
         integrator=integrator, steps_per_period=steps, lyapunov=not no_lyap,
-        check_step=check_step, seed=seed, kernel=kernel, rtol=rtol)
+        check_step=check_step, seed=seed, kernel=kernel, rtol=rtol, lane_min=lane_min)
     total = len(vals) * n2 * (2 if check_step else 1)
     label = f"{param} sweep" + (f" x {param2}" if param2 else "")
     with dask_client(dask, seed) as client, Reporter(label, total, "points", seconds) as rep:
