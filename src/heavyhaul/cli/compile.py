@@ -13,7 +13,7 @@ def compile_cmd():
     package is installed): what the first run would otherwise compile on its way, once
     per installation, and the SIMD lane modules (rk4_event) of the paper preset's gear
     and of the envelope gear with the report's settings, each in a process of its own
-    beside it: 4-5 minutes on 2 cores. Cached kernels are loaded, not compiled again.
+    beside it: 4-6 minutes on 2 cores. Cached kernels are loaded, not compiled again.
     Other lane modules compile on their first use, and say so."""
     import time
 
