@@ -22,7 +22,8 @@ thread, with and without the Lyapunov twin (a block holds 8 points and their twi
 ``python benchmarks/lanes.py report``: the quick report's orbit sweeps (with their step
 check and views, through the report's own code) on the lanes with ``lane_min = 1`` and
 on the scalar path, one Numba thread, one run each, lanes first (their modules
-compiled by ``heavyhaul compile``); whether their labels agree."""
+compiled by ``heavyhaul compile``); whether their labels agree. ``report --full
+omega_default``: the full report's runs named (all four without names)."""
 
 import os
 import subprocess
@@ -144,7 +145,8 @@ def fill():
                   f"  {t['scalar'] / t['lanes']:.2f}x", flush=True)
 
 
-def report():
+def report(mode="quick", names=("omega_default", "omega_envelope", "ft4e5_envelope",
+                                  "ft4e6_envelope")):
     import tempfile
     from pathlib import Path
 
@@ -153,12 +155,12 @@ def report():
 
     warnings.simplefilter("ignore")
     numba.set_num_threads(1)
-    runs = {r.name: r for s in sections() for r in s.runs("quick")}
+    runs = {r.name: r for s in sections() for r in s.runs(mode)}
     folder = Path(tempfile.mkdtemp())
-    print("the quick report's orbit sweeps, step check and views, one thread, one run each")
+    print(f"the {mode} report's orbit sweeps, step check and views, one thread, one run each")
     print(f"{'run':16s} {'points':>6s} {'lanes (s)':>9s} {'scalar (s)':>10s}  lanes faster by"
           "  labels")
-    for name in ("omega_default", "omega_envelope", "ft4e5_envelope", "ft4e6_envelope"):
+    for name in names:
         t, lab = {}, {}
         for lane_min in (1, None):
             run = runs[name]
@@ -178,8 +180,10 @@ if __name__ == "__main__":
         steps()
     elif arg == ["fill"]:
         fill()
-    elif arg == ["report"]:
-        report()
+    elif arg[:1] == ["report"]:  # report [--full] [run names]
+        full = "--full" in arg
+        names = [a for a in arg[1:] if a != "--full"]
+        report("full" if full else "quick", *([names] if names else []))
     elif arg == ["steps-child"]:
         warnings.simplefilter("ignore")
         steps_child()

@@ -147,9 +147,10 @@ def test_a_continuations_printed_command_makes_the_call_the_report_made(monkeypa
 
 
 def test_an_omega_sweeps_printed_command_makes_the_call_the_report_made(monkeypatch):
-    """The quick report's omega sweeps run on the SIMD lanes (``lane_min`` 1, their lane
-    modules compiled by ``heavyhaul compile``), and the command under their figures says
-    so: run, it calls ``orbit_diagram`` with the report's options."""
+    """The quick report's omega sweeps and the full report's ``omega_default`` run on the
+    SIMD lanes (``lane_min`` 1, their lane modules compiled by ``heavyhaul compile``), and
+    the command under their figures says so: run, it calls ``orbit_diagram`` with the
+    report's options."""
     import shlex
 
     from typer.testing import CliRunner
@@ -180,7 +181,9 @@ def test_an_omega_sweeps_printed_command_makes_the_call_the_report_made(monkeypa
         CliRunner().invoke(app, shlex.split(run.command())[1:])
         assert len(calls) == 2 and calls[0] == calls[1], calls
     full = {r.name: r for s in I.sections() for r in s.runs("full")}
-    assert "lane_min" not in full["omega_envelope"].options  # the full report's 16
+    assert "lane_min" not in full["omega_envelope"].options  # the full report's 41: 16
+    assert full["omega_default"].options["lane_min"] == 1  # its 14 on the lanes too
+    assert "--lane-min 1" in full["omega_default"].command()
 
 
 def test_the_route_finding_chains_the_doublings_and_places_the_papers_frequency():

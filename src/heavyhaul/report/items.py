@@ -325,18 +325,20 @@ def _gear_build(runs, ctx):
 
 def _omega_runs(mode):
     """Each gear over omega on [4, 5.7] with the paper's named frequencies among the
-    values (one run each: the points run in parallel). The quick sweeps' 6 and 10
-    points run on the SIMD lanes (``lane_min`` 1; ``heavyhaul compile`` builds both
-    lane modules): at nearby steps per period they share blocks, in about half the
-    scalar time (``python benchmarks/lanes.py report``, docs/speed.md)."""
+    values (one run each: the points run in parallel). The sweeps of fewer than 16
+    points run on the SIMD lanes all the same (``lane_min`` 1: the quick ones' 6 and 10,
+    the full ``omega_default``'s 14; ``heavyhaul compile`` builds both lane modules): at
+    nearby steps per period they share blocks, in about half the scalar time (``python
+    benchmarks/lanes.py report``, docs/speed.md). The full ``omega_envelope``'s 41
+    points keep the default 16."""
     named = [f for f, _ in PAPER_FREQS]
     grid_d = np.linspace(4.0, 5.7, Q(mode, 0, 8))
     grid_e = np.linspace(4.0, 5.7, Q(mode, 4, 35))
-    lane_min = Q(mode, 1, None)
     runs = [_orbit("omega_default", {}, "omega", np.union1d(grid_d, named),
-                   transient=Q(mode, 10, 50), record=Q(mode, 6, 30), lane_min=lane_min),
+                   transient=Q(mode, 10, 50), record=Q(mode, 6, 30), lane_min=1),
             _orbit("omega_envelope", ENVELOPE, "omega", np.union1d(grid_e, named),
-                   transient=Q(mode, 24, 150), record=Q(mode, 16, 60), lane_min=lane_min)]
+                   transient=Q(mode, 24, 150), record=Q(mode, 16, 60),
+                   lane_min=Q(mode, 1, None))]
     if mode == "full":  # the route next to the paper's 2P, continued (docs/phenomena.md)
         runs.append(Run("omega_located_branch", "continuation", EL, dict(
             param="omega", start=ROUTE[0], stop=ROUTE[1], max_period=4, transient=150,
