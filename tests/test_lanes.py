@@ -133,6 +133,25 @@ def test_a_lane_kernel_about_to_compile_says_so(monkeypatch, caplog):
     assert len(said) == 1 and "1-3 minutes" in said[0]
 
 
+def test_a_lane_module_looked_up_quietly_leaves_its_note_for_its_first_use(monkeypatch,
+                                                                          caplog):
+    # heavyhaul compile looks a lane module up to see whether it is cold; a run that
+    # uses it later in that process still says it compiles
+    import logging
+
+    from heavyhaul.models.chain import build_chain
+
+    pk = build_chain(hh.preset("paper")).pack()
+    monkeypatch.setattr(lanes, "_noted", set())
+    monkeypatch.setattr(lanes, "cold", lambda f: True)
+    with caplog.at_level(logging.INFO, logger="heavyhaul"):
+        lanes.module(pk, {}, note=False)
+        assert not [r for r in caplog.records if "SIMD lane kernel" in r.message]
+        lanes.module(pk, {})
+    said = [r.message for r in caplog.records if "SIMD lane kernel" in r.message]
+    assert len(said) == 1
+
+
 def test_a_zero_rate_is_compiled_out_only_where_every_point_of_the_block_has_it():
     from heavyhaul.models import elements as el
     from heavyhaul.models.chain import build_chain

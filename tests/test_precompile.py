@@ -183,3 +183,30 @@ def test_lane_modules_compiled_but_not_cached_are_said(monkeypatch):
     said = []
     precompile.compile_kernels(say=said.append)
     assert "not cached" in said[-2] and "NUMBA_CACHE_DIR" in said[-2]
+
+
+def test_every_report_run_on_the_lanes_below_16_points_has_its_module_built():
+    # a report run given lane_min (quick or full) runs on the lanes however few its points;
+    # its lane module is among those heavyhaul compile builds (rk4_event, the paper preset
+    # with the same parameters set), or the report compiles it first (1-3 minutes)
+    from heavyhaul import precompile
+    from heavyhaul.report.items import sections
+
+    built = [params for _, params in precompile.LANE_MODELS]
+    given = [r for mode in ("quick", "full") for s in sections() for r in s.runs(mode)
+             if r.options.get("lane_min") is not None]
+    assert {r.name for r in given} >= {"omega_default", "omega_envelope"}
+    for r in given:
+        assert r.preset == "paper" and r.options["integrator"] == "rk4_event", r.name
+        assert r.params in built, (r.name, r.params)
+
+
+def test_looking_up_whether_a_lane_module_is_cold_leaves_its_compile_note(monkeypatch):
+    # heavyhaul compile asks before it builds; a run in the same process that then
+    # compiles the module still says so
+    from heavyhaul import precompile
+    from heavyhaul.integrate import lanes
+
+    monkeypatch.setattr(lanes, "_noted", set())
+    precompile.lane_module_cold(0)
+    assert not lanes._noted

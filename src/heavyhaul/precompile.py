@@ -88,10 +88,7 @@ def lane_module_cold(i: int) -> bool:
     from .integrate import lanes
 
     pk = _lane_model(LANE_MODELS[i][1]).chain.pack()
-    known = set(lanes._noted)
-    mod = lanes.module(pk, dict(lanes.form(pk, pk.p)), K.RK4_EVENT)  # loads, compiles nothing
-    if mod not in known:  # its first use in this process still says it compiles, if it does
-        lanes._noted.discard(mod)
+    mod = lanes.module(pk, dict(lanes.form(pk, pk.p)), K.RK4_EVENT, note=False)
     return lanes.cold(mod.__file__)
 
 

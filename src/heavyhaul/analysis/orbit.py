@@ -90,6 +90,14 @@ def _check_int(name, v, lo, fix):
         raise ParameterError(name, f"must be an integer >= {lo}", v, fix)
 
 
+def _lane_min(v) -> int:
+    """``lane_min`` checked (an integer >= 1), the lanes' default 16 where it is None."""
+    if v is None:
+        return LN.MIN_POINTS
+    _check_int("lane_min", v, 1, "e.g. lane_min=4, or leave it out (16)")
+    return int(v)
+
+
 def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int = 300,
                   record: int = 100, seed: str = "fixed", direction: str = "up",
                   integrator: str = "rk4_event", steps_per_period: int | None = None,
@@ -218,14 +226,12 @@ def orbit_diagram(params, param: str, values: Sequence[float], *, transient: int
     dp = integrator == "dp5"
     if dp:
         _dp5_allowed(model, steps_per_period, rtol, client, device)
-    if lane_min is not None:
-        _check_int("lane_min", lane_min, 1, "e.g. lane_min=4, or leave it out (16)")
     kw = dict(transient=transient, record=record, seed=seed, direction=direction,
               integrator=integrator, phi0=phi0, x0=x0, lyapunov=lyapunov, d0=d0, tol=tol,
               max_period=max_period, lyap_tol=lyap_tol,
               max_impacts_per_period=max_impacts_per_period, u_bound=u_bound, kernel=kernel,
               device=device, rtol=float(rtol) if dp else None,
-              lane_min=LN.MIN_POINTS if lane_min is None else int(lane_min))
+              lane_min=_lane_min(lane_min))
     beside = (_check_beside(model, param, values, steps_per_period, resume, kw)
               if check_step and seed == "continue" and not dp and client is None else None)
     try:
@@ -461,11 +467,10 @@ def estimate_time(params, param: str, values: Sequence[float], *, transient: int
     threads = max(1, numba.get_num_threads()) if seed == "fixed" else 1
     used = min(threads, len(values))
     pk = model.chain.pack()
-    if lane_min is not None:
-        _check_int("lane_min", lane_min, 1, "e.g. lane_min=4, or leave it out (16)")
+    lane_min = _lane_min(lane_min)
     on_lanes = (integrator != "dp5" and seed == "fixed"
                 and LN.takes(kernel, pk, K.METHODS.get(integrator, -1), len(values),
-                             LN.MIN_POINTS if lane_min is None else int(lane_min)))
+                             lane_min))
     key = _rate_key(pk, param, integrator, on_lanes, lyapunov, kernel, steps_per_period, rtol)
     old = None if recalibrate else _rates().get(key)
     if integrator == "dp5":
@@ -661,7 +666,7 @@ def _orbit(model: Model, param, values, steps_per_period, progress, *, transient
     kernel = _device_kernel(device, kernel, seed, client)
     job = dict(ref=ref, method=method, kernel=kernel, transient=transient, record=record,
                u_bound=u_bound, contact_e=contact_e, d0=dd,
-               lane_min=LN.MIN_POINTS if lane_min is None else int(lane_min))
+               lane_min=_lane_min(lane_min))
 
     def partial():
         return _dataset(model, param, values, out, done, H, nper, T, integrator, transient,

@@ -527,16 +527,19 @@ def _put(W, ry, rs, rm, l, y, s, modes):
         W[(rm + e) * NL + l] = modes[e]
 
 
-def module(pk, baked: dict, method: int = K.RK4):
+def module(pk, baked: dict, method: int = K.RK4, note: bool = True):
     """The generated lane module for the structure of packed chain ``pk`` with the
     parameter slots ``baked`` (slot: value) as constants, for ``method`` (``K.RK4`` or
-    ``K.RK4_EVENT``: its vector step is ``step_vector``)."""
+    ``K.RK4_EVENT``: its vector step is ``step_vector``). Loading it compiles nothing;
+    with ``note`` it says, once per process, that its first call compiles where
+    Numba's cache lacks it (``note=False``: looked up only, the note left for its use)."""
     src = _source(codegen.structure(pk), baked, method == K.RK4_EVENT)
     mod = codegen.load(src, "lanes", GENERATOR_VERSION)
-    if mod not in _noted and cold(mod.__file__):
-        LOG.info("compiling the SIMD lane kernel for this chain, law form and method: 1-3 "
-                 "minutes, once; later runs load it from Numba's cache")
-    _noted.add(mod)
+    if note and mod not in _noted:
+        if cold(mod.__file__):
+            LOG.info("compiling the SIMD lane kernel for this chain, law form and method: "
+                     "1-3 minutes, once; later runs load it from Numba's cache")
+        _noted.add(mod)
     return mod
 
 
