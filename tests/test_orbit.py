@@ -87,6 +87,7 @@ def test_a_point_that_goes_deeper_than_the_step_assumes_is_flagged():
     (dict(param="omega", values=[]), "values must hold at least one value"),
     (dict(param="omega", values=[-1.0]), "omega must be > 0"),
     (dict(param="omega", values=[5.0], record=1), "record must be an integer >= 2"),
+    (dict(param="omega", values=[5.0], transient=True), "transient must be an integer >= 0"),
     (dict(param="omega", values=[5.0], tol=2.0), "tol must lie in (0, 1)"),
     (dict(param="omega", values=[5.0], seed="random"), "seed must be one of"),
     (dict(param="omega", values=[5.0], d0=0.0), "d0 must be a finite number > 0"),

@@ -185,7 +185,7 @@ def test_lane_modules_compiled_but_not_cached_are_said(monkeypatch):
     assert "not cached" in said[-2] and "NUMBA_CACHE_DIR" in said[-2]
 
 
-def test_every_report_run_on_the_lanes_below_16_points_has_its_module_built():
+def test_every_report_run_given_lane_min_has_its_lane_module_built():
     # a report run given lane_min (quick or full) runs on the lanes however few its points;
     # its lane module is among those heavyhaul compile builds (rk4_event, the paper preset
     # with the same parameters set), or the report compiles it first (1-3 minutes)

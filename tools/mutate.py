@@ -1212,7 +1212,7 @@ MUTATIONS = [
       "lane modules Numba could not cache are not said: every first use compiles again"),
     M("precompile-no-paper-lanes", "precompile.py",
       '    ("the paper preset\'s gear", {}),', "",
-      ("test_precompile.py::test_every_report_run_on_the_lanes_below_16_points_has_its_module_built",),
+      ("test_precompile.py::test_every_report_run_given_lane_min_has_its_lane_module_built",),
       "heavyhaul compile leaves the paper preset's lane module (both reports' omega_default) "
       "to the report"),
     M("lane-lookup-notes", "integrate/lanes.py",
@@ -1220,6 +1220,11 @@ MUTATIONS = [
       ("test_lanes.py::test_a_lane_module_looked_up_quietly_leaves_its_note_for_its_first_use",),
       "heavyhaul compile's look-up of a lane module uses up its compile note: its first "
       "use compiles for minutes unsaid"),
+    M("sweep-int-takes-bool", "analysis/orbit.py",
+      "    if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) and v >= lo):",
+      "    if not (isinstance(v, (int, np.integer)) and v >= lo):",
+      ("test_orbit.py::test_bad_sweep_input",),
+      "a sweep takes transient=True as 1 period (a bool is an int in Python)"),
     M("precompile-cold-lookup-notes", "precompile.py",
       "K.RK4_EVENT, note=False)", "K.RK4_EVENT)",
       ("test_precompile.py::test_looking_up_whether_a_lane_module_is_cold_leaves_its_compile_note",),

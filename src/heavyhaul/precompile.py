@@ -54,7 +54,8 @@ STEPS: tuple[tuple[str, Callable[[], None], str, str], ...] = (
 
 
 # (what, the paper preset's parameters set) of each lane module compiled beside the core:
-# the quick report's two omega sweeps run on them (heavyhaul.report.items)
+# the quick report's two omega sweeps and the full report's omega_default run on them
+# (heavyhaul.report.items; tests/test_precompile.py checks every run given lane_min)
 LANE_MODELS: tuple[tuple[str, dict], ...] = (
     ("the paper preset's gear", {}),
     ("the envelope gear with the report's settings", ENVELOPE),

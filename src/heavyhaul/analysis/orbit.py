@@ -86,7 +86,7 @@ def classify(strobe: np.ndarray, lam: float, T: float, tol: float, max_period: i
 
 
 def _check_int(name, v, lo, fix):
-    if not (isinstance(v, (int, np.integer)) and v >= lo):
+    if isinstance(v, bool) or not (isinstance(v, (int, np.integer)) and v >= lo):
         raise ParameterError(name, f"must be an integer >= {lo}", v, fix)
 
 
