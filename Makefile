@@ -26,7 +26,7 @@ demo: $(STAMP)  # the paper preset's run, then the quick report (2-5 minutes on 
 	@echo "demo: the quick report in demo/report/index.html (Markdown twin demo/report/index.md,"
 	@echo "      figures in demo/report/img, runs in demo/report/runs); make reproduce writes the full one"
 
-reproduce: $(STAMP)  # the full report in report/ (20-45 minutes on 2 cores; it says so first)
+reproduce: $(STAMP)  # the full report in report/ (10-45 minutes on 2 cores; it says so first)
 	$(BIN)/heavyhaul reproduce --full --out report
 
 # Debian's chromium and chromedriver for the report's browser test: installed where this

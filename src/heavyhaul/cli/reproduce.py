@@ -11,7 +11,7 @@ from . import app
 
 # what each mode cost on two 2-core machines (docs/report.md), said before it starts
 EXPECTED = {"quick": "2-5 minutes on 2 cores (first run; cached runs are loaded)",
-            "full": "20-45 minutes on 2 cores (first run; cached runs are loaded)"}
+            "full": "10-45 minutes on 2 cores (first run; cached runs are loaded)"}
 
 
 @app.command("reproduce")
