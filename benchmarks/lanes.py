@@ -145,8 +145,10 @@ def fill():
                   f"  {t['scalar'] / t['lanes']:.2f}x", flush=True)
 
 
-def report(mode="quick", names=("omega_default", "omega_envelope", "ft4e5_envelope",
-                                  "ft4e6_envelope")):
+REPORT_RUNS = ("omega_default", "omega_envelope", "ft4e5_envelope", "ft4e6_envelope")
+
+
+def report(mode="quick", names=REPORT_RUNS):
     import tempfile
     from pathlib import Path
 
@@ -181,9 +183,8 @@ if __name__ == "__main__":
     elif arg == ["fill"]:
         fill()
     elif arg[:1] == ["report"]:  # report [--full] [run names]
-        full = "--full" in arg
         names = [a for a in arg[1:] if a != "--full"]
-        report("full" if full else "quick", *([names] if names else []))
+        report("full" if "--full" in arg else "quick", names or REPORT_RUNS)
     elif arg == ["steps-child"]:
         warnings.simplefilter("ignore")
         steps_child()
