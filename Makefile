@@ -47,15 +47,25 @@ test-slow: $(STAMP)  # the cases marked slow (pytest's "no tests" exit 5 is fine
 mutate: $(STAMP)  # one-line mutations of a copy of the source, each against its tests
 	$(BIN)/python tools/mutate.py
 
-bench: $(STAMP)  # every table of docs/speed.md: C baselines, lanes, threads, fixed cost, peers
+# The JAX peer (jax and diffrax, the versions benchmarks/results/peers.md ran) in a venv
+# of its own, kept apart from heavyhaul's; where they cannot be installed, the peers
+# script skips its JAX rows and says why.
+JAXVENV := .venv-jax
+JAXPKGS := jax==0.10.2 jaxlib==0.10.2 diffrax==0.7.2
+$(JAXVENV)/.installed-stamp:
+	@{ $(PY) -m venv $(JAXVENV) && $(JAXVENV)/bin/python -m pip install -q $(JAXPKGS) numpy && \
+	  touch $@; } || echo "bench: could not install $(JAXPKGS): the JAX rows will be skipped"
+JAXRUN = env $$([ -f $(JAXVENV)/.installed-stamp ] && echo HEAVYHAUL_JAX_PYTHON=$(JAXVENV)/bin/python)
+
+bench: $(STAMP) $(JAXVENV)/.installed-stamp  # every table of docs/speed.md: C baselines, lanes, threads, fixed cost, peers
 	$(BIN)/python benchmarks/bench.py
 	$(BIN)/python benchmarks/uneven.py
 	$(BIN)/python benchmarks/located.py
 	$(BIN)/python benchmarks/startup.py
-	$(BIN)/python benchmarks/peers.py --no-sharp-event
+	$(JAXRUN) $(BIN)/python benchmarks/peers.py --no-sharp-event
 
-bench-peers: $(STAMP)  # with the sharp switch under rk4_event too (12 more CPU-minutes: it chatters)
-	$(BIN)/python benchmarks/peers.py
+bench-peers: $(STAMP) $(JAXVENV)/.installed-stamp  # with the sharp switch under rk4_event too (12 more CPU-minutes: it chatters)
+	$(JAXRUN) $(BIN)/python benchmarks/peers.py
 
 bench-startup: $(STAMP)  # the CLI's fixed cost before the first step, warm cache
 	$(BIN)/python benchmarks/startup.py

@@ -87,11 +87,14 @@ def orbit_bench():
         return time.perf_counter() - t
 
     tcn = min(c_parallel() for _ in range(3))
-    t1 = min(ours(1)[0] for _ in range(3))
-    tn, ds = min((ours(all_threads) for _ in range(3)), key=lambda r: r[0])
+    # one thread and all, alternated (a slow spell of the shared machine hits both), best of 5
+    runs = [(ours(1)[0], ours(all_threads)) for _ in range(5)]
+    t1 = min(r[0] for r in runs)
+    tn, ds = min((r[1] for r in runs), key=lambda r: r[0])
     numba.set_num_threads(all_threads)
     print(f"\norbit diagram: {OD['n']} omega in [{OD['lo']}, {OD['hi']}], {OD['nper']} steps per "
-          f"period, {OD['trans']} + {OD['rec']} periods, sharp switch, plain RK4, best of 3")
+          f"period, {OD['trans']} + {OD['rec']} periods, sharp switch, plain RK4, best of 3 (C), "
+          "of 5 (heavyhaul, one thread and all alternated)")
     print(f"{'plain C -O3 -march=native, one core':48s} {tc:8.3f} s   1.00x")
     print(f"{f'plain C, {len(parts)} processes on parts of the range':48s} {tcn:8.3f} s   "
           f"{tc / tcn:.2f}x (the machine's own scaling)")

@@ -12,12 +12,16 @@ On one core each, in one run, so that every ratio has the same baseline:
   side (``heavyhaul.integrate.reference``). It runs on short horizons (the whole sweep would
   take CPU-hours, and the reference refuses the sharp switch's sliding) and is
   compared per step, per right-hand-side evaluation and, at matched accuracy, per
-  simulated second;
+  simulated second. heavyhaul's ``rk4_event`` per step is also taken from the same 64
+  omega of the smooth blend at each point's default step, 3 + 3 periods: at 2000 steps
+  per period that blend is beyond RK4's stability, and the event method's cost there is
+  that of switches the spoilt state crosses;
 * JAX (+ diffrax) on the CPU, float64, ``vmap`` over the 64 omega, one core: a hand-written
   RK4 in ``lax.fori_loop`` and diffrax's ``diffeqsolve`` with the classical RK4 tableau and
   ``ConstantStepSize``. Compile time is reported apart. JAX runs in a subprocess of the
-  interpreter in ``HEAVYHAUL_JAX_PYTHON`` (e.g. ``/work/jaxvenv/bin/python``), else of this
-  interpreter if it can import jax; otherwise that part is skipped with a message.
+  interpreter in ``HEAVYHAUL_JAX_PYTHON`` (``make bench`` makes ``.venv-jax`` with them
+  and names it), else of this interpreter if it can import jax; otherwise that part is
+  skipped with a message.
 
 Options: ``--repeat N`` (best of N, default 3; the sharp switch under rk4_event, several
 minutes a sweep, always runs once), ``--no-sharp-event`` (skip that row). Times are CPU
@@ -192,7 +196,7 @@ def run_jax(params, x0, repeat):
         import importlib.util
         if importlib.util.find_spec("jax") is None or importlib.util.find_spec("diffrax") is None:
             return None, ("jax and diffrax are not importable here and HEAVYHAUL_JAX_PYTHON is "
-                          "not set (e.g. HEAVYHAUL_JAX_PYTHON=/work/jaxvenv/bin/python)")
+                          "not set (make bench installs them in .venv-jax and sets it)")
         exe = sys.executable
     cfg = dict(od=OD, repeat=repeat, x0=list(x0), agree=[AGREE_STEPS, AGREE_DT, AGREE_OMEGA],
                params={g: dict(P.items()) for g, P in params.items()})
@@ -259,6 +263,37 @@ def sweeps(params, repeat, sharp_event):
     finally:
         numba.set_num_threads(threads)
     return res
+
+
+STABLE = (3, 3)  # transient, recorded periods of the sweep at each point's default step
+
+
+def stable_sweep(P, repeat):
+    """heavyhaul's rk4_event sweep of the 64 omega at each point's default step (inside
+    RK4's stability: 2000 steps per period is 13x beyond it for the smooth blend, and
+    there the event method meets the switches of a state the step has already spoilt)
+    on one thread, best of ``repeat`` by CPU: ((CPU s, wall s), steps, labels)."""
+    import numba
+
+    from heavyhaul.analysis.orbit import orbit_diagram
+    vals = np.linspace(OD["lo"], OD["hi"], OD["n"])
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+
+    def run():
+        c, t = time.process_time(), time.perf_counter()
+        ds = orbit_diagram(P, "omega", vals, transient=STABLE[0], record=STABLE[1],
+                           integrator="rk4_event", lyapunov=False)
+        return (time.process_time() - c, time.perf_counter() - t), ds
+
+    try:
+        run()  # compile or load from the disk cache
+        best, ds = min((run() for _ in range(repeat)), key=lambda r: r[0][0])
+    finally:
+        numba.set_num_threads(threads)
+    steps = int(ds["steps_per_period"].values.sum()) * sum(STABLE)
+    labels = dict(zip(*np.unique(ds["label"].values.astype(str), return_counts=True)))
+    return best, steps, ds["steps_per_period"].values, labels
 
 
 def hh_final(P, t_end, n, integrator="rk4"):
@@ -388,6 +423,7 @@ def main(argv):
     jax_out, why = run_jax(params, x0, repeat)
     print("heavyhaul and C sweeps ...", flush=True)
     res = sweeps(params, repeat, sharp_event)
+    stable = stable_sweep(params["smooth"], repeat)
     print("solve_ivp on short horizons ...", flush=True)
     sp = scipy_runs(repeat)
 
@@ -445,6 +481,14 @@ def main(argv):
             ue = 1e6 * res["rk4_event", gear][0] / steps
             print(f"{gear + ': us per step (sweep rk4_event)':44s} {per_step:12.1f} "
                   f"{ue:12.4f} {per_step / ue:16.0f}x")
+        if gear == "smooth":
+            (cpu, _w), n, nper, labels = stable
+            ue = 1e6 * cpu / n
+            print(f"{gear + ': us per step (rk4_event, default step)':44s} {per_step:12.1f} "
+                  f"{ue:12.4f} {per_step / ue:16.0f}x")
+            print(f"  (the 64 omega at each point's default step, {nper.min()}-{nper.max()} "
+                  f"steps per period, {STABLE[0]} + {STABLE[1]} periods, {n:,} steps in "
+                  f"{cpu:.2f} CPU s; labels {labels})")
         print(f"  ({gear}: {s['steps']} DOP853 steps, {s['nfev']} evaluations, {s['segs']} "
               f"restarts at events, {s['sim']:.3f} simulated s in {s['time']:.1f} s)")
     lo, m = sp["loose"], sp["match"]

@@ -152,6 +152,26 @@ def test_a_lane_module_looked_up_quietly_leaves_its_note_for_its_first_use(monke
     assert len(said) == 1
 
 
+def test_a_lane_module_generates_its_source_once_per_process(monkeypatch):
+    # every batch of a sweep asks for its module: the source (the template read from
+    # its file) is made once, and the second call gives the same module
+    from heavyhaul.integrate import kernels as K
+    from heavyhaul.models.chain import build_chain
+
+    pk = build_chain(hh.preset("paper")).pack()
+    made = []
+    real = lanes._source
+    monkeypatch.setattr(lanes, "_source", lambda *a: made.append(a) or real(*a))
+    lanes._sources.cache_clear()
+    try:
+        first = lanes.module(pk, {}, note=False)
+        assert lanes.module(pk, {}, note=False) is first
+        assert lanes.module(pk, {}, K.RK4_EVENT, note=False) is not first
+    finally:
+        lanes._sources.cache_clear()
+    assert len(made) == 2
+
+
 def test_a_zero_rate_is_compiled_out_only_where_every_point_of_the_block_has_it():
     from heavyhaul.models import elements as el
     from heavyhaul.models.chain import build_chain

@@ -1229,6 +1229,12 @@ MUTATIONS = [
       "K.RK4_EVENT, note=False)", "K.RK4_EVENT)",
       ("test_precompile.py::test_looking_up_whether_a_lane_module_is_cold_leaves_its_compile_note",),
       "heavyhaul compile's cold check uses up the lane module's compile note"),
+    M("lane-source-every-call", "integrate/lanes.py",
+      "    src = _sources(codegen.structure(pk), tuple(baked.items()), method == K.RK4_EVENT)",
+      "    src = _source(codegen.structure(pk), baked, method == K.RK4_EVENT)",
+      ("test_lanes.py::test_a_lane_module_generates_its_source_once_per_process",),
+      "every batch of a sweep generates its lane module's source again (8 ms each, "
+      "before its first step)"),
 ]
 
 

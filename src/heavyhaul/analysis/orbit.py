@@ -940,6 +940,7 @@ def _named_coordinates(ds: xr.Dataset, model: Model) -> None:
     states)."""
     named_of = [o.name for o in (model.observables or model.default_observables())
                 if o.kinematic]
+    new = {}
     for sec, var in (("strobe", "strobe"), ("impact", "impact_state")):
         arr = ds[var].values
         flat = arr.reshape(-1, arr.shape[-1])
@@ -947,4 +948,5 @@ def _named_coordinates(ds: xr.Dataset, model: Model) -> None:
         for k in named_of:
             vals = named[k].values.reshape(arr.shape[:-1])
             vals[np.isnan(arr[..., 0])] = np.nan
-            ds[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(named[k].attrs))
+            new[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(named[k].attrs))
+    ds.update(new)  # one merge: one a variable cost 1 ms each, 16 of them

@@ -40,6 +40,7 @@ shares), with the element kinds, nodes and offsets as literals.
 
 from __future__ import annotations
 
+import functools
 import inspect
 import math
 import re
@@ -533,7 +534,7 @@ def module(pk, baked: dict, method: int = K.RK4, note: bool = True):
     ``K.RK4_EVENT``: its vector step is ``step_vector``). Loading it compiles nothing;
     with ``note`` it says, once per process, that its first call compiles where
     Numba's cache lacks it (``note=False``: looked up only, the note left for its use)."""
-    src = _source(codegen.structure(pk), baked, method == K.RK4_EVENT)
+    src = _sources(codegen.structure(pk), tuple(baked.items()), method == K.RK4_EVENT)
     mod = codegen.load(src, "lanes", GENERATOR_VERSION)
     if note and mod not in _noted:
         if cold(mod.__file__):
@@ -544,6 +545,14 @@ def module(pk, baked: dict, method: int = K.RK4, note: bool = True):
 
 
 _noted = set()
+
+
+@functools.lru_cache(maxsize=None)
+def _sources(struct, baked: tuple, event: bool) -> str:
+    """``_source`` once per process for each structure, law form and method: it reads
+    the template ``run_block`` from its file, about 8 ms a call, which every batch of a
+    sweep paid before its first step."""
+    return _source(struct, dict(baked), event)
 
 
 def usable(pk, method) -> bool:
