@@ -47,6 +47,12 @@ def build_c(name="rk4_paper") -> Path:
 OD = dict(lo=4.0, hi=6.0, n=64, nper=2000, trans=100, rec=50)
 
 
+def labels(ds) -> dict:
+    """A sweep's labels and how many points have each, as plain str: int."""
+    names, counts = np.unique(ds["label"].values.astype(str), return_counts=True)
+    return {str(k): int(c) for k, c in zip(names, counts)}
+
+
 def orbit_bench():
     import numba
 
@@ -102,7 +108,7 @@ def orbit_bench():
     print(f"{f'heavyhaul orbit_diagram, {all_threads} threads':48s} {tn:8.3f} s   {tc / tn:.2f}x C, "
           f"{t1 / tn:.2f}x one thread")
     print(f"(heavyhaul also locates every impact; labels: "
-          f"{dict(zip(*np.unique(ds['label'].values.astype(str), return_counts=True)))})")
+          f"{labels(ds)})")
 
 
 # Issue 13's configurations: gear (preset keywords, C baseline's GEAR argument) and the

@@ -292,8 +292,8 @@ def stable_sweep(P, repeat):
     finally:
         numba.set_num_threads(threads)
     steps = int(ds["steps_per_period"].values.sum()) * sum(STABLE)
-    labels = dict(zip(*np.unique(ds["label"].values.astype(str), return_counts=True)))
-    return best, steps, ds["steps_per_period"].values, labels
+    from bench import labels
+    return best, steps, ds["steps_per_period"].values, labels(ds)
 
 
 def hh_final(P, t_end, n, integrator="rk4"):
