@@ -49,12 +49,16 @@ mutate: $(STAMP)  # one-line mutations of a copy of the source, each against its
 
 # The JAX peer (jax and diffrax, the versions benchmarks/results/peers.md ran) in a venv
 # of its own, kept apart from heavyhaul's; where they cannot be installed, the peers
-# script skips its JAX rows and says why.
+# script skips its JAX rows and says why, and later runs do not try again until the
+# venv is removed.
 JAXVENV := .venv-jax
 JAXPKGS := jax==0.10.2 jaxlib==0.10.2 diffrax==0.7.2
-$(JAXVENV)/.installed-stamp:
-	@{ $(PY) -m venv $(JAXVENV) && $(JAXVENV)/bin/python -m pip install -q $(JAXPKGS) numpy && \
-	  touch $@; } || echo "bench: could not install $(JAXPKGS): the JAX rows will be skipped"
+$(JAXVENV)/.installed-stamp: Makefile
+	@if [ -f $(JAXVENV)/.failed ]; then \
+	  echo "bench: $(JAXPKGS) could not be installed before: the JAX rows will be skipped (rm -r $(JAXVENV) to try again)"; \
+	elif $(PY) -m venv $(JAXVENV) && $(JAXVENV)/bin/python -m pip install -q $(JAXPKGS) numpy; then touch $@; \
+	else mkdir -p $(JAXVENV) && touch $(JAXVENV)/.failed; \
+	  echo "bench: could not install $(JAXPKGS): the JAX rows will be skipped (rm -r $(JAXVENV) to try again)"; fi
 JAXRUN = env $$([ -f $(JAXVENV)/.installed-stamp ] && echo HEAVYHAUL_JAX_PYTHON=$(JAXVENV)/bin/python)
 
 bench: $(STAMP) $(JAXVENV)/.installed-stamp  # every table of docs/speed.md: C baselines, lanes, threads, fixed cost, peers

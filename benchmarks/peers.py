@@ -272,7 +272,8 @@ def stable_sweep(P, repeat):
     """heavyhaul's rk4_event sweep of the 64 omega at each point's default step (inside
     RK4's stability: 2000 steps per period is 13x beyond it for the smooth blend, and
     there the event method meets the switches of a state the step has already spoilt)
-    on one thread, best of ``repeat`` by CPU: ((CPU s, wall s), steps, labels)."""
+    on one thread, best of ``repeat`` by CPU: ((CPU s, wall s), steps, each point's
+    steps per period, labels)."""
     import numba
 
     from heavyhaul.analysis.orbit import orbit_diagram
