@@ -144,3 +144,30 @@ def test_ctrl_c_in_the_step_check_leaves_the_sweep_unfinished(quiet):
                              steps_per_period=2000, kernel="core", lyapunov=False,
                              check_step=True, resume=ds)
     assert again.attrs["complete"] == 1 and "label_changed" in again
+
+
+def test_named_section_coordinates_are_the_models_outputs_at_the_section_states():
+    # strobe_X1, impact_Y ...: the model's kinematic outputs at each section state, with
+    # their units, nan where no state was recorded (an impact slot left empty)
+    from heavyhaul.model import as_model
+
+    P = hh.preset("paper")
+    ds = orbit_diagram(P, "omega", [4.0, 5.0], transient=1, record=3, lyapunov=False)
+    model = as_model(P)
+    obs = model.observables or model.default_observables()
+    kin = [o for o in obs if o.kinematic]
+    assert kin and all(f"strobe_{o.name}" in ds and f"impact_{o.name}" in ds for o in kin)
+    assert not any(f"strobe_{o.name}" in ds for o in obs if not o.kinematic)
+    for sec, var in (("strobe", "strobe"), ("impact", "impact_state")):
+        arr = ds[var].values
+        flat = arr.reshape(-1, arr.shape[-1])
+        ref = model.outputs(np.zeros(len(flat)), np.nan_to_num(flat))
+        empty = np.isnan(arr[..., 0])
+        for o in kin:
+            want = ref[o.name].values.reshape(arr.shape[:-1]).copy()
+            want[empty] = np.nan
+            got = ds[f"{sec}_{o.name}"]
+            np.testing.assert_array_equal(got.values, want)
+            assert got.attrs["units"] == o.units and got.dims == ds[var].dims[:-1]
+    assert np.isnan(ds["impact_Y"].values[ds["impact_side"].values == 0]).all()
+    assert np.isfinite(ds["impact_Y"].values[ds["impact_side"].values != 0]).all()

@@ -1235,6 +1235,16 @@ MUTATIONS = [
       ("test_lanes.py::test_a_lane_module_generates_its_source_once_per_process",),
       "every batch of a sweep generates its lane module's source again (8 ms each, "
       "before its first step)"),
+    M("named-coords-forces-too", "analysis/orbit.py",
+      "np.nan_to_num(flat), kinematic=True)", "np.nan_to_num(flat), kinematic=False)",
+      ("test_orbit.py::test_named_section_coordinates_are_the_models_outputs_at_the_section_states",),
+      "an orbit diagram's section coordinates include forces, computed without the "
+      "element state (nan or wrong for a stateful gear)"),
+    M("named-coords-empty-not-nan", "analysis/orbit.py",
+      "            vals[np.isnan(arr[..., 0])] = np.nan\n",
+      "",
+      ("test_orbit.py::test_named_section_coordinates_are_the_models_outputs_at_the_section_states",),
+      "an empty impact slot's impact_Y is the output of the zero state, not nan"),
 ]
 
 

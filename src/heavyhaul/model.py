@@ -241,6 +241,22 @@ class Model:
                           np.require(t, np.float64, ["C", "W"]), pk.kernel(), U, W, F)
         return U, W, F
 
+    def output_values(self, t: np.ndarray, ys: np.ndarray,
+                      kinematic: bool = False) -> dict[str, tuple[np.ndarray, dict]]:
+        """The named outputs of :meth:`outputs` as ``name: (values, attrs)``, without
+        a Dataset (``kinematic``: only those of the state, not of the forces)."""
+        n = self.chain.n
+        U, W, F = self.element_outputs(t, ys)
+        src = {"u": U, "w": W, "F": F, "x": ys[:, :n], "v": ys[:, n:2 * n]}
+        data = {}
+        for o in self.observables or self.default_observables():
+            if kinematic and not o.kinematic:
+                continue
+            v = src[o.source][:, o.index]
+            data[o.name] = (v if o.per == 1.0 else v / o.per,
+                            {"long_name": o.long_name, "units": o.units})
+        return data
+
     def outputs(self, t: np.ndarray, ys: np.ndarray) -> xr.Dataset:
         """Named outputs at times ``t`` and states ``ys`` (rows ``[y, s]``: the element
         state after the mechanical one; without it a stateful element's force is nan)."""
@@ -248,13 +264,7 @@ class Model:
 
         chain = self.chain
         n = chain.n
-        U, W, F = self.element_outputs(t, ys)
-        src = {"u": U, "w": W, "F": F, "x": ys[:, :n], "v": ys[:, n:2 * n]}
-        data = {}
-        for o in self.observables or self.default_observables():
-            v = src[o.source][:, o.index]
-            data[o.name] = ("t", v if o.per == 1.0 else v / o.per,
-                            {"long_name": o.long_name, "units": o.units})
+        data = {k: ("t", v, a) for k, (v, a) in self.output_values(t, ys).items()}
         ds = xr.Dataset(data, coords={"t": ("t", t, {"long_name": "time", "units": "s"}),
                                       "mass": ("mass", list(chain.mass_names))})
         ds["q"] = (("t", "mass"), ys[:, :n], {"long_name": "chain displacement", "units": "m"})

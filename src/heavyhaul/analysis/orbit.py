@@ -938,15 +938,13 @@ def _dataset(model, param, values, out, done, H, nper, T, integrator, transient,
 def _named_coordinates(ds: xr.Dataset, model: Model) -> None:
     """Add ``strobe_X1``, ``impact_Y`` ... (the model's kinematic outputs at the section
     states)."""
-    named_of = [o.name for o in (model.observables or model.default_observables())
-                if o.kinematic]
     new = {}
     for sec, var in (("strobe", "strobe"), ("impact", "impact_state")):
         arr = ds[var].values
         flat = arr.reshape(-1, arr.shape[-1])
-        named = model.outputs(np.zeros(len(flat)), np.nan_to_num(flat))
-        for k in named_of:
-            vals = named[k].values.reshape(arr.shape[:-1])
+        named = model.output_values(np.zeros(len(flat)), np.nan_to_num(flat), kinematic=True)
+        for k, (v, attrs) in named.items():
+            vals = v.reshape(arr.shape[:-1])
             vals[np.isnan(arr[..., 0])] = np.nan
-            new[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(named[k].attrs))
-    ds.update(new)  # one merge (added one at a time, 16 merges took 23 ms a sweep)
+            new[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(attrs))
+    ds.update(new)  # one merge, no Dataset of outputs (both cost 23 ms a sweep)
