@@ -32,6 +32,7 @@ what they mean: benchmarks/results/peers.md. The whole run takes about 12 CPU-mi
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import resource
@@ -228,26 +229,37 @@ def c_sweep(exe, gear):
     return child_cpu() - c, float(r.stdout.split()[0])
 
 
-def hh_sweep(P, integrator, vals, **od):
+@contextlib.contextmanager
+def one_thread():
+    """Numba on one thread inside the block, its thread count restored after it."""
+    import numba
+    threads = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(threads)
+
+
+def hh_sweep(P, integrator, vals, *, trans, rec, nper=None, **_):
+    """heavyhaul's omega sweep (``nper`` steps per period, None: each point's default
+    step), Lyapunov exponent off: ((CPU s, wall s), its Dataset)."""
     from heavyhaul.analysis.orbit import orbit_diagram
     c, t = time.process_time(), time.perf_counter()
-    orbit_diagram(P, "omega", vals, transient=od["trans"], record=od["rec"], integrator=integrator,
-                  steps_per_period=od["nper"], lyapunov=False)
-    return time.process_time() - c, time.perf_counter() - t
+    ds = orbit_diagram(P, "omega", vals, transient=trans, record=rec, integrator=integrator,
+                       steps_per_period=nper, lyapunov=False)
+    return (time.process_time() - c, time.perf_counter() - t), ds
 
 
 def sweeps(params, repeat, sharp_event):
     """Best-of-``repeat`` times of the C sweep and heavyhaul's rk4 / rk4_event sweeps per
     gear, alternated, on one core / one Numba thread: (CPU s, wall s), the best by CPU."""
-    import numba
     from bench import build_c
     exe = build_c("orbit_paper")
     vals = np.linspace(OD["lo"], OD["hi"], OD["n"])
     warm = dict(OD, trans=1, rec=2)  # 64 points (lanes as in the sweep), 3 periods
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
     res = {}
-    try:
+    with one_thread():
         for gear, P in params.items():
             for integ in ("rk4", "rk4_event"):
                 if gear == "sharp" and integ == "rk4_event" and not sharp_event:
@@ -258,10 +270,8 @@ def sweeps(params, repeat, sharp_event):
                     if integ == "rk4":
                         res["C", gear] = min(res.get(("C", gear), INF), c_sweep(exe, gear))
                     res[integ, gear] = min(res.get((integ, gear), INF),
-                                           hh_sweep(P, integ, vals, **OD))
+                                           hh_sweep(P, integ, vals, **OD)[0])
                 print(f"  {gear}/{integ}: {res[integ, gear][0]:.2f} s CPU", flush=True)
-    finally:
-        numba.set_num_threads(threads)
     return res
 
 
@@ -274,26 +284,13 @@ def stable_sweep(P, repeat):
     there the event method meets the switches of a state the step has already spoilt)
     on one thread, best of ``repeat`` by CPU: ((CPU s, wall s), steps, each point's
     steps per period, labels)."""
-    import numba
-
-    from heavyhaul.analysis.orbit import orbit_diagram
     vals = np.linspace(OD["lo"], OD["hi"], OD["n"])
-    threads = numba.get_num_threads()
-    numba.set_num_threads(1)
-
-    def run():
-        c, t = time.process_time(), time.perf_counter()
-        ds = orbit_diagram(P, "omega", vals, transient=STABLE[0], record=STABLE[1],
-                           integrator="rk4_event", lyapunov=False)
-        return (time.process_time() - c, time.perf_counter() - t), ds
-
-    try:
-        run()  # compile or load from the disk cache
-        best, ds = min((run() for _ in range(repeat)), key=lambda r: r[0][0])
-    finally:
-        numba.set_num_threads(threads)
-    steps = int(ds["steps_per_period"].values.sum()) * sum(STABLE)
+    with one_thread():
+        hh_sweep(P, "rk4_event", vals, trans=STABLE[0], rec=STABLE[1])  # compile or load
+        best, ds = min((hh_sweep(P, "rk4_event", vals, trans=STABLE[0], rec=STABLE[1])
+                        for _ in range(repeat)), key=lambda r: r[0][0])
     from bench import labels
+    steps = int(ds["steps_per_period"].values.sum()) * sum(STABLE)
     return best, steps, ds["steps_per_period"].values, labels(ds)
 
 

@@ -947,4 +947,4 @@ def _named_coordinates(ds: xr.Dataset, model: Model) -> None:
             vals = v.reshape(arr.shape[:-1])
             vals[np.isnan(arr[..., 0])] = np.nan
             new[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(attrs))
-    ds.update(new)  # one merge, no Dataset of outputs (both cost 23 ms a sweep)
+    ds.update(new)  # one merge, no Dataset of outputs (make-bench-2026-12-25b.md)
