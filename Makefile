@@ -5,6 +5,9 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 # pytest-xdist workers for make test (the kernel compiles are single-threaded)
 JOBS ?= 2
+# byte code of the sources, as a regular (not editable) install writes it: without it each
+# command compiles heavyhaul's modules again (0.1 s where PYTHONDONTWRITEBYTECODE is set)
+PYC = $(BIN)/python -m compileall -q src
 
 .PHONY: setup demo reproduce browser test test-slow mutate bench bench-peers bench-startup bench-compile docs clean
 
@@ -14,6 +17,7 @@ $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
 	$(BIN)/python -m pip install -q -e '.[test,dask,docs]'
+	$(PYC)
 	$(BIN)/heavyhaul compile  # the kernels into Numba's cache now, not on the first run
 	touch $(STAMP)
 
@@ -65,14 +69,14 @@ bench: $(STAMP) $(JAXVENV)/.installed-stamp  # every table of docs/speed.md: C b
 	$(BIN)/python benchmarks/bench.py
 	$(BIN)/python benchmarks/uneven.py
 	$(BIN)/python benchmarks/located.py
-	$(BIN)/python benchmarks/startup.py
+	$(PYC) && $(BIN)/python benchmarks/startup.py
 	$(JAXRUN) $(BIN)/python benchmarks/peers.py --no-sharp-event
 
 bench-peers: $(STAMP) $(JAXVENV)/.installed-stamp  # with the sharp switch under rk4_event too (12 more CPU-minutes: it chatters)
 	$(JAXRUN) $(BIN)/python benchmarks/peers.py
 
 bench-startup: $(STAMP)  # the CLI's fixed cost before the first step, warm cache
-	$(BIN)/python benchmarks/startup.py
+	$(PYC) && $(BIN)/python benchmarks/startup.py
 
 bench-compile: $(STAMP)  # first-call compile time of the generated kernel as the chain grows
 	$(BIN)/python benchmarks/compile_scaling.py

@@ -18,10 +18,13 @@ REPEAT, wall and CPU time; a first run fills the caches (the kernels and the est
 calibration, which is remembered).
 
     python benchmarks/startup.py
+    python benchmarks/startup.py blas [N]   # heavyhaul's BLAS probe against Numba's
 
-Then the CPU time of the phases, in one fresh process, and the floor no Numba program
-goes below: a fresh process that imports numpy and numba and calls one trivial
-``@njit(cache=True)`` function from the cache. Last, with dask installed, xarray's
+Then the CPU time of the phases, in one fresh process, and two floors: a fresh process
+that imports numpy and numba and calls one trivial ``@njit(cache=True)`` function from
+the cache, as Numba does it (its BLAS probe imports ``scipy.linalg`` where scipy is
+installed) and with heavyhaul's probe (``heavyhaul._lazyblas``), the floor of any
+command here that calls a cached Numba function. Last, with dask installed, xarray's
 import and first Dataset in fresh processes, with heavyhaul's lazy record of dask
 (``heavyhaul._lazydask``) and with xarray's own, which imports ``dask.array``.
 """
@@ -76,8 +79,9 @@ from numba import njit
 def f(x):
     return x + 1.0
 """
-FLOOR_CALL = ("import time; t = time.perf_counter(); import numpy, numba; from floor_f import f; "
-              "f(1.0); print(time.perf_counter() - t)")
+FLOOR_CALL = ("import time; t = time.perf_counter(); import numpy, numba; {before}"
+              "from floor_f import f; f(1.0); print(time.perf_counter() - t)")
+LAZY_BLAS = "import heavyhaul._lazyblas as b; b.watch(); "
 
 
 PHASES = r"""
@@ -111,8 +115,9 @@ def phases():
     return json.loads(line[-1][7:])
 
 
-def once(args):
-    r = subprocess.run([sys.executable, "-c", CHILD, *args], capture_output=True, text=True)
+def once(args, before=""):
+    r = subprocess.run([sys.executable, "-c", before + CHILD, *args], capture_output=True,
+                       text=True)
     line = [x for x in r.stderr.splitlines() if x.startswith("STARTUP ")]
     if r.returncode or not line:
         sys.exit(f"startup: the command failed:\n{r.stderr[-2000:]}")
@@ -129,15 +134,21 @@ def best_time(argv, cwd=None):
 
 
 def floor():
-    """A fresh process: numpy, numba and one trivial cached function's first call, timed
-    in the process as the command is (so without the interpreter's exit)."""
+    """Fresh processes: numpy, numba and one trivial cached function's first call, timed
+    in the process as the command is (so without the interpreter's exit), as Numba does
+    it and with heavyhaul's BLAS probe, alternated; best of REPEAT each."""
+    calls = {"numba": FLOOR_CALL.format(before=""), "lazy": FLOOR_CALL.format(before=LAZY_BLAS)}
+    best = dict.fromkeys(calls, float("inf"))
     with tempfile.TemporaryDirectory() as d:
         Path(d, "floor_f.py").write_text(FLOOR)
-        subprocess.run([sys.executable, "-c", FLOOR_CALL], check=True, cwd=d,
+        subprocess.run([sys.executable, "-c", calls["numba"]], check=True, cwd=d,
                        capture_output=True)  # fills the cache
-        return min(float(subprocess.run([sys.executable, "-c", FLOOR_CALL], check=True, cwd=d,
-                                        capture_output=True, text=True).stdout)
-                   for _ in range(REPEAT))
+        for _ in range(REPEAT):
+            for name, code in calls.items():
+                r = subprocess.run([sys.executable, "-c", code], check=True, cwd=d,
+                                   capture_output=True, text=True)
+                best[name] = min(best[name], float(r.stdout))
+    return best
 
 
 FIRST_DATASET = ("import time; t = time.perf_counter(); import xarray as xr; {before}"
@@ -171,9 +182,11 @@ def main():
     py = best_time([sys.executable, "-c", "pass"])
     before = {x: min(r[f"end_{x}"] - r[f"first_{x}"] for r in runs) + py for x in ("wall", "cpu")}
     total = {x: min(r[f"exit_{x}"] - r[f"sweep_{x}"] for r in runs) + py for x in ("wall", "cpu")}
-    base = floor() + py
+    base = {name: t + py for name, t in floor().items()}
     print(f"\nCLI fixed cost, warm caches: heavyhaul {' '.join(ARGS)}")
-    rows = [("python -c pass", py), ("Numba floor (numpy, numba, one cached call)", base),
+    rows = [("python -c pass", py),
+            ("Numba floor (numpy, numba, one cached call)", base["numba"]),
+            ("  the same with heavyhaul's BLAS probe", base["lazy"]),
             (f"start to the first step, wall (best of {REPEAT})", before["wall"]),
             (f"start to the first step, CPU (best of {REPEAT})", before["cpu"]),
             (f"the whole call less the sweep, wall (best of {REPEAT})", total["wall"]),
@@ -192,5 +205,32 @@ def main():
     return before["wall"]
 
 
+# heavyhaul imported and its watcher for arraymath taken out: Numba's own BLAS probe
+NUMBA_BLAS = ("import sys, heavyhaul\nsys.meta_path[:] = [f for f in sys.meta_path "
+              "if type(f).__module__ != 'heavyhaul._lazyblas']\n")
+
+
+def blas(n=15):
+    """The start to the first step with heavyhaul's BLAS probe and with Numba's own
+    (which imports scipy.linalg), alternated n times: best and median, wall and CPU."""
+    import statistics
+
+    once(ARGS), once(ARGS, NUMBA_BLAS)  # fill the caches
+    runs = {"heavyhaul's probe": [], "Numba's probe": []}
+    for _ in range(n):
+        for name, before in (("heavyhaul's probe", ""), ("Numba's probe", NUMBA_BLAS)):
+            r = once(ARGS, before)
+            runs[name].append((r["end_wall"] - r["first_wall"], r["end_cpu"] - r["first_cpu"]))
+    print(f"start to the first step (without the interpreter's start), {n} runs each, "
+          f"alternated: heavyhaul {' '.join(ARGS)}")
+    for name, v in runs.items():
+        wall, cpu = [w for w, _ in v], [c for _, c in v]
+        print(f"  {name:18s} wall best {min(wall):.3f} s, median {statistics.median(wall):.3f} s;"
+              f" CPU best {min(cpu):.3f} s, median {statistics.median(cpu):.3f} s")
+
+
 if __name__ == "__main__":
-    main()
+    if sys.argv[1:2] == ["blas"]:
+        blas(*map(int, sys.argv[2:3]))
+    else:
+        main()

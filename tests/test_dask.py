@@ -84,3 +84,36 @@ def test_a_regime_map_survives_a_worker_killed_mid_map(quiet):
     for k in ("label", "lyapunov", "strobe"):
         np.testing.assert_array_equal(remote[k].values, local[k].values)
     assert remote.attrs["complete"] == 1
+
+
+def test_a_sweep_survives_its_only_worker_killed(quiet):
+    """The one worker killed after the first task: the nanny starts another, which
+    reruns the rest from the tasks alone (nothing of the sweep was kept only on the
+    dead worker), and the sweep equals the local run."""
+    import os
+    import signal
+
+    M = hh.Model.build({"m": 1.0}, [
+        ("k", "spring", "m", None, dict(k=-1.0, c=0.3, k3=1.0)),
+        ("f", "harmonic", None, "m", dict(Ft=0.2, omega=1.2, phi=1.5707963267948966))],
+        x0=[1.0, 0.0])
+    kw = dict(transient=20, record=8, steps_per_period=200, u_bound=10.0)
+    values = np.linspace(1.0, 1.4, 8)
+    local = orbit_diagram(M, "f.omega", values, **kw)
+    killed = []
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as cluster, \
+            distributed.Client(cluster) as client:
+        (pid,) = client.run(os.getpid).values()
+
+        def kill_it(done, total):
+            if not killed:
+                os.kill(pid, signal.SIGKILL)
+                killed.append(done)
+
+        remote = orbit_diagram(M, "f.omega", values, client=client, progress=kill_it, **kw)
+        assert client.run(os.getpid).popitem()[1] != pid  # a new worker ran the rest
+    assert killed == [2]  # 4 tasks of 2 points; killed after the first
+    for k in ("strobe", "lyapunov", "label"):
+        np.testing.assert_array_equal(remote[k].values, local[k].values)
+    assert remote.attrs["complete"] == 1

@@ -23,6 +23,9 @@ prefer_wide_vectors()  # before any @njit of the process (see heavyhaul._simd)
 from ._lazydask import watch as _watch_xarray
 
 _watch_xarray()  # xarray's first Dataset without importing dask.array (heavyhaul._lazydask)
+from ._lazyblas import watch as _watch_numba_blas
+
+_watch_numba_blas()  # Numba's first call without importing scipy.linalg (heavyhaul._lazyblas)
 from .errors import (CoarseStepWarning as CoarseStepWarning, DivergenceError as DivergenceError,
                      FitWarning as FitWarning, HeavyhaulError as HeavyhaulError,
                      ModelWarning as ModelWarning, ParameterError as ParameterError)

@@ -21,8 +21,10 @@ whatever imports it.
 
 from __future__ import annotations
 
-import importlib.util
+import contextlib
 import sys
+
+from ._onimport import around
 
 
 def install() -> bool:
@@ -64,45 +66,14 @@ def install() -> bool:
     return True
 
 
-class _Then:
-    """xarray's loader, with :func:`install` run once the module has executed."""
-
-    def __init__(self, loader):
-        self._loader = loader
-
-    def create_module(self, spec):
-        return self._loader.create_module(spec)
-
-    def exec_module(self, module):
-        try:
-            self._loader.exec_module(module)
-        finally:  # the module keeps its own loader
-            module.__loader__ = self._loader
-            if module.__spec__ is not None:
-                module.__spec__.loader = self._loader
-        install()
-
-    def __getattr__(self, name):
-        return getattr(self._loader, name)
-
-
-class _Watch:
-    """A finder that only waits for the import of xarray (then leaves ``sys.meta_path``)."""
-
-    def find_spec(self, name, path=None, target=None):
-        if name != "xarray":
-            return None
-        sys.meta_path.remove(self)
-        spec = importlib.util.find_spec(name)
-        if spec is not None and spec.loader is not None:
-            spec.loader = _Then(spec.loader)
-        return spec
+@contextlib.contextmanager
+def _installed_after(module):
+    """xarray's import, then :func:`install` (once the module has run without error)."""
+    yield
+    install()
 
 
 def watch() -> None:
     """:func:`install` now if xarray is imported, else once it is."""
-    if "xarray" in sys.modules:
+    if not around("xarray", _installed_after):
         install()
-    elif not any(isinstance(f, _Watch) for f in sys.meta_path):
-        sys.meta_path.insert(0, _Watch())
-

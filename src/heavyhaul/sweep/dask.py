@@ -21,12 +21,14 @@ def dask_sweep(client, job, take, store, todo, y0, checkpoint, partial, progress
 
     workers = max(1, sum(client.nthreads().values()))
     size = max(1, math.ceil(len(todo) / (4 * workers)))
-    shared = client.scatter(job, broadcast=True)
     futures = {}
     for i in range(0, len(todo), size):
         idx = todo[i:i + size]
         starts = y0[idx] if y0.ndim == 2 else np.repeat(y0[None], len(idx), 0)
-        fut = client.submit(sweep_batch, shared, take(idx), starts, 1, pure=False)
+        # the job (about 1.3 kB pickled for the paper chain) goes with each task, not
+        # scattered: a scattered copy dies with its worker, and a broadcast to a worker
+        # killed mid-sweep could wait for ever; by value, a rerun task has all it needs
+        fut = client.submit(sweep_batch, job, take(idx), starts, 1, pure=False)
         futures[fut] = idx
     try:
         for fut in as_completed(futures):
