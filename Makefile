@@ -6,7 +6,8 @@ STAMP := $(VENV)/.installed-stamp
 # pytest-xdist workers for make test (the kernel compiles are single-threaded)
 JOBS ?= 2
 # byte code of the sources, as a regular (not editable) install writes it: without it each
-# command compiles heavyhaul's modules again (0.1 s where PYTHONDONTWRITEBYTECODE is set)
+# command compiles heavyhaul's modules again where PYTHONDONTWRITEBYTECODE is set
+# (measured in docs/speed.md, "Numba's first call")
 PYC = $(BIN)/python -m compileall -q src
 
 .PHONY: setup demo reproduce browser test test-slow mutate bench bench-peers bench-startup bench-compile docs clean

@@ -19,12 +19,14 @@ calibration, which is remembered).
 
     python benchmarks/startup.py
     python benchmarks/startup.py blas [N]   # heavyhaul's BLAS probe against Numba's
+    python benchmarks/startup.py bytecode [N]   # the imports with and without byte code
 
 Then the CPU time of the phases, in one fresh process, and two floors: a fresh process
 that imports numpy and numba and calls one trivial ``@njit(cache=True)`` function from
 the cache, as Numba does it (its BLAS probe imports ``scipy.linalg`` where scipy is
-installed) and with heavyhaul's probe (``heavyhaul._lazyblas``), the floor of any
-command here that calls a cached Numba function. Last, with dask installed, xarray's
+installed) and after ``import heavyhaul``, which installs heavyhaul's probe
+(``heavyhaul._lazyblas``): the floor of any heavyhaul command that calls a cached Numba
+function. Last, with dask installed, xarray's
 import and first Dataset in fresh processes, with heavyhaul's lazy record of dask
 (``heavyhaul._lazydask``) and with xarray's own, which imports ``dask.array``.
 """
@@ -32,6 +34,7 @@ import and first Dataset in fresh processes, with heavyhaul's lazy record of das
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -51,7 +54,8 @@ inner = local.sweep_batch
 def sweep_batch(*a, **k):
     saved = copy.deepcopy((a, k))
     r = inner(*a, **k)
-    calls.append(dict(wall=time.perf_counter() - t0, cpu=time.process_time() - c0, args=saved))
+    calls.append(dict(wall=time.perf_counter() - t0, cpu=time.process_time() - c0, args=saved,
+                      linalg="scipy.linalg" in sys.modules))
     return r
 local.sweep_batch = sweep_batch
 sys.argv = ["heavyhaul", *sys.argv[1:]]
@@ -60,7 +64,8 @@ try:
 except SystemExit:
     pass
 out = dict(exit_wall=time.perf_counter() - t0, exit_cpu=time.process_time() - c0,
-           end_wall=calls[0]["wall"], end_cpu=calls[0]["cpu"], n=len(calls))
+           end_wall=calls[0]["wall"], end_cpu=calls[0]["cpu"], n=len(calls),
+           linalg=calls[0]["linalg"])
 for i, call in enumerate(calls):  # again, every kernel loaded: the batches' own time
     a, k = call.pop("args")
     w, c = time.perf_counter(), time.process_time()
@@ -81,7 +86,9 @@ def f(x):
 """
 FLOOR_CALL = ("import time; t = time.perf_counter(); import numpy, numba; {before}"
               "from floor_f import f; f(1.0); print(time.perf_counter() - t)")
-LAZY_BLAS = "import heavyhaul._lazyblas as b; b.watch(); "
+# heavyhaul's import (which installs the probe) with its 512-bit request off, so that both
+# floors load the same cache entry (heavyhaul._simd)
+LAZY_BLAS = "import heavyhaul; "
 
 
 PHASES = r"""
@@ -136,16 +143,20 @@ def best_time(argv, cwd=None):
 def floor():
     """Fresh processes: numpy, numba and one trivial cached function's first call, timed
     in the process as the command is (so without the interpreter's exit), as Numba does
-    it and with heavyhaul's BLAS probe, alternated; best of REPEAT each."""
+    it and after ``import heavyhaul`` (its BLAS probe), alternated; best of REPEAT each.
+    Both with 256-bit vectors, so that they load the same cache entry."""
     calls = {"numba": FLOOR_CALL.format(before=""), "lazy": FLOOR_CALL.format(before=LAZY_BLAS)}
     best = dict.fromkeys(calls, float("inf"))
     with tempfile.TemporaryDirectory() as d:
         Path(d, "floor_f.py").write_text(FLOOR)
-        subprocess.run([sys.executable, "-c", calls["numba"]], check=True, cwd=d,
-                       capture_output=True)  # fills the cache
+        env = {**os.environ, "HEAVYHAUL_VECTOR_BITS": "256"}
+        env.pop("NUMBA_CPU_FEATURES", None)
+        for code in calls.values():  # fill the cache
+            subprocess.run([sys.executable, "-c", code], check=True, cwd=d, env=env,
+                           capture_output=True)
         for _ in range(REPEAT):
             for name, code in calls.items():
-                r = subprocess.run([sys.executable, "-c", code], check=True, cwd=d,
+                r = subprocess.run([sys.executable, "-c", code], check=True, cwd=d, env=env,
                                    capture_output=True, text=True)
                 best[name] = min(best[name], float(r.stdout))
     return best
@@ -186,7 +197,7 @@ def main():
     print(f"\nCLI fixed cost, warm caches: heavyhaul {' '.join(ARGS)}")
     rows = [("python -c pass", py),
             ("Numba floor (numpy, numba, one cached call)", base["numba"]),
-            ("  the same with heavyhaul's BLAS probe", base["lazy"]),
+            ("  the same after import heavyhaul (its BLAS probe)", base["lazy"]),
             (f"start to the first step, wall (best of {REPEAT})", before["wall"]),
             (f"start to the first step, CPU (best of {REPEAT})", before["cpu"]),
             (f"the whole call less the sweep, wall (best of {REPEAT})", total["wall"]),
@@ -205,32 +216,80 @@ def main():
     return before["wall"]
 
 
-# heavyhaul imported and its watcher for arraymath taken out: Numba's own BLAS probe
-NUMBA_BLAS = ("import sys, heavyhaul\nsys.meta_path[:] = [f for f in sys.meta_path "
-              "if type(f).__module__ != 'heavyhaul._lazyblas']\n")
+# both arms import heavyhaul before the clock starts (so neither times the package's own
+# import); Numba's arm then takes out the watcher for arraymath, and so keeps Numba's probe
+HEAVYHAUL_FIRST = "import sys, heavyhaul\n"
+NUMBA_BLAS = HEAVYHAUL_FIRST + (
+    "from heavyhaul._onimport import _Watch\n"
+    "kept = [f for f in sys.meta_path if not (isinstance(f, _Watch) "
+    "and f.name == 'numba.np.arraymath')]\n"
+    "assert len(kept) == len(sys.meta_path) - 1, 'no watcher for arraymath to take out'\n"
+    "sys.meta_path = kept\n")
 
 
 def blas(n=15):
     """The start to the first step with heavyhaul's BLAS probe and with Numba's own
-    (which imports scipy.linalg), alternated n times: best and median, wall and CPU."""
+    (which imports scipy.linalg), alternated n times, heavyhaul imported before the
+    clock in both: best and median, wall and CPU. Each run's scipy.linalg at the first
+    step is checked (not imported with heavyhaul's probe, imported with Numba's)."""
     import statistics
 
-    once(ARGS), once(ARGS, NUMBA_BLAS)  # fill the caches
-    runs = {"heavyhaul's probe": [], "Numba's probe": []}
+    arms = {"heavyhaul's probe": (HEAVYHAUL_FIRST, False), "Numba's probe": (NUMBA_BLAS, True)}
+    for before, _ in arms.values():
+        once(ARGS, before)  # fill the caches
+    runs = {name: [] for name in arms}
     for _ in range(n):
-        for name, before in (("heavyhaul's probe", ""), ("Numba's probe", NUMBA_BLAS)):
+        for name, (before, linalg) in arms.items():
             r = once(ARGS, before)
+            if r["linalg"] != linalg:
+                sys.exit(f"startup blas: {name}: scipy.linalg imported at the first step is "
+                         f"{r['linalg']}, expected {linalg}")
             runs[name].append((r["end_wall"] - r["first_wall"], r["end_cpu"] - r["first_cpu"]))
-    print(f"start to the first step (without the interpreter's start), {n} runs each, "
-          f"alternated: heavyhaul {' '.join(ARGS)}")
+    print(f"start to the first step (without the interpreter's start and heavyhaul's "
+          f"import), {n} runs each, alternated: heavyhaul {' '.join(ARGS)}")
     for name, v in runs.items():
         wall, cpu = [w for w, _ in v], [c for _, c in v]
         print(f"  {name:18s} wall best {min(wall):.3f} s, median {statistics.median(wall):.3f} s;"
               f" CPU best {min(cpu):.3f} s, median {statistics.median(cpu):.3f} s")
 
 
+IMPORTS = ("import time; t = time.perf_counter(); "
+           "import heavyhaul.cli, heavyhaul.analysis.orbit, heavyhaul.sweep.local; "
+           "print(time.perf_counter() - t)")
+
+
+def bytecode(n=10):
+    """The import of the modules a sweep needs, with the sources' byte code (as
+    ``make setup`` writes it) and from a copy of the sources without any (as an editable
+    install leaves it where ``PYTHONDONTWRITEBYTECODE`` is set), alternated n times:
+    best and median, wall."""
+    import shutil
+    import statistics
+
+    import heavyhaul
+
+    src = Path(heavyhaul.__file__).parents[1]
+    with tempfile.TemporaryDirectory() as d:
+        shutil.copytree(src, Path(d, "src"), ignore=shutil.ignore_patterns("__pycache__"))
+        bare = {**os.environ, "PYTHONPATH": str(Path(d, "src")), "PYTHONDONTWRITEBYTECODE": "1"}
+        arms = {"with byte code": None, "without": bare}
+        runs = {name: [] for name in arms}
+        for _ in range(n):
+            for name, env in arms.items():
+                r = subprocess.run([sys.executable, "-c", IMPORTS], env=env, check=True,
+                                   capture_output=True, text=True)
+                runs[name].append(float(r.stdout))
+        if any(Path(d, "src").rglob("*.pyc")):
+            sys.exit("startup bytecode: the copy without byte code got some")
+    print(f"{IMPORTS.split('; ')[2]}, wall, {n} runs each, alternated:")
+    for name, v in runs.items():
+        print(f"  {name:15s} best {min(v):.3f} s, median {statistics.median(v):.3f} s")
+
+
 if __name__ == "__main__":
     if sys.argv[1:2] == ["blas"]:
         blas(*map(int, sys.argv[2:3]))
+    elif sys.argv[1:2] == ["bytecode"]:
+        bytecode(*map(int, sys.argv[2:3]))
     else:
         main()

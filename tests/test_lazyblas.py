@@ -44,16 +44,79 @@ print(scipy.linalg.cython_blas.__name__)
                                 "scipy.linalg.cython_blas"]
 
 
-def test_without_the_blas_extension_the_probe_says_no_blas():
-    """Where scipy's cython_blas is not there, Numba is told what its own probe would
-    find: no BLAS (``_HAVE_BLAS`` False), and still no scipy.linalg imported."""
+def test_without_the_extension_file_numba_probes_itself():
+    """Where scipy's cython_blas file is not found (an unusual layout), Numba's own
+    probe decides: it imports scipy.linalg and finds the BLAS that is there."""
     out = _fresh("""
 import heavyhaul._lazyblas as L
 L.cython_blas_present = lambda locations=None: False
 """ + FIRST_CALL + """
-print("scipy.linalg" in sys.modules, am._HAVE_BLAS)
+print("scipy.linalg" in sys.modules, am._HAVE_BLAS, linalg.ensure_blas.__module__)
 """)
-    assert out == "False False"
+    assert out == "True True numba.np.linalg"
+
+
+def test_numbas_check_of_the_blas_integer_width_still_runs():
+    """The probe runs Numba's check of the BLAS integer width: a mismatch (faked here)
+    fails the first call as Numba's own probe would, and ensure_blas is Numba's again."""
+    out = _fresh("""
+import sys
+import heavyhaul
+import numba, numba.np.linalg as linalg
+def mismatch():
+    raise RuntimeError("faked width mismatch")
+linalg._check_lapack_int_width = mismatch
+try:
+    numba.njit(lambda x: x + 1.0)(1.0)
+except RuntimeError as e:
+    print(e, "scipy.linalg" in sys.modules, linalg.ensure_blas.__module__)
+""")
+    assert out == "faked width mismatch False numba.np.linalg"
+
+
+def test_a_watched_import_runs_in_its_context_even_when_it_fails(tmp_path, monkeypatch):
+    """heavyhaul._onimport: the context is entered and left around the module's run,
+    also when the module raises; a second, different context is refused."""
+    import contextlib
+
+    from heavyhaul._onimport import around
+
+    (tmp_path / "hh_watched_ok.py").write_text("import sys\nINSIDE = sys._hh_inside\n")
+    (tmp_path / "hh_watched_bad.py").write_text("raise ValueError('at import')\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    seen = []
+
+    @contextlib.contextmanager
+    def context(module):
+        sys._hh_inside = module.__name__
+        seen.append("in " + module.__name__)
+        try:
+            yield
+        finally:
+            del sys._hh_inside
+            seen.append("out " + module.__name__)
+
+    @contextlib.contextmanager
+    def other(module):
+        yield
+
+    try:
+        assert around("hh_watched_ok", context) and around("hh_watched_bad", context)
+        assert around("hh_watched_ok", context)  # the same again: nothing more
+        with pytest.raises(ValueError, match="already watched with context, not other"):
+            around("hh_watched_ok", other)
+        import hh_watched_ok
+        with pytest.raises(ValueError, match="at import"):
+            import hh_watched_bad  # noqa: F401
+    finally:
+        sys.meta_path = [f for f in sys.meta_path if type(f).__module__ != "heavyhaul._onimport"
+                         or f.name not in ("hh_watched_ok", "hh_watched_bad")]
+        for name in ("hh_watched_ok", "hh_watched_bad"):
+            sys.modules.pop(name, None)
+    assert hh_watched_ok.INSIDE == "hh_watched_ok"
+    assert type(hh_watched_ok.__loader__).__name__ == "SourceFileLoader"
+    assert seen == ["in hh_watched_ok", "out hh_watched_ok", "in hh_watched_bad",
+                    "out hh_watched_bad"]
 
 
 def test_the_blas_extension_is_found_by_its_file(tmp_path):

@@ -1119,7 +1119,7 @@ MUTATIONS = [
       '    if not around("xarray", _installed_after):', "    if False:",
       ("test_lazydask.py::test_a_result_is_made_and_written_without_importing_dask_array",),
       "the lazy record is never installed where xarray is imported after heavyhaul"),
-    M("lazydask-loader-swapped", "_onimport.py",
+    M("onimport-loader-kept", "_onimport.py",
       "            module.__loader__ = self._loader\n", "            pass\n",
       ("test_lazydask.py::test_a_result_is_made_and_written_without_importing_dask_array",
        "test_lazyblas.py::test_the_first_call_does_not_import_scipy_linalg_and_numba_is_its_own_after"),
@@ -1131,16 +1131,23 @@ MUTATIONS = [
     M("lazyblas-no-watch", "__init__.py",
       "_watch_numba_blas()  #", "pass  #",
       ("test_lazyblas.py::test_the_first_call_does_not_import_scipy_linalg_and_numba_is_its_own_after",),
-      "Numba's BLAS probe left to import scipy.linalg at the first call (0.16 s a command)"),
+      "Numba's BLAS probe left to import scipy.linalg at the first call (140 ms of it)"),
     M("lazyblas-not-restored", "_lazyblas.py",
       "        linalg.ensure_blas = real\n", "        pass\n",
       ("test_lazyblas.py::test_the_first_call_does_not_import_scipy_linalg_and_numba_is_its_own_after",),
       "Numba's ensure_blas left as the file-system probe after arraymath's import"),
     M("lazyblas-always-blas", "_lazyblas.py",
-      "        raise ImportError(\"scipy 0.16+ is required for linear algebra\")",
-      "        pass",
-      ("test_lazyblas.py::test_without_the_blas_extension_the_probe_says_no_blas",),
-      "the probe tells Numba of a BLAS where scipy's cython_blas is not installed"),
+      "            return real()\n", "            return None\n",
+      ("test_lazyblas.py::test_without_the_extension_file_numba_probes_itself",),
+      "the probe tells Numba of a BLAS where scipy's cython_blas file is not found"),
+    M("lazyblas-no-width-check", "_lazyblas.py",
+      "            check()\n", "            pass\n",
+      ("test_lazyblas.py::test_numbas_check_of_the_blas_integer_width_still_runs",),
+      "the probe skips Numba's check of the BLAS integer width"),
+    M("onimport-other-context-taken", "_onimport.py",
+      "            if f.context is not context:", "            if False:",
+      ("test_lazyblas.py::test_a_watched_import_runs_in_its_context_even_when_it_fails",),
+      "a second context for a watched import silently dropped"),
     M("lazyblas-any-file", "_lazyblas.py",
       "        if any((linalg / f\"cython_blas{suffix}\").is_file()",
       "        if any(linalg.glob(\"cython_blas*\")) or any((linalg / f\"cython_blas{suffix}\").is_file()",
@@ -1289,11 +1296,22 @@ def _env(work: Path) -> dict:
     return env
 
 
+# the longest named tests take a few minutes on 2 cores with their compiles: a run past
+# this has hung (a Dask sweep waiting for a lost worker did once), and is not a pass
+PYTEST_TIMEOUT_S = 1200
+
+
 def _pytest(work: Path, tests) -> tuple[bool, float, str]:
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
            "-m", "slow or not slow", *[f"tests/{t}" for t in tests]]
-    r = subprocess.run(cmd, cwd=work, env=_env(work), capture_output=True, text=True)
+    try:
+        r = subprocess.run(cmd, cwd=work, env=_env(work), capture_output=True, text=True,
+                           timeout=PYTEST_TIMEOUT_S)
+    except subprocess.TimeoutExpired as e:  # a hang is not a pass (a mutant's, or a flake)
+        out = "".join(x.decode(errors="replace") if isinstance(x, bytes) else x
+                      for x in (e.stdout, e.stderr) if x)
+        return False, time.perf_counter() - t0, f"{out[-1800:]}\ntimed out after {PYTEST_TIMEOUT_S} s"
     return r.returncode == 0, time.perf_counter() - t0, (r.stdout + r.stderr)[-2000:]
 
 

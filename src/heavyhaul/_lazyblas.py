@@ -4,19 +4,22 @@ The first compile or cache load of a process builds Numba's registries, and with
 imports ``numba.np.arraymath``, which asks once whether a BLAS is there
 (``_HAVE_BLAS``) by importing ``scipy.linalg.cython_blas``, that is all of
 ``scipy.linalg`` and scipy's array-API layer. With scipy installed (heavyhaul needs it
-for the DOP853 reference and the gear fit) that import was 0.16 s of every command's
-0.7 s before the first step, for a module no kernel of heavyhaul calls. Measured with
-``python -X importtime`` around a warm ``heavyhaul orbit-diagram`` on the 2-core
-AVX-512 EPYC: ``scipy.linalg`` 156 ms of ``numba.np.arraymath``'s 169 ms.
+for the DOP853 reference and the gear fit) that import is most of arraymath's: on the
+2-core AVX-512 EPYC, ``python -X importtime -m heavyhaul orbit-diagram --range 4:6 --n 16
+--transient 2 --record 2`` with warm caches gave ``scipy.linalg`` 156 ms of
+``numba.np.arraymath``'s 169 ms, for a module no kernel of heavyhaul calls.
 
 :func:`watch` (called when heavyhaul is imported) waits for the import of
 ``numba.np.arraymath`` and, while that module runs, answers the probe from the file
-system: a BLAS is there when scipy's ``linalg/cython_blas`` extension file is, and then
-Numba's own check of the BLAS integer width runs as it would. ``numba.np.linalg``'s
-``ensure_blas`` is Numba's own again afterwards, so a kernel that does call BLAS
-imports ``scipy.linalg`` when it is compiled, as before. Where Numba's layout is not
-the one this knows (no ``ensure_blas``, or arraymath already imported), nothing is
-changed.
+system: where scipy's ``linalg/cython_blas`` extension file is there, a BLAS is, and
+Numba's own check of the BLAS integer width runs as it would; where the file is not
+found (an unusual layout), Numba's own probe runs and decides. The one answer that can
+differ from Numba's: an extension file that is there but does not import (a broken
+scipy) counts as a BLAS. ``numba.np.linalg``'s ``ensure_blas`` is Numba's own again
+afterwards: a kernel that calls BLAS imports ``scipy.linalg`` when it is compiled, and
+one loaded from Numba's cache at its first BLAS call (before, at the first call of any
+kernel). Where Numba's layout is not the one this knows (no ``ensure_blas``, or
+arraymath already imported), nothing is changed.
 """
 
 from __future__ import annotations
@@ -48,31 +51,37 @@ def cython_blas_present(locations=None) -> bool:
     return False
 
 
-def _probe():
-    """``ensure_blas`` as arraymath's probe calls it: ImportError where there is no BLAS."""
-    if not cython_blas_present():
-        raise ImportError("scipy 0.16+ is required for linear algebra")
-    check = getattr(sys.modules["numba.np.linalg"], "_check_lapack_int_width", None)
-    if check is not None:
-        check()
+def _probe_with(real):
+    """``ensure_blas`` as arraymath's probe calls it: where scipy's extension file is
+    there, Numba's check of the BLAS integer width (which raises on a mismatch); where
+    it is not found, Numba's own ``real`` probe, which imports and decides."""
+
+    def probe():
+        if not cython_blas_present():
+            return real()
+        check = getattr(sys.modules["numba.np.linalg"], "_check_lapack_int_width", None)
+        if check is not None:
+            check()
+
+    return probe
 
 
 @contextlib.contextmanager
 def _probe_from_files(module):
-    """arraymath's import with :func:`_probe` as Numba's ``ensure_blas``, Numba's own
-    again afterwards."""
+    """arraymath's import with the file-system probe as Numba's ``ensure_blas``,
+    Numba's own again afterwards."""
     import numba.np.linalg as linalg
 
     real = getattr(linalg, "ensure_blas", None)
     if real is None:
         yield
         return
-    linalg.ensure_blas = _probe
+    probe = linalg.ensure_blas = _probe_with(real)
     try:
         yield
     finally:
         linalg.ensure_blas = real
-        if getattr(module, "ensure_blas", None) is _probe:
+        if getattr(module, "ensure_blas", None) is probe:
             module.ensure_blas = real
 
 

@@ -3,8 +3,9 @@ that dependency is imported (:mod:`heavyhaul._lazydask`, :mod:`heavyhaul._lazybl
 
 :func:`around` puts a finder first on ``sys.meta_path`` that waits for one module's
 import, hands the import system that module's own spec with its loader wrapped, and
-leaves ``sys.meta_path``. The wrapped loader runs the module inside a context manager
-given with the module, and gives the module its own loader back afterwards.
+leaves ``sys.meta_path`` (each change a new list, never the live one edited). The
+wrapped loader runs the module inside a context manager given with the module, and
+gives the module its own loader back afterwards.
 """
 
 from __future__ import annotations
@@ -44,7 +45,9 @@ class _Watch:
     def find_spec(self, name, path=None, target=None):
         if name != self.name:
             return None
-        sys.meta_path.remove(self)
+        # a new list, not the live one edited: an import in another thread may be
+        # iterating it (and no second removal can fail)
+        sys.meta_path = [f for f in sys.meta_path if f is not self]
         spec = importlib.util.find_spec(name)
         if spec is not None and spec.loader is not None:
             spec.loader = _Around(spec.loader, self.context)
@@ -53,10 +56,17 @@ class _Watch:
 
 def around(name: str, context) -> bool:
     """Run the import of module ``name`` inside ``context(module)`` (a context manager),
-    once. False where ``name`` is imported already (nothing is done); a second call for
-    the same name before its import changes nothing."""
+    once. False where ``name`` is imported already (nothing is done). A second call for
+    the same name and context before its import changes nothing; another context for
+    it is refused (ValueError). Any ``find_spec`` of ``name`` before its import (not
+    only the import's own) uses the watcher up, and then the context is not run."""
     if name in sys.modules:
         return False
-    if not any(isinstance(f, _Watch) and f.name == name for f in sys.meta_path):
-        sys.meta_path.insert(0, _Watch(name, context))
+    for f in sys.meta_path:
+        if isinstance(f, _Watch) and f.name == name:
+            if f.context is not context:
+                raise ValueError(f"the import of {name} is already watched with "
+                                 f"{f.context.__name__}, not {context.__name__}")
+            return True
+    sys.meta_path = [_Watch(name, context), *sys.meta_path]
     return True
