@@ -7,7 +7,7 @@ STAMP := $(VENV)/.installed-stamp
 JOBS ?= 2
 # byte code of the sources, as a regular (not editable) install writes it: without it each
 # command compiles heavyhaul's modules again where PYTHONDONTWRITEBYTECODE is set
-# (measured in docs/speed.md, "Numba's first call")
+# (`python benchmarks/startup.py bytecode`; docs/speed.md, "Peers and the fixed cost")
 PYC = $(BIN)/python -m compileall -q src
 
 .PHONY: setup demo reproduce browser test test-slow mutate bench bench-peers bench-startup bench-compile docs clean

@@ -86,8 +86,9 @@ def f(x):
 """
 FLOOR_CALL = ("import time; t = time.perf_counter(); import numpy, numba; {before}"
               "from floor_f import f; f(1.0); print(time.perf_counter() - t)")
-# heavyhaul's import (which installs the probe) with its 512-bit request off, so that both
-# floors load the same cache entry (heavyhaul._simd)
+# heavyhaul's import, which installs the probe; floor() runs both floors with
+# HEAVYHAUL_VECTOR_BITS=256, so that they load the same cache entry (which also skips
+# heavyhaul._simd's read of the host's features: this floor is a little below a command's)
 LAZY_BLAS = "import heavyhaul; "
 
 
@@ -266,11 +267,15 @@ def bytecode(n=10):
     import shutil
     import statistics
 
+    import compileall
+
     import heavyhaul
 
-    src = Path(heavyhaul.__file__).parents[1]
+    package = Path(heavyhaul.__file__).parent
+    compileall.compile_dir(package, quiet=1)  # the byte code as the sources are now
     with tempfile.TemporaryDirectory() as d:
-        shutil.copytree(src, Path(d, "src"), ignore=shutil.ignore_patterns("__pycache__"))
+        shutil.copytree(package, Path(d, "src", "heavyhaul"),
+                        ignore=shutil.ignore_patterns("__pycache__"))
         bare = {**os.environ, "PYTHONPATH": str(Path(d, "src")), "PYTHONDONTWRITEBYTECODE": "1"}
         arms = {"with byte code": None, "without": bare}
         runs = {name: [] for name in arms}

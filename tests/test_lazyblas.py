@@ -103,7 +103,10 @@ def test_a_watched_import_runs_in_its_context_even_when_it_fails(tmp_path, monke
     try:
         assert around("hh_watched_ok", context) and around("hh_watched_bad", context)
         assert around("hh_watched_ok", context)  # the same again: nothing more
-        with pytest.raises(ValueError, match="already watched with context, not other"):
+        again = contextlib.contextmanager(context.__wrapped__)  # as a reload makes it
+        assert again is not context and around("hh_watched_ok", again)
+        refused = r"already watched with .*<locals>\.context, not .*<locals>\.other"
+        with pytest.raises(ValueError, match=refused):
             around("hh_watched_ok", other)
         import hh_watched_ok
         with pytest.raises(ValueError, match="at import"):

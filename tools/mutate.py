@@ -3,7 +3,8 @@ should catch it.
 
 Every mutation is applied to a temporary copy of the package (never to the work
 tree), and the tests it names run against that copy (``PYTHONPATH``). A mutation is
-*caught* when those tests fail. The run prints caught / not caught for each and
+*caught* when those tests fail, or hang past ``MUTANT_TIMEOUT_S`` (printed as timed out,
+and named in the summary). The run prints caught / not caught for each and
 exits non-zero if any is not caught, or if the tests fail on the unmutated copy
 (then a catch would mean nothing).
 
@@ -21,6 +22,7 @@ from __future__ import annotations
 import argparse
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -1145,9 +1147,13 @@ MUTATIONS = [
       ("test_lazyblas.py::test_numbas_check_of_the_blas_integer_width_still_runs",),
       "the probe skips Numba's check of the BLAS integer width"),
     M("onimport-other-context-taken", "_onimport.py",
-      "            if f.context is not context:", "            if False:",
+      "            if _key(f.context) != _key(context):", "            if False:",
       ("test_lazyblas.py::test_a_watched_import_runs_in_its_context_even_when_it_fails",),
       "a second context for a watched import silently dropped"),
+    M("onimport-context-by-identity", "_onimport.py",
+      "            if _key(f.context) != _key(context):", "            if f.context is not context:",
+      ("test_lazyblas.py::test_a_watched_import_runs_in_its_context_even_when_it_fails",),
+      "the same context made again (a reload) refused as another"),
     M("lazyblas-any-file", "_lazyblas.py",
       "        if any((linalg / f\"cython_blas{suffix}\").is_file()",
       "        if any(linalg.glob(\"cython_blas*\")) or any((linalg / f\"cython_blas{suffix}\").is_file()",
@@ -1296,33 +1302,39 @@ def _env(work: Path) -> dict:
     return env
 
 
-# the longest named tests take a few minutes on 2 cores with their compiles: a run past
-# this has hung (a Dask sweep waiting for a lost worker did once), and is not a pass
-PYTEST_TIMEOUT_S = 1200
+# a mutant's tests take a few minutes at most on 2 cores with their compiles: a run past
+# this has hung (a Dask sweep waiting for a lost worker did once), and is not a pass.
+# Not for the unmutated copy, which runs every named test at once (41 minutes in all).
+MUTANT_TIMEOUT_S = 1200
 
 
-def _pytest(work: Path, tests) -> tuple[bool, float, str]:
+def _pytest(work: Path, tests, timeout=None) -> tuple[bool, float, str, bool]:
+    """Run ``tests`` on the copy ``work``: (passed, seconds, the output's end, hung).
+    Past ``timeout`` seconds the run and every process it started (its own session:
+    Dask workers too) are killed, and it counts as not passed."""
     t0 = time.perf_counter()
     cmd = [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider",
            "-m", "slow or not slow", *[f"tests/{t}" for t in tests]]
+    p = subprocess.Popen(cmd, cwd=work, env=_env(work), stdout=subprocess.PIPE,
+                         stderr=subprocess.STDOUT, text=True, start_new_session=True)
     try:
-        r = subprocess.run(cmd, cwd=work, env=_env(work), capture_output=True, text=True,
-                           timeout=PYTEST_TIMEOUT_S)
-    except subprocess.TimeoutExpired as e:  # a hang is not a pass (a mutant's, or a flake)
-        out = "".join(x.decode(errors="replace") if isinstance(x, bytes) else x
-                      for x in (e.stdout, e.stderr) if x)
-        return False, time.perf_counter() - t0, f"{out[-1800:]}\ntimed out after {PYTEST_TIMEOUT_S} s"
-    return r.returncode == 0, time.perf_counter() - t0, (r.stdout + r.stderr)[-2000:]
+        out, _ = p.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(p.pid, signal.SIGKILL)
+        out, _ = p.communicate()
+        return (False, time.perf_counter() - t0,
+                f"{(out or '')[-1800:]}\ntimed out after {timeout} s", True)
+    return p.returncode == 0, time.perf_counter() - t0, (out or "")[-2000:], False
 
 
-def _try(master: Path, slot: Path, m: Mutation) -> tuple[bool, float, str]:
+def _try(master: Path, slot: Path, m: Mutation) -> tuple[bool, float, str, bool]:
     """Run ``m`` in ``slot``: a fresh copy of the warmed ``master`` (its Numba caches
     copied with their time stamps, so only what the mutation touches recompiles)."""
     shutil.rmtree(slot, ignore_errors=True)
     shutil.copytree(master, slot, symlinks=True)
     f = slot / "src" / "heavyhaul" / m.path
     f.write_text(f.read_text().replace(m.old, m.new))
-    return _pytest(slot, m.tests)
+    return _pytest(slot, m.tests, MUTANT_TIMEOUT_S)
 
 
 def main(argv=None) -> int:
@@ -1355,7 +1367,7 @@ def main(argv=None) -> int:
             return 2
     t_start = time.perf_counter()
     tests = sorted({t for m in todo for t in m.tests})
-    ok, dt, log = _pytest(master, tests)  # also warms the master's caches
+    ok, dt, log, _ = _pytest(master, tests)  # also warms the master's caches
     print(f"unmutated copy: {'pass' if ok else 'FAIL'} ({dt:.0f} s, {len(tests)} test ids)",
           flush=True)
     if not ok:
@@ -1374,20 +1386,24 @@ def main(argv=None) -> int:
             with lock:
                 free.append(slot)
 
-    missed = []
+    missed, hung_ones = [], []
     with ThreadPoolExecutor(len(slots)) as pool:
-        for m, (passed, dt, log) in pool.map(one, todo):
-            print(f"{'caught    ' if not passed else 'NOT CAUGHT'} {m.name:24s} ({dt:4.0f} s) "
-                  f"{m.why}", flush=True)
+        for m, (passed, dt, log, hung) in pool.map(one, todo):
+            verdict = "NOT CAUGHT" if passed else "timed out " if hung else "caught    "
+            print(f"{verdict} {m.name:24s} ({dt:4.0f} s) {m.why}", flush=True)
             if passed:
                 missed.append(m.name)
+            if hung:
+                hung_ones.append(m.name)
     if args.keep:
         print(f"copies kept in {root}")
     else:
         shutil.rmtree(root, ignore_errors=True)
     print(f"{len(todo) - len(missed)} of {len(todo)} mutations caught in "
           f"{time.perf_counter() - t_start:.0f} s"
-          + (f"; not caught: {', '.join(missed)}" if missed else ""))
+          + (f"; not caught: {', '.join(missed)}" if missed else "")
+          + (f"; timed out (counted as caught: a hang fails CI too): {', '.join(hung_ones)}"
+             if hung_ones else ""))
     return 1 if missed else 0
 
 

@@ -5,9 +5,10 @@ imports ``numba.np.arraymath``, which asks once whether a BLAS is there
 (``_HAVE_BLAS``) by importing ``scipy.linalg.cython_blas``, that is all of
 ``scipy.linalg`` and scipy's array-API layer. With scipy installed (heavyhaul needs it
 for the DOP853 reference and the gear fit) that import is most of arraymath's: on the
-2-core AVX-512 EPYC, ``python -X importtime -m heavyhaul orbit-diagram --range 4:6 --n 16
---transient 2 --record 2`` with warm caches gave ``scipy.linalg`` 156 ms of
-``numba.np.arraymath``'s 169 ms, for a module no kernel of heavyhaul calls.
+2-core AVX-512 EPYC, a warm ``heavyhaul orbit-diagram --range 4:6 --n 16 --transient 2
+--record 2`` under ``python -X importtime`` with Numba's own probe (the command is in
+``docs/speed.md``) gave ``scipy.linalg`` 140 ms of ``numba.np.arraymath``'s 156 ms, for
+a module no kernel of heavyhaul calls; with this probe arraymath took 10-11 ms.
 
 :func:`watch` (called when heavyhaul is imported) waits for the import of
 ``numba.np.arraymath`` and, while that module runs, answers the probe from the file

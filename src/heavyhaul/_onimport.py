@@ -54,19 +54,27 @@ class _Watch:
         return spec
 
 
+def _key(context):
+    """A context by its module and name: the same function made again (its module
+    executed again, by a reload) is the same context."""
+    return (getattr(context, "__module__", None),
+            getattr(context, "__qualname__", None) or repr(context))
+
+
 def around(name: str, context) -> bool:
     """Run the import of module ``name`` inside ``context(module)`` (a context manager),
     once. False where ``name`` is imported already (nothing is done). A second call for
-    the same name and context before its import changes nothing; another context for
-    it is refused (ValueError). Any ``find_spec`` of ``name`` before its import (not
-    only the import's own) uses the watcher up, and then the context is not run."""
+    the same name and context (by its module and name) before its import changes
+    nothing; another context for it is refused (ValueError). Any ``find_spec`` of
+    ``name`` before its import (not only the import's own) uses the watcher up, and
+    then the context is not run."""
     if name in sys.modules:
         return False
     for f in sys.meta_path:
         if isinstance(f, _Watch) and f.name == name:
-            if f.context is not context:
+            if _key(f.context) != _key(context):
                 raise ValueError(f"the import of {name} is already watched with "
-                                 f"{f.context.__name__}, not {context.__name__}")
+                                 f"{_key(f.context)[1]}, not {_key(context)[1]}")
             return True
     sys.meta_path = [_Watch(name, context), *sys.meta_path]
     return True
