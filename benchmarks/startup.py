@@ -20,13 +20,16 @@ calibration, which is remembered).
     python benchmarks/startup.py
     python benchmarks/startup.py blas [N]   # heavyhaul's BLAS probe against Numba's
     python benchmarks/startup.py bytecode [N]   # the imports with and without byte code
+    python benchmarks/startup.py registry [N]   # heavyhaul's cache load against Numba's
 
-Then the CPU time of the phases, in one fresh process, and two floors: a fresh process
+Then the CPU time of the phases, in one fresh process, and three floors: a fresh process
 that imports numpy and numba and calls one trivial ``@njit(cache=True)`` function from
-the cache, as Numba does it (its BLAS probe imports ``scipy.linalg`` where scipy is
-installed) and after ``import heavyhaul``, which installs heavyhaul's probe
-(``heavyhaul._lazyblas``): the floor of any heavyhaul command that calls a cached Numba
-function. Last, with dask installed, xarray's
+the cache, as Numba does it (its first cache load builds Numba's registries, and its
+BLAS probe imports ``scipy.linalg`` where scipy is installed); the same after ``import
+heavyhaul``, which installs heavyhaul's probe (``heavyhaul._lazyblas``); and the same
+function loaded as one of heavyhaul's generated modules, which heavyhaul's cache load
+(``heavyhaul._lazyregistry``) loads without the registries: the floor of any heavyhaul
+command that calls a cached kernel. Last, with dask installed, xarray's
 import and first Dataset in fresh processes, with heavyhaul's lazy record of dask
 (``heavyhaul._lazydask``) and with xarray's own, which imports ``dask.array``.
 """
@@ -50,12 +53,16 @@ t0, c0 = time.perf_counter(), time.process_time()
 from heavyhaul.cli import main
 from heavyhaul.sweep import local
 calls = []
+def registries():  # Numba's registries built (its target context refreshed)
+    from numba.core.registry import cpu_target
+    return bool(cpu_target.target_context._registries)
 inner = local.sweep_batch
 def sweep_batch(*a, **k):
     saved = copy.deepcopy((a, k))
     r = inner(*a, **k)
     calls.append(dict(wall=time.perf_counter() - t0, cpu=time.process_time() - c0, args=saved,
-                      linalg="scipy.linalg" in sys.modules))
+                      linalg="scipy.linalg" in sys.modules,
+                      registries=registries()))
     return r
 local.sweep_batch = sweep_batch
 sys.argv = ["heavyhaul", *sys.argv[1:]]
@@ -65,7 +72,7 @@ except SystemExit:
     pass
 out = dict(exit_wall=time.perf_counter() - t0, exit_cpu=time.process_time() - c0,
            end_wall=calls[0]["wall"], end_cpu=calls[0]["cpu"], n=len(calls),
-           linalg=calls[0]["linalg"])
+           linalg=calls[0]["linalg"], registries=calls[0]["registries"])
 for i, call in enumerate(calls):  # again, every kernel loaded: the batches' own time
     a, k = call.pop("args")
     w, c = time.perf_counter(), time.process_time()
@@ -86,6 +93,12 @@ def f(x):
 """
 FLOOR_CALL = ("import time; t = time.perf_counter(); import numpy, numba; {before}"
               "from floor_f import f; f(1.0); print(time.perf_counter() - t)")
+# the same file loaded as a module of heavyhaul's generated kernels
+FLOOR_OURS = ("import time; t = time.perf_counter(); import numpy, numba; import heavyhaul; "
+              "import importlib.util, sys; "
+              "s = importlib.util.spec_from_file_location('heavyhaul_kernels.floor_f', "
+              "'floor_f.py'); m = importlib.util.module_from_spec(s); sys.modules[s.name] = m; "
+              "s.loader.exec_module(m); m.f(1.0); print(time.perf_counter() - t)")
 # heavyhaul's import, which installs the probe; floor() runs both floors with
 # HEAVYHAUL_VECTOR_BITS=256, so that they load the same cache entry (which also skips
 # heavyhaul._simd's read of the host's features: this floor is a little below a command's)
@@ -144,9 +157,11 @@ def best_time(argv, cwd=None):
 def floor():
     """Fresh processes: numpy, numba and one trivial cached function's first call, timed
     in the process as the command is (so without the interpreter's exit), as Numba does
-    it and after ``import heavyhaul`` (its BLAS probe), alternated; best of REPEAT each.
-    Both with 256-bit vectors, so that they load the same cache entry."""
-    calls = {"numba": FLOOR_CALL.format(before=""), "lazy": FLOOR_CALL.format(before=LAZY_BLAS)}
+    it, after ``import heavyhaul`` (its BLAS probe) and as heavyhaul's (its cache load),
+    alternated; best of REPEAT each. All with 256-bit vectors, so that the first two load
+    the same cache entry."""
+    calls = {"numba": FLOOR_CALL.format(before=""), "lazy": FLOOR_CALL.format(before=LAZY_BLAS),
+             "ours": FLOOR_OURS}
     best = dict.fromkeys(calls, float("inf"))
     with tempfile.TemporaryDirectory() as d:
         Path(d, "floor_f.py").write_text(FLOOR)
@@ -199,6 +214,7 @@ def main():
     rows = [("python -c pass", py),
             ("Numba floor (numpy, numba, one cached call)", base["numba"]),
             ("  the same after import heavyhaul (its BLAS probe)", base["lazy"]),
+            ("  the same as heavyhaul's kernel (no registries)", base["ours"]),
             (f"start to the first step, wall (best of {REPEAT})", before["wall"]),
             (f"start to the first step, CPU (best of {REPEAT})", before["cpu"]),
             (f"the whole call less the sweep, wall (best of {REPEAT})", total["wall"]),
@@ -218,33 +234,34 @@ def main():
 
 
 # both arms import heavyhaul before the clock starts (so neither times the package's own
-# import); Numba's arm then takes out the watcher for arraymath, and so keeps Numba's probe
+# import); then each takes out heavyhaul's watchers for the imports named, and so keeps
+# Numba's own behaviour there
 HEAVYHAUL_FIRST = "import sys, heavyhaul\n"
-NUMBA_BLAS = HEAVYHAUL_FIRST + (
-    "from heavyhaul._onimport import _Watch\n"
-    "kept = [f for f in sys.meta_path if not (isinstance(f, _Watch) "
-    "and f.name == 'numba.np.arraymath')]\n"
-    "assert len(kept) == len(sys.meta_path) - 1, 'no watcher for arraymath to take out'\n"
-    "sys.meta_path = kept\n")
 
 
-def blas(n=15):
-    """The start to the first step with heavyhaul's BLAS probe and with Numba's own
-    (which imports scipy.linalg), alternated n times, heavyhaul imported before the
-    clock in both: best and median, wall and CPU. Each run's scipy.linalg at the first
-    step is checked (not imported with heavyhaul's probe, imported with Numba's)."""
+def without(*watched):
+    """Code for before the clock: heavyhaul imported, its watchers of ``watched`` out."""
+    return HEAVYHAUL_FIRST + "".join(
+        "from heavyhaul._onimport import _Watch\n"
+        f"kept = [f for f in sys.meta_path if not (isinstance(f, _Watch) and f.name == {w!r})]\n"
+        f"assert len(kept) == len(sys.meta_path) - 1, 'no watcher for {w} to take out'\n"
+        "sys.meta_path = kept\n" for w in watched)
+
+
+def alternated(mode, arms, n):
+    """Each arm's start to the first step, alternated n times after a run each that
+    fills the caches; every run's check (a key of its result, expected value) holds."""
     import statistics
 
-    arms = {"heavyhaul's probe": (HEAVYHAUL_FIRST, False), "Numba's probe": (NUMBA_BLAS, True)}
     for before, _ in arms.values():
-        once(ARGS, before)  # fill the caches
+        once(ARGS, before)
     runs = {name: [] for name in arms}
     for _ in range(n):
-        for name, (before, linalg) in arms.items():
+        for name, (before, (key, expected)) in arms.items():
             r = once(ARGS, before)
-            if r["linalg"] != linalg:
-                sys.exit(f"startup blas: {name}: scipy.linalg imported at the first step is "
-                         f"{r['linalg']}, expected {linalg}")
+            if r[key] != expected:
+                sys.exit(f"startup {mode}: {name}: {key} at the first step is {r[key]}, "
+                         f"expected {expected}")
             runs[name].append((r["end_wall"] - r["first_wall"], r["end_cpu"] - r["first_cpu"]))
     print(f"start to the first step (without the interpreter's start and heavyhaul's "
           f"import), {n} runs each, alternated: heavyhaul {' '.join(ARGS)}")
@@ -252,6 +269,27 @@ def blas(n=15):
         wall, cpu = [w for w, _ in v], [c for _, c in v]
         print(f"  {name:18s} wall best {min(wall):.3f} s, median {statistics.median(wall):.3f} s;"
               f" CPU best {min(cpu):.3f} s, median {statistics.median(cpu):.3f} s")
+
+
+def blas(n=15):
+    """The start to the first step with heavyhaul's BLAS probe and with Numba's own
+    (which imports scipy.linalg), alternated n times: best and median, wall and CPU.
+    Both arms build Numba's registries (Numba's cache load), where the probe is made;
+    each run's scipy.linalg at the first step is checked (not imported with heavyhaul's
+    probe, imported with Numba's)."""
+    load = "numba.core.caching"
+    alternated("blas", {"heavyhaul's probe": (without(load), ("linalg", False)),
+                        "Numba's probe": (without(load, "numba.np.arraymath"),
+                                          ("linalg", True))}, n)
+
+
+def registry(n=15):
+    """The start to the first step with heavyhaul's cache load (no registries) and with
+    Numba's (which builds them), alternated n times: best and median, wall and CPU.
+    Each run is checked for the registries at the first step."""
+    alternated("registry", {"heavyhaul's load": (without(), ("registries", False)),
+                            "Numba's load": (without("numba.core.caching"),
+                                             ("registries", True))}, n)
 
 
 IMPORTS = ("import time; t = time.perf_counter(); "
@@ -294,6 +332,8 @@ def bytecode(n=10):
 if __name__ == "__main__":
     if sys.argv[1:2] == ["blas"]:
         blas(*map(int, sys.argv[2:3]))
+    elif sys.argv[1:2] == ["registry"]:
+        registry(*map(int, sys.argv[2:3]))
     elif sys.argv[1:2] == ["bytecode"]:
         bytecode(*map(int, sys.argv[2:3]))
     else:

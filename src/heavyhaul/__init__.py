@@ -26,6 +26,9 @@ _watch_xarray()  # xarray's first Dataset without importing dask.array (heavyhau
 from ._lazyblas import watch as _watch_numba_blas
 
 _watch_numba_blas()  # Numba's first call without importing scipy.linalg (heavyhaul._lazyblas)
+from ._lazyregistry import watch as _watch_numba_cache
+
+_watch_numba_cache()  # cached kernels load without Numba's registries (heavyhaul._lazyregistry)
 from .errors import (CoarseStepWarning as CoarseStepWarning, DivergenceError as DivergenceError,
                      FitWarning as FitWarning, HeavyhaulError as HeavyhaulError,
                      ModelWarning as ModelWarning, ParameterError as ParameterError)
