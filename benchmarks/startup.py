@@ -98,9 +98,11 @@ FLOOR_OURS = ("import time; t = time.perf_counter(); import numpy, numba; import
               "import importlib.util, sys; "
               "s = importlib.util.spec_from_file_location('heavyhaul_kernels.floor_f', "
               "'floor_f.py'); m = importlib.util.module_from_spec(s); sys.modules[s.name] = m; "
-              "s.loader.exec_module(m); m.f(1.0); print(time.perf_counter() - t)")
-# heavyhaul's import, which installs the probe; floor() runs both floors with
-# HEAVYHAUL_VECTOR_BITS=256, so that they load the same cache entry (which also skips
+              "s.loader.exec_module(m); m.f(1.0); t = time.perf_counter() - t; "
+              "from numba.core.registry import cpu_target; "
+              "assert not cpu_target.target_context._registries, 'registries built'; print(t)")
+# heavyhaul's import, which installs the probe; floor() runs the floors with
+# HEAVYHAUL_VECTOR_BITS=256, so that the first two load the same cache entry (which also skips
 # heavyhaul._simd's read of the host's features: this floor is a little below a command's)
 LAZY_BLAS = "import heavyhaul; "
 

@@ -8,10 +8,12 @@ import types
 
 import heavyhaul._lazyregistry as R
 
-# a kernel that allocates (so it needs Numba's runtime, NRT, when it runs)
+# a kernel that allocates (so it needs Numba's runtime, NRT, when it runs), one that
+# runs in parallel (the parallel backend started at its load) and one that hashes
+# strings (it links to symbols that numba.cpython.hashing adds)
 KERNEL = """
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 @njit(cache=True)
 def ramp(n):
@@ -19,6 +21,18 @@ def ramp(n):
     for i in range(n):
         a[i] = 0.5 * i
     return a
+
+@njit(cache=True, parallel=True)
+def total(a):
+    s = 0.0
+    for i in prange(a.shape[0]):
+        s += a[i]
+    return s
+
+@njit(cache=True)
+def keyed(n):
+    d = {"a": 1.0, "b": 2.0}
+    return d["b"] * n + hash("a") * 0
 """
 # Numba's refresh of its target context (the registries built), counted
 COUNT_REFRESH = """
@@ -41,7 +55,9 @@ mod = importlib.util.module_from_spec(spec)
 sys.modules[spec.name] = mod
 spec.loader.exec_module(mod)
 from numba.core.runtime import rtsys
-print(mod.ramp(4).tolist(), bool(refreshed), rtsys._init)
+a = mod.ramp(4)
+print(a.tolist(), mod.total(a), mod.keyed(3.0), bool(refreshed), rtsys._init,
+      "numba.np.arraymath" in sys.modules)
 """
 # take out heavyhaul's watcher: Numba's own cache load for everything
 NUMBA_LOAD = """
@@ -67,32 +83,39 @@ def _loaded_twice(tmp_path, name, before=""):
     return _fresh(code, cwd=tmp_path)
 
 
+ANSWER = "[0.0, 0.5, 1.0, 1.5] 3.0 6.0"
+
+
 def test_heavyhauls_cached_kernel_runs_without_the_registries(tmp_path):
-    """A cached kernel of a generated heavyhaul module loads without importing Numba's
-    implementation modules (no refresh of its context), with the runtime started, and
-    gives its values (without the runtime it would crash on its allocation)."""
+    """Cached kernels of a generated heavyhaul module load without Numba's refresh of
+    its context (its implementation modules, arraymath among them, not imported), with
+    the runtime started, and give their values: one that allocates (without the
+    runtime it crashes), one in parallel and one that hashes strings (it links to the
+    symbols numba.cpython.hashing adds, which Numba's load imports with the module its
+    environment names)."""
     assert _loaded_twice(tmp_path, "heavyhaul_kernels.test_ramp") == \
-        "[0.0, 0.5, 1.0, 1.5] False True"
+        f"{ANSWER} False True False"
 
 
 def test_every_other_function_loads_as_numba_does(tmp_path):
     """A function not heavyhaul's gets Numba's own load: the registries are built."""
-    assert _loaded_twice(tmp_path, "somebody_elses") == "[0.0, 0.5, 1.0, 1.5] True True"
+    assert _loaded_twice(tmp_path, "somebody_elses") == f"{ANSWER} True True True"
 
 
 def test_a_compile_after_the_load_builds_the_registries(tmp_path):
     """After a deferred load, compiling a new function (with array and linalg
-    implementations) works as ever: Numba's compiler builds the registries."""
+    implementations, and one that calls the loaded kernel) works as ever: Numba's
+    compiler builds the registries."""
     path = tmp_path / "kernel.py"
     path.write_text(KERNEL)
     code = LOAD.format(before="", name="heavyhaul_kernels.test_ramp2", path=str(path)) + """
 import numpy as np, numba
-a = mod.ramp(4)
-print(numba.njit(lambda a: np.sum(a) + np.dot(a, a) + np.max(a))(a), bool(refreshed))
+print(numba.njit(lambda a: np.sum(a) + np.dot(a, a) + np.max(a))(a), bool(refreshed),
+      numba.njit(lambda n: mod.total(mod.ramp(n)))(5))
 """
     _fresh(code, cwd=tmp_path)
     out = _fresh(code, cwd=tmp_path).splitlines()
-    assert out == ["[0.0, 0.5, 1.0, 1.5] False True", f"{3.0 + 3.5 + 1.5} True"]
+    assert out == [f"{ANSWER} False True False", f"{3.0 + 3.5 + 1.5} True 5.0"]
 
 
 def test_a_run_gives_the_same_numbers_as_with_numbas_load():
@@ -155,3 +178,17 @@ def test_an_unknown_load_is_left_alone_and_a_known_one_replaced_once():
     fake = types.SimpleNamespace(Cache=Known)
     assert R.install(fake) and R.install(fake)
     assert Known.load_overload.numba_load is original
+
+
+def test_another_target_loads_as_numba_does():
+    """heavyhaul's function on a target other than the CPU (a CUDA context): Numba's load."""
+    calls = []
+
+    def numba_load(self, sig, target_context):
+        calls.append(target_context)
+        return "numba's"
+
+    load = R._load_with_runtime(numba_load)
+    cache = types.SimpleNamespace(_py_func=types.SimpleNamespace(__module__="heavyhaul.x"))
+    other = object()
+    assert load(cache, (), other) == "numba's" and calls == [other]

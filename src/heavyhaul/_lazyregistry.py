@@ -2,13 +2,20 @@
 
 Before it loads a cached function, Numba's ``Cache.load_overload`` calls the target
 context's ``refresh()``: the import of every implementation module of Numba (arrays,
-``np.linalg``, random, typed containers and more, a few hundred registries installed),
-the scan of third-party extensions and the start of Numba's runtime (NRT). Loading
-machine code needs only the last: a cached function is its object code, its
-environment and the parallel backend's start (``reload_init``), and it calls no
-registry when it runs. The registries are for compiling, and Numba's compiler builds
-them itself before any compile (``CompilerBase`` refreshes both contexts), so nothing
-is lost by leaving them to it.
+``np.linalg``, random, typed containers and more: about 17 registries holding hundreds
+of implementations), the scan of third-party extensions and the start of Numba's
+runtime (NRT). Loading machine code needs the runtime and the symbols its code links
+to, not the registries: a cached function is its object code, its environment and the
+parallel backend's start (``reload_init``), and it calls no registry when it runs. Of
+the modules the refresh imports, one adds symbols that compiled code links to: the
+string-hash secrets of ``numba.cpython.hashing``. A kernel that hashes a string (as a
+dict with string keys does) gets them all the same: its environment names
+``numba.cpython.unicode``, which Numba's load imports, and that imports the hashing
+module (``tests/test_lazyregistry.py`` loads such a kernel). The registries
+are for compiling, and Numba's compiler builds them itself before any compile
+(``CompilerBase`` refreshes both contexts), so nothing is lost by leaving them to it.
+One thing differs until then: ``numba.experimental.function_type``, which types a
+``cfunc`` passed as an argument, is not imported (heavyhaul passes none).
 
 :func:`watch` (called when heavyhaul is imported) replaces ``Cache.load_overload``, once
 ``numba.core.caching`` is imported, by one that, for heavyhaul's own functions (module

@@ -1,5 +1,6 @@
 """A hook on one module's import, for the changes heavyhaul makes to a dependency when
-that dependency is imported (:mod:`heavyhaul._lazydask`, :mod:`heavyhaul._lazyblas`).
+that dependency is imported (:mod:`heavyhaul._lazydask`, :mod:`heavyhaul._lazyblas`,
+:mod:`heavyhaul._lazyregistry`).
 
 :func:`around` puts a finder first on ``sys.meta_path`` that waits for one module's
 import, hands the import system that module's own spec with its loader wrapped, and
