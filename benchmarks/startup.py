@@ -21,6 +21,7 @@ calibration, which is remembered).
     python benchmarks/startup.py blas [N]   # heavyhaul's BLAS probe against Numba's
     python benchmarks/startup.py bytecode [N]   # the imports with and without byte code
     python benchmarks/startup.py registry [N]   # heavyhaul's cache load against Numba's
+    python benchmarks/startup.py scheduler [N]   # xarray's dask-scheduler question, both ways
 
 Then the CPU time of the phases, in one fresh process, and three floors: a fresh process
 that imports numpy and numba and calls one trivial ``@njit(cache=True)`` function from
@@ -72,7 +73,8 @@ except SystemExit:
     pass
 out = dict(exit_wall=time.perf_counter() - t0, exit_cpu=time.process_time() - c0,
            end_wall=calls[0]["wall"], end_cpu=calls[0]["cpu"], n=len(calls),
-           linalg=calls[0]["linalg"], registries=calls[0]["registries"])
+           linalg=calls[0]["linalg"], registries=calls[0]["registries"],
+           distributed="distributed" in sys.modules)
 for i, call in enumerate(calls):  # again, every kernel loaded: the batches' own time
     a, k = call.pop("args")
     w, c = time.perf_counter(), time.process_time()
@@ -250,11 +252,17 @@ def without(*watched):
         "sys.meta_path = kept\n" for w in watched)
 
 
-def alternated(mode, arms, n):
-    """Each arm's start to the first step, alternated n times after a run each that
-    fills the caches; every run's check (a key of its result, expected value) holds."""
+SPANS = {"first": ("end", "first", "start to the first step"),
+         "whole": ("exit", "sweep", "the whole call less the sweep")}
+
+
+def alternated(mode, arms, n, span="first"):
+    """Each arm's start to the first step (``span="whole"``: the whole call less the
+    sweep), alternated n times after a run each that fills the caches; every run's
+    check (a key of its result, expected value) holds."""
     import statistics
 
+    end, start, what = SPANS[span]
     for before, _ in arms.values():
         once(ARGS, before)
     runs = {name: [] for name in arms}
@@ -262,11 +270,11 @@ def alternated(mode, arms, n):
         for name, (before, (key, expected)) in arms.items():
             r = once(ARGS, before)
             if r[key] != expected:
-                sys.exit(f"startup {mode}: {name}: {key} at the first step is {r[key]}, "
-                         f"expected {expected}")
-            runs[name].append((r["end_wall"] - r["first_wall"], r["end_cpu"] - r["first_cpu"]))
-    print(f"start to the first step (without the interpreter's start and heavyhaul's "
-          f"import), {n} runs each, alternated: heavyhaul {' '.join(ARGS)}")
+                sys.exit(f"startup {mode}: {name}: {key} is {r[key]}, expected {expected}")
+            runs[name].append((r[f"{end}_wall"] - r[f"{start}_wall"],
+                               r[f"{end}_cpu"] - r[f"{start}_cpu"]))
+    print(f"{what} (without the interpreter's start and heavyhaul's import), {n} runs "
+          f"each, alternated: heavyhaul {' '.join(ARGS)}")
     for name, v in runs.items():
         wall, cpu = [w for w, _ in v], [c for _, c in v]
         print(f"  {name:18s} wall best {min(wall):.3f} s, median {statistics.median(wall):.3f} s;"
@@ -292,6 +300,17 @@ def registry(n=15):
     alternated("registry", {"heavyhaul's load": (without(), ("registries", False)),
                             "Numba's load": (without("numba.core.caching"),
                                              ("registries", True))}, n)
+
+
+def scheduler(n=15):
+    """The whole call less the sweep with heavyhaul's answer to xarray's question for
+    the dask scheduler and with xarray's own (which imports distributed), alternated n
+    times: best and median, wall and CPU. Each run is checked for distributed at its
+    end."""
+    xarrays = (HEAVYHAUL_FIRST + "import heavyhaul._lazydask as L\n"
+               "L.install_scheduler = lambda: False\n")
+    alternated("scheduler", {"heavyhaul's answer": (without(), ("distributed", False)),
+                             "xarray's own": (xarrays, ("distributed", True))}, n, "whole")
 
 
 IMPORTS = ("import time; t = time.perf_counter(); "
@@ -334,6 +353,8 @@ def bytecode(n=10):
 if __name__ == "__main__":
     if sys.argv[1:2] == ["blas"]:
         blas(*map(int, sys.argv[2:3]))
+    elif sys.argv[1:2] == ["scheduler"]:
+        scheduler(*map(int, sys.argv[2:3]))
     elif sys.argv[1:2] == ["registry"]:
         registry(*map(int, sys.argv[2:3]))
     elif sys.argv[1:2] == ["bytecode"]:

@@ -58,3 +58,63 @@ import heavyhaul._lazydask as L
 print(L.install(), type(pycompat._cached_duck_array_modules["dask"]).__name__)
 """)
     assert out == "False DuckArrayModule"
+
+
+def test_a_netcdf_file_is_written_without_importing_distributed(tmp_path):
+    """Saving a result in a fresh process leaves distributed unimported (xarray asks for
+    the dask scheduler, for its file lock), and the answer is xarray's own."""
+    out = _fresh(f"""
+import sys
+import heavyhaul as hh
+import xarray as xr
+from xarray.backends import locks, writers
+ds = xr.Dataset({{"a": ("x", [1.0, 2.0])}})
+hh.save(ds, {str(tmp_path / "a.nc")!r})
+print("distributed" in sys.modules, locks.get_dask_scheduler(),
+      writers.get_dask_scheduler is locks.get_dask_scheduler)
+print(locks.get_dask_scheduler.xarrays(), "distributed" in sys.modules,
+      float(hh.load({str(tmp_path / "a.nc")!r})["a"].sum()))
+""")
+    assert out.splitlines() == ["False threaded True", "threaded True 3.0"]
+
+
+def test_an_active_client_and_a_configured_scheduler_are_seen():
+    """A distributed Client (the default one and one made current, which name themselves
+    in dask's configuration, and a worker's, which does not), or a scheduler named in
+    dask's configuration: xarray's own answer, as without heavyhaul."""
+    out = _fresh("""
+import heavyhaul, xarray, dask
+from xarray.backends import locks
+with dask.config.set(scheduler="processes"):
+    print(locks.get_dask_scheduler())
+from distributed import Client
+kw = dict(processes=False, n_workers=1, threads_per_worker=1, dashboard_address=None)
+with Client(**kw):
+    print(locks.get_dask_scheduler())
+def in_a_task(_):
+    import dask
+    from xarray.backends import locks
+    return dask.config.get("scheduler", None), locks.get_dask_scheduler()
+with Client(set_as_default=False, **kw) as c:
+    print(dask.config.get("scheduler", None), locks.get_dask_scheduler())
+    with c.as_current():
+        print(locks.get_dask_scheduler())
+    print(*c.submit(in_a_task, 1).result())
+print(locks.get_dask_scheduler())
+""")
+    assert out.splitlines()[-6:] == ["multiprocessing", "distributed", "None threaded",
+                                     "distributed", "None distributed", "threaded"]
+
+
+def test_without_dask_the_scheduler_is_none_and_install_runs_once():
+    """dask not importable: no scheduler, as xarray says; a second install changes nothing."""
+    out = _fresh("""
+import sys
+import heavyhaul, xarray
+import heavyhaul._lazydask as L
+from xarray.backends import locks
+sys.modules["dask"] = None
+print(locks.get_dask_scheduler(), locks.get_dask_scheduler.xarrays(), L.install_scheduler(),
+      hasattr(locks.get_dask_scheduler.xarrays, "xarrays"))
+""")
+    assert out == "None None False False"

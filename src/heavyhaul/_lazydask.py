@@ -1,4 +1,5 @@
-"""xarray without the import of ``dask.array`` that every first Dataset costs.
+"""xarray without the imports of ``dask.array`` and ``distributed`` that every first
+Dataset and every NetCDF file cost.
 
 With dask installed (the ``dask`` extra, which ``make setup`` installs for
 ``--dask``), xarray imports ``dask.array`` the first time it makes a Variable: it
@@ -17,6 +18,18 @@ which imports dask as before. The record lives in a private table of xarray
 class is not there, or dask is already recorded, nothing is changed. :func:`watch`
 (called when heavyhaul is imported) installs it as soon as xarray is imported, by
 whatever imports it.
+
+Writing a NetCDF file, xarray asks which dask scheduler is active
+(``xarray.backends.locks.get_dask_scheduler``, for its file lock), and to answer it
+imports ``dask.distributed`` to compare the scheduler with a ``Client``, and dask's own
+``get_scheduler`` imports ``distributed`` to look for a default client: 0.17-0.18 s of
+every command that writes a result (``python -c "import time, xarray, dask; t =
+time.perf_counter(); import distributed; print(time.perf_counter() - t)"``, three runs,
+on the 2-core AVX-512 EPYC). No client can exist while ``distributed`` is not imported.
+:func:`install_scheduler` gives xarray's writers a ``get_dask_scheduler`` that, asked
+without arguments while ``distributed`` is not imported and dask's configuration names
+no scheduler, answers as xarray does when no client is found (``"threaded"``; ``None``
+without dask), and otherwise asks xarray's own.
 """
 
 from __future__ import annotations
@@ -66,14 +79,52 @@ def install() -> bool:
     return True
 
 
+def _scheduler_without_distributed(xarrays):
+    """xarray's ``get_dask_scheduler``, answered without importing ``distributed``
+    where no client can exist; ``xarrays`` (xarray's own) answers the rest."""
+
+    def get_dask_scheduler(get=None, collection=None):
+        if get is None and collection is None and "distributed" not in sys.modules:
+            try:
+                import dask
+            except ImportError:
+                return None
+            if dask.config.get("scheduler", None) is None and dask.config.get("get", None) is None:
+                return "threaded"  # xarray's answer when dask finds no client
+        return xarrays(get, collection)
+
+    get_dask_scheduler.xarrays = xarrays
+    return get_dask_scheduler
+
+
+def install_scheduler() -> bool:
+    """Put :func:`_scheduler_without_distributed` in xarray's lock and writer modules, where
+    both have xarray's own ``get_dask_scheduler``; True if it did."""
+    try:
+        from xarray.backends import locks, writers
+    except ImportError:
+        return False
+    xarrays = getattr(locks, "get_dask_scheduler", None)
+    if xarrays is None or hasattr(xarrays, "xarrays") or \
+            getattr(writers, "get_dask_scheduler", None) is not xarrays:
+        return False
+    locks.get_dask_scheduler = writers.get_dask_scheduler = \
+        _scheduler_without_distributed(xarrays)
+    return True
+
+
 @contextlib.contextmanager
 def _installed_after(module):
-    """xarray's import, then :func:`install` (once the module has run without error)."""
+    """xarray's import, then :func:`install` and :func:`install_scheduler` (once the
+    module has run without error)."""
     yield
     install()
+    install_scheduler()
 
 
 def watch() -> None:
-    """:func:`install` now if xarray is imported, else once it is."""
+    """:func:`install` and :func:`install_scheduler` now if xarray is imported, else once
+    it is."""
     if not around("xarray", _installed_after):
         install()
+        install_scheduler()
