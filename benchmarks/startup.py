@@ -127,7 +127,7 @@ lap("a first tiny sweep (kernels, xarray)")
 ds = orbit_diagram("paper", "omega", v, transient=0, record=2, steps_per_period=64)
 lap("the same sweep again")
 from heavyhaul.results import save
-save(ds, "/tmp/heavyhaul-startup-phases.nc"); lap("its first NetCDF file (netCDF4, distributed)")
+save(ds, "/tmp/heavyhaul-startup-phases.nc"); lap("its first NetCDF file (netCDF4)")
 print("PHASES " + json.dumps(out))
 """
 

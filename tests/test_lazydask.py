@@ -1,5 +1,7 @@
-"""xarray's first Dataset without importing dask.array (``heavyhaul._lazydask``), and
-dask arrays still known to xarray once something imports it."""
+"""xarray's first Dataset without importing dask.array and its NetCDF files without
+importing distributed (``heavyhaul._lazydask``); dask arrays still known to xarray once
+something imports dask.array, and a distributed client or a configured scheduler still
+seen."""
 
 import subprocess
 import sys
@@ -62,9 +64,12 @@ print(L.install(), type(pycompat._cached_duck_array_modules["dask"]).__name__)
 
 def test_a_netcdf_file_is_written_without_importing_distributed(tmp_path):
     """Saving a result in a fresh process leaves distributed unimported (xarray asks for
-    the dask scheduler, for its file lock), and the answer is xarray's own."""
-    out = _fresh(f"""
+    the dask scheduler, for its file lock), and the answer is xarray's own; whichever
+    of heavyhaul and xarray came first."""
+    for first in ("import heavyhaul, xarray", "import xarray, heavyhaul"):
+        out = _fresh(f"""
 import sys
+{first}
 import heavyhaul as hh
 import xarray as xr
 from xarray.backends import locks, writers
@@ -75,16 +80,24 @@ print("distributed" in sys.modules, locks.get_dask_scheduler(),
 print(locks.get_dask_scheduler.xarrays(), "distributed" in sys.modules,
       float(hh.load({str(tmp_path / "a.nc")!r})["a"].sum()))
 """)
-    assert out.splitlines() == ["False threaded True", "threaded True 3.0"]
+        assert out.splitlines() == ["False threaded True", "threaded True 3.0"], first
 
 
 def test_an_active_client_and_a_configured_scheduler_are_seen():
     """A distributed Client (the default one and one made current, which name themselves
     in dask's configuration, and a worker's, which does not), or a scheduler named in
-    dask's configuration: xarray's own answer, as without heavyhaul."""
+    dask's configuration (as a scheduler, or as the old ``get``, which dask refuses):
+    xarray's own answer, as without heavyhaul."""
+    pytest.importorskip("distributed")
     out = _fresh("""
 import heavyhaul, xarray, dask
 from xarray.backends import locks
+import sys
+with dask.config.set(get=dask.get):  # first: xarray's own answer imports distributed
+    try:
+        locks.get_dask_scheduler()
+    except ValueError:
+        print("refused", "distributed" in sys.modules)
 with dask.config.set(scheduler="processes"):
     print(locks.get_dask_scheduler())
 from distributed import Client
@@ -102,8 +115,9 @@ with Client(set_as_default=False, **kw) as c:
     print(*c.submit(in_a_task, 1).result())
 print(locks.get_dask_scheduler())
 """)
-    assert out.splitlines()[-6:] == ["multiprocessing", "distributed", "None threaded",
-                                     "distributed", "None distributed", "threaded"]
+    assert out.splitlines()[-7:] == ["refused False", "multiprocessing", "distributed",
+                                     "None threaded", "distributed", "None distributed",
+                                     "threaded"]
 
 
 def test_without_dask_the_scheduler_is_none_and_install_runs_once():

@@ -1,5 +1,5 @@
 """xarray without the imports of ``dask.array`` and ``distributed`` that every first
-Dataset and every NetCDF file cost.
+Dataset and the first NetCDF file of a process cost.
 
 With dask installed (the ``dask`` extra, which ``make setup`` installs for
 ``--dask``), xarray imports ``dask.array`` the first time it makes a Variable: it
@@ -20,10 +20,11 @@ class is not there, or dask is already recorded, nothing is changed. :func:`watc
 whatever imports it.
 
 Writing a NetCDF file, xarray asks which dask scheduler is active
-(``xarray.backends.locks.get_dask_scheduler``, for its file lock), and to answer it
+(``xarray.backends.locks.get_dask_scheduler``, for its file lock and whether to close
+the file after each write), and to answer it
 imports ``dask.distributed`` to compare the scheduler with a ``Client``, and dask's own
 ``get_scheduler`` imports ``distributed`` to look for a default client: 0.17-0.18 s of
-every command that writes a result (``python -c "import time, xarray, dask; t =
+the first NetCDF file of every process (``python -c "import time, xarray, dask; t =
 time.perf_counter(); import distributed; print(time.perf_counter() - t)"``, three runs,
 on the 2-core AVX-512 EPYC). No client can exist while ``distributed`` is not imported.
 :func:`install_scheduler` gives xarray's writers a ``get_dask_scheduler`` that, asked
@@ -100,6 +101,8 @@ def _scheduler_without_distributed(xarrays):
 def install_scheduler() -> bool:
     """Put :func:`_scheduler_without_distributed` in xarray's lock and writer modules, where
     both have xarray's own ``get_dask_scheduler``; True if it did."""
+    if "xarray" not in sys.modules:
+        return False
     try:
         from xarray.backends import locks, writers
     except ImportError:
