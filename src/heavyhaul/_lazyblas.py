@@ -1,7 +1,8 @@
 """Numba's first call without the import of ``scipy.linalg`` that its BLAS probe costs.
 
-The first compile or cache load of a process builds Numba's registries, and with them
-imports ``numba.np.arraymath``, which asks once whether a BLAS is there
+The first compile of a process builds Numba's registries (so does a cache load, except
+of heavyhaul's own kernels: :mod:`heavyhaul._lazyregistry`), and with them imports
+``numba.np.arraymath``, which asks once whether a BLAS is there
 (``_HAVE_BLAS``) by importing ``scipy.linalg.cython_blas``, that is all of
 ``scipy.linalg`` and scipy's array-API layer. With scipy installed (heavyhaul needs it
 for the DOP853 reference and the gear fit) that import is most of arraymath's: on the

@@ -38,7 +38,8 @@ import sys
 from ._onimport import around
 
 TARGET = "numba.core.caching"
-#: the names Numba's own ``Cache.load_overload`` refers to (numba 0.60-0.68)
+#: the names Numba's own ``Cache.load_overload`` refers to (read from numba 0.68.1, the
+#: version tested; another version whose load refers to other names keeps its own)
 KNOWN = ("refresh", "_guard_against_spurious_io_errors", "_load_overload")
 OURS = ("heavyhaul", "heavyhaul_kernels")
 
