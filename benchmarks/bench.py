@@ -57,21 +57,36 @@ def orbit_bench():
     import numba
 
     from heavyhaul.analysis.orbit import orbit_diagram
+    from heavyhaul.integrate import lanes
 
     exe = build_c("orbit_paper")
     args = [str(exe), "0", str(OD["lo"]), str(OD["hi"]), str(OD["n"]), str(OD["nper"]),
             str(OD["trans"]), str(OD["rec"])]
     P = hh.preset("paper", branch_switch="sharp")
     vals = np.linspace(OD["lo"], OD["hi"], OD["n"])
+    inside, sweep0 = [], lanes.sweep  # the lane kernel's calls: the rest of the wall is serial
+
+    def timed(*a, **k):
+        t = time.perf_counter()
+        try:
+            return sweep0(*a, **k)
+        finally:
+            inside.append(time.perf_counter() - t)
 
     def ours(threads):
         numba.set_num_threads(threads)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            t = time.perf_counter()
-            ds = orbit_diagram(P, "omega", vals, transient=OD["trans"], record=OD["rec"],
-                               integrator="rk4", steps_per_period=OD["nper"], lyapunov=False)
-            return time.perf_counter() - t, ds
+        inside.clear()
+        lanes.sweep = timed
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                t = time.perf_counter()
+                ds = orbit_diagram(P, "omega", vals, transient=OD["trans"], record=OD["rec"],
+                                   integrator="rk4", steps_per_period=OD["nper"], lyapunov=False)
+                wall = time.perf_counter() - t
+        finally:
+            lanes.sweep = sweep0
+        return wall, ds, wall - sum(inside)
 
     ours(1)  # compile / load
     all_threads = numba.config.NUMBA_NUM_THREADS
@@ -96,7 +111,7 @@ def orbit_bench():
     # one thread and all, alternated (a slow spell of the shared machine hits both), best of 5
     runs = [(ours(1)[0], ours(all_threads)) for _ in range(5)]
     t1 = min(r[0] for r in runs)
-    tn, ds = min((r[1] for r in runs), key=lambda r: r[0])
+    tn, ds, serial = min((r[1] for r in runs), key=lambda r: r[0])
     numba.set_num_threads(all_threads)
     print(f"\norbit diagram: {OD['n']} omega in [{OD['lo']}, {OD['hi']}], {OD['nper']} steps per "
           f"period, {OD['trans']} + {OD['rec']} periods, sharp switch, plain RK4, best of 3 (C), "
@@ -107,6 +122,9 @@ def orbit_bench():
     print(f"{'heavyhaul orbit_diagram, 1 thread':48s} {t1:8.3f} s   {tc / t1:.2f}x C")
     print(f"{f'heavyhaul orbit_diagram, {all_threads} threads':48s} {tn:8.3f} s   {tc / tn:.2f}x C, "
           f"{t1 / tn:.2f}x one thread")
+    print(f"{'  of which outside the lane kernel (serial)':48s} {serial:8.3f} s   with the "
+          f"rest at exactly {all_threads}x: {t1 / ((t1 - serial) / all_threads + serial):.2f}x "
+          "one thread")
     print(f"(heavyhaul also locates every impact; labels: "
           f"{labels(ds)})")
 

@@ -171,3 +171,35 @@ def test_named_section_coordinates_are_the_models_outputs_at_the_section_states(
             assert got.attrs["units"] == o.units and got.dims == ds[var].dims[:-1]
     assert np.isnan(ds["impact_Y"].values[ds["impact_side"].values == 0]).all()
     assert np.isfinite(ds["impact_Y"].values[ds["impact_side"].values != 0]).all()
+
+
+def test_section_coordinates_evaluate_no_force_law(monkeypatch):
+    # the kinematic outputs need no force: building a sweep's result does not evaluate
+    # the gears' laws at its section points (they were most of its serial time), and the
+    # kinematics alone are those of the full evaluation
+    from heavyhaul.integrate import kernels as K
+    from heavyhaul.model import as_model
+
+    model = as_model(hh.preset("paper", gear_model="envelope"))
+    cols = 2 * model.chain.n + model.chain.pack().n_state
+    ys = np.random.default_rng(1).normal(0.0, 0.01, (7, cols))
+    t = np.linspace(0.0, 1.0, 7)
+    U, W, F = model.element_outputs(t, ys)
+    Uk, Wk, Fk = model.element_outputs(t, ys, forces=False)
+    pk, n = model.chain.pack(), model.chain.n
+    for e, (a, b) in enumerate(zip(pk.a, pk.b)):  # u = x_a - x_b, w = v_a - v_b (-1: none)
+        for got, off in ((Uk, 0), (Wk, n)):
+            want = ((ys[:, off + a] if a >= 0 else 0.0) - (ys[:, off + b] if b >= 0 else 0.0))
+            np.testing.assert_allclose(got[:, e], want, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(Uk, U)
+    np.testing.assert_array_equal(Wk, W)
+    assert np.isfinite(F).all() and np.isnan(Fk).all()
+
+    def no_force(*a):
+        raise AssertionError("a force law was evaluated")
+
+    monkeypatch.setattr(K, "element_outputs", no_force)
+    kin = model.output_values(t, ys, kinematic=True)
+    assert kin and all(np.isfinite(v).all() for v, _ in kin.values())
+    ds = orbit_diagram("paper", "omega", [4.0, 5.0], transient=1, record=3, lyapunov=False)
+    assert np.isfinite(ds["strobe_X1"].values).all()

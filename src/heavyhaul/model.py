@@ -225,20 +225,26 @@ class Model:
             raise ParameterError("x0", "must be finite", list(y), "give finite numbers")
         return y
 
-    def element_outputs(self, t: np.ndarray, ys: np.ndarray):
+    def element_outputs(self, t: np.ndarray, ys: np.ndarray, forces: bool = True):
         """Every element's elongation (m), rate (m/s) and force (N) at times ``t`` and
         states ``ys`` (rows ``[y, s]``; without ``s`` a stateful element's force is nan):
-        three arrays (time, element)."""
+        three arrays (time, element). ``forces=False``: no force law is evaluated and
+        the forces are nan (a sweep's section points need only the kinematics, and the
+        forces were most of the time of building its result)."""
         pk = self.chain.pack()
         want = 2 * self.chain.n + pk.n_state
-        if ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
+        if forces and ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
             ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
         ne = len(self.chain.elements)
         U, W, F = (np.empty((len(t), ne)) for _ in range(3))
         # writable (copied only where not): a read-only array (an xarray coordinate's
         # values) is another Numba signature, compiled a second time
-        K.element_outputs(np.require(ys, np.float64, ["C", "W"]),
-                          np.require(t, np.float64, ["C", "W"]), pk.kernel(), U, W, F)
+        ys = np.require(ys, np.float64, ["C", "W"])
+        if not forces:
+            K.element_kinematics(ys, pk.kernel(), U, W)
+            F.fill(np.nan)
+            return U, W, F
+        K.element_outputs(ys, np.require(t, np.float64, ["C", "W"]), pk.kernel(), U, W, F)
         return U, W, F
 
     def output_values(self, t: np.ndarray, ys: np.ndarray,
@@ -246,7 +252,7 @@ class Model:
         """The named outputs of :meth:`outputs` as ``name: (values, attrs)``, without
         a Dataset (``kinematic``: only those of the state, not of the forces)."""
         n = self.chain.n
-        U, W, F = self.element_outputs(t, ys)
+        U, W, F = self.element_outputs(t, ys, forces=not kinematic)
         src = {"u": U, "w": W, "F": F, "x": ys[:, :n], "v": ys[:, n:2 * n]}
         data = {}
         for o in self.observables or self.default_observables():

@@ -29,7 +29,7 @@ from .report.runs import ENVELOPE
 
 def sweep_kernels() -> None:
     """One tiny orbit sweep: ``sections.sweep`` with the Lyapunov twin, the steps it
-    calls, and ``kernels.element_outputs``."""
+    calls, and ``kernels.element_kinematics``."""
     from .analysis.orbit import orbit_diagram
 
     orbit_diagram("paper", "omega", [5.0], transient=0, record=2, steps_per_period=400,

@@ -942,9 +942,10 @@ def _named_coordinates(ds: xr.Dataset, model: Model) -> None:
     for sec, var in (("strobe", "strobe"), ("impact", "impact_state")):
         arr = ds[var].values
         flat = arr.reshape(-1, arr.shape[-1])
-        named = model.output_values(np.zeros(len(flat)), np.nan_to_num(flat), kinematic=True)
+        ok = ~np.isnan(flat[:, 0])  # the points recorded (the rest of the buffer is nan)
+        named = model.output_values(np.zeros(int(ok.sum())), flat[ok], kinematic=True)
         for k, (v, attrs) in named.items():
-            vals = v.reshape(arr.shape[:-1])
-            vals[np.isnan(arr[..., 0])] = np.nan
-            new[f"{sec}_{k}"] = (ds[var].dims[:-1], vals, dict(attrs))
+            vals = np.full(len(flat), np.nan)
+            vals[ok] = v
+            new[f"{sec}_{k}"] = (ds[var].dims[:-1], vals.reshape(arr.shape[:-1]), dict(attrs))
     ds.update(new)  # one merge, no Dataset of outputs (make-bench-2026-12-25b.md)

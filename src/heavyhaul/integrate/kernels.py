@@ -479,17 +479,27 @@ def integrate(y0, s, plan, ch, out, ylast, stat):
 
 
 @njit(**FLAGS)
-def element_outputs(ys, ts, ch, U, W, F):
-    """Elongation, rate and force of every element at saved rows ``[y, s]`` (natural
-    branches; stateful elements with the state saved in the row)."""
+def element_kinematics(ys, ch, U, W):
+    """Elongation and rate of every element at saved rows ``[y, ...]``: no force law."""
     n = ch.minv.shape[0]
     for j in range(ys.shape[0]):
-        s = ys[j, 2 * n:]
         for e in range(ch.kind.shape[0]):
             u, w = _uw(ys[j], n, ch.a[e], ch.b[e])
             U[j, e] = u
             W[j, e] = w
-            F[j, e] = force_natural(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], u, w, ts[j])
+
+
+@njit(**FLAGS)
+def element_outputs(ys, ts, ch, U, W, F):
+    """Elongation, rate and force of every element at saved rows ``[y, s]`` (natural
+    branches; stateful elements with the state saved in the row)."""
+    element_kinematics(ys, ch, U, W)
+    n = ch.minv.shape[0]
+    for j in range(ys.shape[0]):
+        s = ys[j, 2 * n:]
+        for e in range(ch.kind.shape[0]):
+            F[j, e] = force_natural(ch.kind[e], ch.p, ch.off[e], s, ch.soff[e], U[j, e],
+                                    W[j, e], ts[j])
 
 
 @njit(**FLAGS)

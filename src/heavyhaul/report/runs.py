@@ -147,7 +147,7 @@ def _package_digest() -> str:
 
 
 def warm_kernels() -> None:
-    """Compile the orbit sweeps' kernels (``sections.sweep``, ``kernels.element_outputs``)
+    """Compile the orbit sweeps' kernels (``sections.sweep``, ``kernels.element_kinematics``)
     into Numba's cache with one tiny sweep: what the second process (:func:`start_beside`)
     does first where they are not cached yet."""
     import warnings
