@@ -194,6 +194,9 @@ def test_section_coordinates_evaluate_no_force_law(monkeypatch):
     np.testing.assert_array_equal(Uk, U)
     np.testing.assert_array_equal(Wk, W)
     assert np.isfinite(F).all() and np.isnan(Fk).all()
+    for forces in (True, False):  # too few columns: said, not read beyond the rows
+        with pytest.raises(hh.ParameterError, match="ys"):
+            model.element_outputs(t, ys[:, :3], forces=forces)
 
     def no_force(*a):
         raise AssertionError("a force law was evaluated")

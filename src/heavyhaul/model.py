@@ -232,7 +232,12 @@ class Model:
         the forces are nan (a sweep's section points need only the kinematics, and the
         forces were most of the time of building its result)."""
         pk = self.chain.pack()
-        want = 2 * self.chain.n + pk.n_state
+        m = 2 * self.chain.n
+        if ys.ndim != 2 or ys.shape[1] < m:  # the kernels read [x, v] of every row
+            raise ParameterError("ys", f"must be rows of at least the {m} numbers [x, v] of "
+                                 "the state", list(ys.shape), f"give an array (time, {m}) or "
+                                 f"(time, {m + pk.n_state}) with the element state")
+        want = m + pk.n_state
         if forces and ys.shape[1] < want:  # kinematics only: stateful forces unknown (nan)
             ys = np.hstack([ys, np.full((len(ys), want - ys.shape[1]), np.nan)])
         ne = len(self.chain.elements)

@@ -124,7 +124,7 @@ def _contact(m: int, contact) -> tuple[list[str], list[str]]:
     Hermite interpolant) for the first contact element, or nothing without one."""
     if not contact:
         return [], []
-    e, a, b, o = contact[0]
+    _, a, b, o = contact[0]
     Y, Z, K1 = _seq("y", m), _seq("z", m), _seq("k1_", m)
 
     def herm(i):
