@@ -175,7 +175,7 @@ def test_named_section_coordinates_are_the_models_outputs_at_the_section_states(
 
 def test_section_coordinates_evaluate_no_force_law(monkeypatch):
     # the kinematic outputs need no force: building a sweep's result does not evaluate
-    # the gears' laws at its section points (they were most of its serial time), and the
+    # the gears' laws at its section points (serial time two threads cannot share), and the
     # kinematics alone are those of the full evaluation
     from heavyhaul.integrate import kernels as K
     from heavyhaul.model import as_model

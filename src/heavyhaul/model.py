@@ -229,8 +229,7 @@ class Model:
         """Every element's elongation (m), rate (m/s) and force (N) at times ``t`` and
         states ``ys`` (rows ``[y, s]``; without ``s`` a stateful element's force is nan):
         three arrays (time, element). ``forces=False``: no force law is evaluated and
-        the forces are nan (a sweep's section points need only the kinematics, and the
-        forces were most of the time of building its result)."""
+        the forces are nan (a sweep's section points need only the kinematics)."""
         pk = self.chain.pack()
         m = 2 * self.chain.n
         if ys.ndim != 2 or ys.shape[1] < m:  # the kernels read [x, v] of every row
