@@ -188,6 +188,33 @@ def test_a_zero_rate_is_compiled_out_only_where_every_point_of_the_block_has_it(
     assert lanes.form(pk, row) != lanes.form(pk, pk.p)  # so it is not in the zeros' block
 
 
+def test_a_branchs_slot_equal_to_the_loading_branchs_reads_that_row_only_where_every_point_has_it():
+    """Both presets' gears have one x_max for both branches: a block's kernel then reads
+    the loading branch's row for both, so that the smooth blend's two brackets share the
+    logarithm of s / x_max. A point with another unloading x_max keeps its own row, in a
+    group of its own (a lane block of its form, or the scalar path below 16 points)."""
+    from heavyhaul.integrate import codegen
+    from heavyhaul.models import elements as el
+    from heavyhaul.models.chain import build_chain
+
+    pk = build_chain(hh.preset("paper")).pack()
+    struct = codegen.structure(pk)
+    form = dict(lanes.form(pk, pk.p))
+    o = next(int(o) for k, o in zip(pk.kind, pk.off) if k == el.EQ8)
+    xu, xl = o + el.Q_UNLOAD + el.B_XMAX, o + el.Q_LOAD + el.B_XMAX
+    pu = o + el.Q_UNLOAD + el.B_P
+    assert form[xu] == lanes.Same(xl)
+    assert pu not in form  # the preset's stroke exponents differ (1.12, 1.45)
+    read = lambda slot: f"W[{slot * lanes.NL} + l]"  # noqa: E731  (slot's row in lane l)
+    src = lanes._source(struct, form, False)
+    assert read(xu) not in src and read(xl) in src and read(pu) in src
+    row = pk.p.copy()
+    row[xu] = 0.25
+    other = dict(lanes.form(pk, row))
+    assert xu not in other and lanes.form(pk, row) != lanes.form(pk, pk.p)
+    assert read(xu) in lanes._source(struct, other, False)
+
+
 def gear_and_stop():
     """A car on the preset's envelope gear (element 0, a force state) and a stop beyond
     a gap (a contact after it), driven harmonically: the smallest chain with what the

@@ -98,13 +98,36 @@ def zero_slots(pk) -> list[int]:
     return out
 
 
+Same = namedtuple("Same", "slot")  # in a form: the slot reads the row of slot ``Same.slot``
+
+
+def same_slots(pk) -> list[tuple[int, int]]:
+    """Pairs ``(i, j)`` of parameter slots that name the same quantity of two branches:
+    the gears' unloading reference stroke, stroke exponent and rates beside the loading
+    branch's. A block whose points all hold equal values in a pair reads ``j``'s row for
+    both, so that LLVM computes what depends on them once: with one ``x_max`` (both
+    presets) the logarithm of ``s / x_max`` in the two brackets that the smooth blend and
+    the envelope gear evaluate."""
+    out = []
+    for k, o in zip(pk.kind, pk.off):
+        if k in (el.EQ8, el.ENVELOPE):
+            out += [(int(o) + el.Q_UNLOAD + b, int(o) + el.Q_LOAD + b)
+                    for b in (el.B_XMAX, el.B_P, el.B_G1, el.B_G2)]
+    return out
+
+
 def form(pk, row, slots=None) -> tuple:
     """The law form a lane kernel is compiled for at the parameter row ``row``, as
-    (slot, value) pairs: the values of the baked slots and the zero slots that are zero;
-    points of one form share a kernel (``dict(form(...))`` is its ``baked``)."""
-    baked, zeros = slots or (baked_slots(pk), zero_slots(pk))
-    return (tuple((i, float(row[i])) for i in baked)
-            + tuple((i, 0.0) for i in zeros if row[i] == 0.0))
+    (slot, value) pairs: the values of the baked slots and the zero slots that are zero,
+    then ``Same(j)`` for a slot ``i`` of ``same_slots`` that holds the value of ``j`` and
+    is not already a constant; points of one form share a kernel (``dict(form(...))`` is
+    its ``baked``)."""
+    baked, zeros, sames = slots or (baked_slots(pk), zero_slots(pk), same_slots(pk))
+    fixed = (tuple((i, float(row[i])) for i in baked)
+             + tuple((i, 0.0) for i in zeros if row[i] == 0.0))
+    taken = {i for i, _v in fixed}
+    return fixed + tuple((i, Same(j)) for i, j in sames
+                         if i not in taken and j not in taken and row[i] == row[j])
 
 
 def _source(struct, baked: dict, event: bool) -> str:
@@ -132,7 +155,9 @@ def _source(struct, baked: dict, event: bool) -> str:
 
     lay = layout(struct)
     W = lambda r: f"W[{r * NL} + l]"  # noqa: E731  (row r of lane l)
-    slots = [repr(float(baked[i])) if i in baked else W(lay.p + i) for i in range(NP + n)]
+    read = {i: v.slot for i, v in baked.items() if isinstance(v, Same)}
+    slots = [repr(float(baked[i])) if i in baked and i not in read else W(lay.p + read.get(i, i))
+             for i in range(NP + n)]
     # in pieces of 25: CPython builds a longer tuple display through a list, which
     # Numba's bytecode reader does not take
     load_p = " + ".join(f"({', '.join(slots[i:i + 25])},)" for i in range(0, len(slots), 25))
@@ -593,7 +618,7 @@ def sweep(pk, pts, op, ch, out, min_points: int = MIN_POINTS) -> np.ndarray:
     rest are for the scalar sweep)."""
     npts = pts.PS.shape[0]
     ran = np.zeros(npts, dtype=bool)
-    slots = baked_slots(pk), zero_slots(pk)
+    slots = baked_slots(pk), zero_slots(pk), same_slots(pk)
     grid = on_grid(pk, pts.PS, pts.H, pts.NPER)
     groups = {}
     for j in np.flatnonzero(grid):
