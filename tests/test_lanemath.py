@@ -32,9 +32,9 @@ CASES = [  # function, arguments, exponents, ulp bound, what the model visits th
     (0, RNG.uniform(-30, 30, 50000), None, 2, "g1 s, -g3 |V/vmax|^r"),
     (1, RNG.uniform(0, 2, 50000), RNG.uniform(0.5, 3, 50000), 2, "(s/xmax)^p, |V/vmax|^r"),
     (1, np.exp(RNG.uniform(-40, 5, 50000)), RNG.uniform(0.3, 4, 50000), 2, "small strokes"),
-    (2, RNG.uniform(-25, 25, 50000), None, 6, "w/eps, the blend"),
-    (2, RNG.uniform(-0.6, 0.6, 50000), None, 6, "near zero rate"),
-    (2, 10.0 ** RNG.uniform(-300, -1, 50000), None, 6, "tiny arguments"),
+    (2, RNG.uniform(-25, 25, 50000), None, 4, "w/eps, the blend"),
+    (2, RNG.uniform(-0.6, 0.6, 50000), None, 4, "near zero rate"),
+    (2, 10.0 ** RNG.uniform(-300, -1, 50000), None, 4, "tiny arguments"),
 ]
 
 

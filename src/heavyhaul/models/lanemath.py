@@ -24,10 +24,10 @@ ranges the model visits and beyond):
     ``x**e * e^y`` is within 2). It is the Eq. 8 rate term ``(s/xmax)^p e^(-g3 |V/vmax|^r)``,
     which then costs one exponential instead of two.
 ``vtanh(x)``
-    ``E / (E + 2)`` with ``E = e^(2|x|) - 1``; below ``|x| = 0.55`` ``E`` comes from
-    a Taylor polynomial of ``e^(|x|/2) - 1`` doubled twice
-    (``expm1(2b) = e (e + 2)``), so that small arguments keep their relative
-    accuracy. Within 4 ulp.
+    ``E / (E + 2)`` with ``E = e^(2|x|) - 1`` from one reduction
+    ``2|x| = n ln2 + r``: ``E = 2^n (e^r - 1) + (2^n - 1)`` in one fused multiply-add,
+    ``e^r - 1`` from a Taylor polynomial, so that small arguments (``n = 0``) keep
+    their relative accuracy. Within 4 ulp.
 
 The element laws call ``fexp(p, x)``, ``fexp_rate(p, g, s)``, ``fexp_rate0(p, g, s)``,
 ``ftanh(p, x)``, ``fpow(p, x, e)`` and ``fpowexp(p, f, x, e, ex, y)``: for a parameter
@@ -259,7 +259,7 @@ def vpowexp(x, e, y):
 
 @njit(inline="always")
 def _expm1_small(b):
-    """e^b - 1 for |b| <= 0.275: Taylor polynomial of degree 14."""
+    """e^b - 1 for |b| <= ln2/2 (plus a little): Taylor polynomial of degree 14."""
     q = 1.0 / 87178291200.0
     q = q * b + 1.0 / 6227020800.0
     q = q * b + 1.0 / 479001600.0
@@ -281,14 +281,15 @@ def _expm1_small(b):
 def vtanh(x):
     """tanh x, branch-free (see the module docstring for its accuracy)."""
     a = abs(x)
-    e = _expm1_small(0.5 * min(a, 0.55))  # e^(|x|/2) - 1
-    e = e * (e + 2.0)  # e^|x| - 1
-    e = e * (e + 2.0)  # e^(2|x|) - 1 (for |x| < 0.55)
-    big = vexp(2.0 * min(a, 40.0)) - 1.0
-    E = e if a < 0.55 else big
-    t = E / (E + 2.0)
-    t = t if x >= 0.0 else -t
-    return t if x == x else x
+    b = 2.0 * min(a, 40.0)
+    t = b * LOG2E + SHIFT
+    n = t - SHIFT  # b = n ln2 + r, n >= 0
+    r = (b - n * LN2_HI) - n * LN2_LO
+    scale = _bits_to_float((_float_to_bits(t) - SHIFT_BITS + 1023) << 52)  # 2^n
+    E = _fma(scale, _expm1_small(r), scale - 1.0)  # e^b - 1 = 2^n (e^r - 1) + 2^n - 1
+    th = E / (E + 2.0)
+    th = th if x >= 0.0 else -th
+    return th if x == x else x
 
 
 def fexp(p, x):
