@@ -105,7 +105,7 @@ def same_slots(pk) -> list[tuple[int, int]]:
     """Pairs ``(i, j)`` of parameter slots that name the same quantity of two branches:
     the gears' unloading reference stroke, stroke exponent and rates beside the loading
     branch's. A block whose points all hold equal values in a pair reads ``j``'s row for
-    both, so that LLVM computes what depends on them once: with one ``x_max`` (both
+    both, so that LLVM can compute what depends on them once: with one ``x_max`` (both
     presets) the logarithm of ``s / x_max`` in the two brackets that the smooth blend and
     the envelope gear evaluate."""
     out = []
