@@ -260,7 +260,7 @@ def test_a_remainder_too_small_for_the_lanes_runs_on_them_with_the_batch_before_
 
     n = lanes.MIN_POINTS
     assert next_batch("lanes", 1, 41, 41) == n and next_batch("lanes", 1, 41, 25) == 25
-    assert next_batch("lanes", 2, 41, 41) == 41  # 32, then 9 for the scalar path: joined
+    assert next_batch("lanes", 2, 73, 73) == 73  # 64, then 9 for the scalar path: joined
     assert next_batch("scalar", 1, 41, 41) == 5 and next_batch("scalar", 1, 41, 3) == 3
     # one thread: batches of 16 lanes, and the 17th point with them, not on its own
     threads = numba.get_num_threads()
@@ -275,6 +275,18 @@ def test_a_remainder_too_small_for_the_lanes_runs_on_them_with_the_batch_before_
         finally:
             numba.set_num_threads(threads)
     assert ran == [n + 1] and ds.sizes["omega"] == n + 1
+
+
+def test_a_batch_on_several_threads_gives_each_thread_two_lane_blocks():
+    # a batch ends when its last block does: with one block a thread, each batch waited
+    # for the slowest thread (one batch of 64 points, not two of 32, on two threads)
+    from heavyhaul.sweep.local import batch_size
+
+    n = lanes.MIN_POINTS
+    assert batch_size("lanes", 1, 64) == n
+    assert batch_size("lanes", 2, 64) == 4 * n and batch_size("lanes", 4, 64) == 8 * n
+    assert batch_size("lanes", 2, 1000) == 8 * n  # about ten batches of a long sweep
+    assert batch_size("scalar", 2, 64) == 8
 
 
 def test_lane_blocks_hold_neighbours_in_cost_the_costliest_first():
