@@ -140,6 +140,7 @@ CONFIGS = (("sharp", "rk4"), ("smooth", "rk4"), ("smooth", "rk4_event"),
 # number of steps per period at every point; the smooth blend needs 31000-46000 for
 # RK4's stability, where 2000 would be 13x beyond it), 5 + 5 periods.
 CONF_OD = dict(lo=4.0, hi=6.0, n=16, trans=5, rec=5)
+LANE_ROUND = 3  # lane runs of each configuration in each of the 3 rounds
 
 
 def default_steps(P, vals):
@@ -178,8 +179,12 @@ def c_agreement(exe):
 def configurations():
     """Issue 13: heavyhaul's orbit-diagram sweep on one thread per gear and integrator,
     on the SIMD lanes and on the scalar sweep, against the plain C RK4 sweep of the
-    same gear (benchmarks/orbit_paper.c), best of 3 after a warm-up call, C and
-    heavyhaul runs alternated."""
+    same gear (benchmarks/orbit_paper.c), best of 3 after a warm-up call (of 9 for the
+    short lane runs, three a round). A gear's C run and all its heavyhaul runs (each
+    integrator, lanes and scalar) alternate in the same rounds, so that a slow spell of
+    the shared host hits all of them, and one C time is the baseline of both
+    integrators (it is plain RK4 for each): timed a row after another, C's two rows of
+    the same work came out up to 1.56x apart."""
     import numba
 
     from heavyhaul.analysis.orbit import orbit_diagram
@@ -210,27 +215,34 @@ def configurations():
 
     threads = numba.get_num_threads()
     numba.set_num_threads(1)
-    rows = []
+    rows, by_gear = [], {}
+    for gear, integrator in CONFIGS:
+        by_gear.setdefault(gear, []).append(integrator)
     try:
-        for gear, integrator in CONFIGS:
+        for gear, integrators in by_gear.items():
             kw, code = GEARS[gear]
             P = hh.preset("paper", **kw)
             steps = default_steps(P, vals)
-            for kernel in ("lanes", "scalar"):
-                ours(P, integrator, kernel, steps)  # compile / load
-            tc, tl, ts = np.inf, np.inf, np.inf
+            runs = [(i, k) for i in integrators for k in ("lanes", "scalar")]
+            for run in runs:
+                ours(P, *run, steps)  # compile / load
+            tc, best = np.inf, dict.fromkeys(runs, np.inf)
             for _ in range(3):
                 tc = min(tc, c_run(code, steps))
-                tl = min(tl, ours(P, integrator, "lanes", steps))
-                ts = min(ts, ours(P, integrator, "scalar", steps))
-            rows.append((gear, integrator, tc, tl, ts))
+                # the lanes' runs are short (0.1-0.9 s) beside the host's slow spells:
+                # three of each a round, alternated
+                for run in [r for r in runs if r[1] == "scalar"] + LANE_ROUND * [
+                        r for r in runs if r[1] == "lanes"]:
+                    best[run] = min(best[run], ours(P, *run, steps))
+            rows += [(gear, i, tc, best[i, "lanes"], best[i, "scalar"]) for i in integrators]
     finally:
         numba.set_num_threads(threads)
     rk4 = {(g, 0): tl for g, i, _, tl, _ in rows if i == "rk4"}
     rk4.update({(g, 1): ts for g, i, _, _, ts in rows if i == "rk4"})
     print(f"orbit diagram: {od['n']} omega in [{od['lo']}, {od['hi']}], each gear's default "
           f"step at every point, {od['trans']} + {od['rec']} periods, lyapunov=False, 1 thread, "
-          f"best of 3; the C baseline is plain RK4 for both rk4 and rk4_event")
+          f"best of 3 (C, scalar) and of {3 * LANE_ROUND} (lanes), a gear's runs alternated; "
+          f"the C baseline is plain RK4, one time for both rk4 and rk4_event")
     print(f"{'configuration':20s} {'C (s)':>7s} {'lanes (s)':>10s} {'vs C':>6s} "
           f"{'event/rk4':>10s} {'scalar (s)':>11s} {'vs C':>6s} {'event/rk4':>10s} "
           f"{'lanes/scalar':>13s}")
