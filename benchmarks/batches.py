@@ -73,6 +73,8 @@ def main(rounds: int = 20) -> None:
 
 
 def same() -> None:
+    if numba.get_num_threads() < 2:
+        sys.exit("batches.py same: needs two threads or more (on one the rules batch alike)")
     now = local.batch_size
     runs = [(hh.preset("paper", branch_switch="sharp"), np.linspace(4.0, 6.0, 64),
              dict(integrator="rk4", steps_per_period=2000, transient=20, record=10,

@@ -140,7 +140,8 @@ CONFIGS = (("sharp", "rk4"), ("smooth", "rk4"), ("smooth", "rk4_event"),
 # number of steps per period at every point; the smooth blend needs 31000-46000 for
 # RK4's stability, where 2000 would be 13x beyond it), 5 + 5 periods.
 CONF_OD = dict(lo=4.0, hi=6.0, n=16, trans=5, rec=5)
-LANE_ROUND = 3  # lane runs of each configuration in each of the 3 rounds
+CONF_ROUNDS = 3  # rounds of a gear's runs: C, the scalar sweeps, LANE_ROUND of each lane run
+LANE_ROUND = 3
 
 
 def default_steps(P, vals):
@@ -184,7 +185,7 @@ def configurations():
     integrator, lanes and scalar) alternate in the same rounds, so that a slow spell of
     the shared host hits all of them, and one C time is the baseline of both
     integrators (it is plain RK4 for each): timed a row after another, C's two rows of
-    the same work came out up to 1.56x apart."""
+    the same work came out up to 1.64x apart."""
     import numba
 
     from heavyhaul.analysis.orbit import orbit_diagram
@@ -227,7 +228,7 @@ def configurations():
             for run in runs:
                 ours(P, *run, steps)  # compile / load
             tc, best = np.inf, dict.fromkeys(runs, np.inf)
-            for _ in range(3):
+            for _ in range(CONF_ROUNDS):
                 tc = min(tc, c_run(code, steps))
                 # the lanes' runs are short (0.1-0.9 s) beside the host's slow spells:
                 # three of each a round, alternated
@@ -241,7 +242,8 @@ def configurations():
     rk4.update({(g, 1): ts for g, i, _, _, ts in rows if i == "rk4"})
     print(f"orbit diagram: {od['n']} omega in [{od['lo']}, {od['hi']}], each gear's default "
           f"step at every point, {od['trans']} + {od['rec']} periods, lyapunov=False, 1 thread, "
-          f"best of 3 (C, scalar) and of {3 * LANE_ROUND} (lanes), a gear's runs alternated; "
+          f"best of {CONF_ROUNDS} (C, scalar) and of {CONF_ROUNDS * LANE_ROUND} (lanes), a gear's "
+          f"runs alternated; "
           f"the C baseline is plain RK4, one time for both rk4 and rk4_event")
     print(f"{'configuration':20s} {'C (s)':>7s} {'lanes (s)':>10s} {'vs C':>6s} "
           f"{'event/rk4':>10s} {'scalar (s)':>11s} {'vs C':>6s} {'event/rk4':>10s} "

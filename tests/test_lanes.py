@@ -285,7 +285,7 @@ def test_a_batch_on_several_threads_gives_each_thread_two_lane_blocks():
     n = lanes.MIN_POINTS
     assert batch_size("lanes", 1, 64) == n
     assert batch_size("lanes", 2, 64) == 4 * n and batch_size("lanes", 4, 64) == 8 * n
-    assert batch_size("lanes", 2, 1000) == 8 * n  # about ten batches of a long sweep
+    assert batch_size("lanes", 2, 1000) == 8 * n  # 8 batches, as before
     assert batch_size("scalar", 2, 64) == 8
 
 

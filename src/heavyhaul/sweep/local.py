@@ -81,10 +81,11 @@ def _scalar(job, pts, op, outs):
 
 
 def batch_size(kernel: str, threads: int, nv: int) -> int:
-    """Points per batch: a multiple of the threads (on the lane path of their lane
-    blocks, two each where there are several threads), about ten progress updates, few
-    barriers. A batch ends when its last block does: with one block a thread, every
-    batch waited for its slowest thread (docs/speed.md, "An orbit diagram against C")."""
+    """Points per batch: a multiple of the threads (on the lane path ``2 * MIN_POINTS``
+    a thread where there are several: two lane blocks each, four with the exponent's
+    twins), about ten progress updates, few barriers. A batch ends when its last block
+    does: with one block a thread, every batch waited for its slowest thread
+    (docs/speed.md, "An orbit diagram against C")."""
     unit = threads * (lanes.MIN_POINTS * (1 if threads == 1 else 2) if kernel == "lanes" else 1)
     return unit * max(1 if kernel == "lanes" else 2, math.ceil(nv / (10 * unit)))
 
