@@ -28,6 +28,7 @@ import numba
 import numpy as np
 
 import heavyhaul as hh
+from bench import OD  # make bench's orbit diagram
 from heavyhaul.integrate import lanes
 from heavyhaul.sweep import local
 
@@ -40,7 +41,7 @@ def one_block_a_thread(kernel: str, threads: int, nv: int) -> int:
 
 def main(rounds: int = 20) -> None:
     P = hh.preset("paper", branch_switch="sharp")
-    vals = np.linspace(4.0, 6.0, 64)
+    vals = np.linspace(OD["lo"], OD["hi"], OD["n"])
     now, threads = local.batch_size, numba.config.NUMBA_NUM_THREADS
 
     def run(n, rule):
@@ -50,8 +51,8 @@ def main(rounds: int = 20) -> None:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 t = time.perf_counter()
-                hh.orbit_diagram(P, "omega", vals, transient=100, record=50, integrator="rk4",
-                                 steps_per_period=2000, lyapunov=False)
+                hh.orbit_diagram(P, "omega", vals, transient=OD["trans"], record=OD["rec"],
+                                 integrator="rk4", steps_per_period=OD["nper"], lyapunov=False)
                 return time.perf_counter() - t
         finally:
             local.batch_size = now
@@ -76,8 +77,8 @@ def same() -> None:
     if numba.get_num_threads() < 2:
         sys.exit("batches.py same: needs two threads or more (on one the rules batch alike)")
     now = local.batch_size
-    runs = [(hh.preset("paper", branch_switch="sharp"), np.linspace(4.0, 6.0, 64),
-             dict(integrator="rk4", steps_per_period=2000, transient=20, record=10,
+    runs = [(hh.preset("paper", branch_switch="sharp"), np.linspace(OD["lo"], OD["hi"], OD["n"]),
+             dict(integrator="rk4", steps_per_period=OD["nper"], transient=20, record=10,
                   lyapunov=False)),
             (hh.preset("paper"), np.linspace(0.5, 2.5, 80),
              dict(integrator="rk4_event", transient=2, record=2, lyapunov=True))]

@@ -224,16 +224,16 @@ def configurations():
             kw, code = GEARS[gear]
             P = hh.preset("paper", **kw)
             steps = default_steps(P, vals)
-            runs = [(i, k) for i in integrators for k in ("lanes", "scalar")]
-            for run in runs:
+            scalar = [(i, "scalar") for i in integrators]
+            lane = [(i, "lanes") for i in integrators]
+            for run in scalar + lane:
                 ours(P, *run, steps)  # compile / load
-            tc, best = np.inf, dict.fromkeys(runs, np.inf)
+            tc, best = np.inf, dict.fromkeys(scalar + lane, np.inf)
             for _ in range(CONF_ROUNDS):
                 tc = min(tc, c_run(code, steps))
                 # the lanes' runs are short (0.1-0.9 s) beside the host's slow spells:
-                # three of each a round, alternated
-                for run in [r for r in runs if r[1] == "scalar"] + LANE_ROUND * [
-                        r for r in runs if r[1] == "lanes"]:
+                # LANE_ROUND of each a round, alternated
+                for run in scalar + LANE_ROUND * lane:
                     best[run] = min(best[run], ours(P, *run, steps))
             rows += [(gear, i, tc, best[i, "lanes"], best[i, "scalar"]) for i in integrators]
     finally:

@@ -86,7 +86,9 @@ def batch_size(kernel: str, threads: int, nv: int) -> int:
     twins), about ten progress updates, few barriers. A batch ends when its last block
     does: with one block a thread, every batch waited for its slowest thread
     (docs/speed.md, "An orbit diagram against C")."""
-    unit = threads * (lanes.MIN_POINTS * (1 if threads == 1 else 2) if kernel == "lanes" else 1)
+    unit = threads
+    if kernel == "lanes":
+        unit *= lanes.MIN_POINTS * (2 if threads > 1 else 1)
     return unit * max(1 if kernel == "lanes" else 2, math.ceil(nv / (10 * unit)))
 
 
